@@ -1,0 +1,621 @@
+//! OpenSim `.osim` (format 4.x) import into a [`ModelSpec`].
+//!
+//! Supported: bodies (mass, mass centre, inertia), `CustomJoint`s with their offset frames and
+//! six transform axes (`Constant`, `LinearFunction`, `SimmSpline`, `MultiplierFunction`),
+//! coordinates, `Thelen2003Muscle`s with `PathPoint`, `ConditionalPathPoint` and
+//! `MovingPathPoint`, and the force set's muscle groups. Visual geometry, markers and empty
+//! sets are ignored (listed in [`OsimImport::notes`]). Anything else that would change the
+//! physics — other joint or muscle types, wrap objects, constraints, other functions — is an
+//! [`ImportError::Unsupported`] naming the element, its name and line.
+
+use std::path::{Path, PathBuf};
+
+use roxmltree::{Document, Node};
+use sinew_model::spec::{
+    BodySpec, CoordinateSpec, GROUND, JointSpec, ModelSpec, MotionType, MovingComponent, MuscleGroupSpec, MuscleSpec,
+    OffsetFrameSpec, PathPointKind, PathPointSpec, ThelenParams, TransformAxisSpec,
+};
+use sinew_model::{CurveFamily, FunctionSpec};
+
+use crate::ImportError;
+
+/// The result of an import: the model and what was deliberately left out.
+#[derive(Debug, Clone)]
+pub struct OsimImport {
+    /// The imported model (groups include Sinew's standard ones).
+    pub spec: ModelSpec,
+    /// Human-readable notes on ignored content (geometry, markers, ...).
+    pub notes: Vec<String>,
+}
+
+/// Reads and imports an `.osim` file.
+///
+/// # Errors
+/// [`ImportError`] naming the file, line and element.
+pub fn read_osim(path: &Path) -> Result<OsimImport, ImportError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    parse_osim(&text, path)
+}
+
+/// Imports `.osim` text; `path` is used in messages and provenance.
+///
+/// # Errors
+/// [`ImportError`] naming the file, line and element.
+pub fn parse_osim(text: &str, path: &Path) -> Result<OsimImport, ImportError> {
+    let doc = Document::parse(text).map_err(|e| ImportError::Xml { path: path.to_owned(), message: e.to_string() })?;
+    let cx = Cx { doc: &doc, path: path.to_owned() };
+    cx.model()
+}
+
+struct Cx<'a, 'input> {
+    doc: &'a Document<'input>,
+    path: PathBuf,
+}
+
+fn name_of(n: Node) -> String {
+    n.attribute("name").unwrap_or("").to_owned()
+}
+
+fn children<'a, 'i>(n: Node<'a, 'i>) -> impl Iterator<Item = Node<'a, 'i>> {
+    n.children().filter(Node::is_element)
+}
+
+fn child<'a, 'i>(n: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {
+    children(n).find(|c| c.has_tag_name(tag))
+}
+
+fn text_of<'a>(n: Node<'a, '_>) -> &'a str {
+    n.text().unwrap_or("").trim()
+}
+
+/// The last component of an OpenSim component path (`/bodyset/femur_r` → `femur_r`).
+fn last_component(path: &str) -> &str {
+    path.trim().trim_end_matches('/').rsplit('/').next().unwrap_or("")
+}
+
+impl<'a, 'input> Cx<'a, 'input> {
+    fn line(&self, n: Node) -> u32 {
+        self.doc.text_pos_at(n.range().start).row
+    }
+
+    fn missing(&self, n: Node, field: &str) -> ImportError {
+        ImportError::Missing {
+            path: self.path.clone(),
+            line: self.line(n),
+            element: n.tag_name().name().to_owned(),
+            name: name_of(n),
+            field: field.to_owned(),
+        }
+    }
+
+    fn unsupported(&self, n: Node, hint: &str) -> ImportError {
+        ImportError::Unsupported {
+            path: self.path.clone(),
+            line: self.line(n),
+            element: n.tag_name().name().to_owned(),
+            name: name_of(n),
+            hint: hint.to_owned(),
+        }
+    }
+
+    fn invalid(&self, owner: Node, field: Node, text: &str, problem: &str) -> ImportError {
+        ImportError::InvalidValue {
+            path: self.path.clone(),
+            line: self.line(field),
+            element: owner.tag_name().name().to_owned(),
+            name: name_of(owner),
+            field: field.tag_name().name().to_owned(),
+            text: text.to_owned(),
+            problem: problem.to_owned(),
+        }
+    }
+
+    fn required(&self, n: Node<'a, 'input>, tag: &str) -> Result<Node<'a, 'input>, ImportError> {
+        child(n, tag).ok_or_else(|| self.missing(n, tag))
+    }
+
+    /// Whitespace-separated finite numbers from child `<tag>` of `owner`.
+    fn numbers(&self, owner: Node, tag: &str) -> Result<Vec<f64>, ImportError> {
+        let field = child(owner, tag).ok_or_else(|| self.missing(owner, tag))?;
+        self.numbers_of(owner, field)
+    }
+
+    fn numbers_of(&self, owner: Node, field: Node) -> Result<Vec<f64>, ImportError> {
+        let text = text_of(field);
+        text.split_whitespace()
+            .map(|tok| match tok.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                Ok(_) => Err(self.invalid(owner, field, tok, "NaN or infinite value")),
+                Err(_) => Err(self.invalid(owner, field, tok, "not a number")),
+            })
+            .collect()
+    }
+
+    fn fixed<const N: usize>(&self, owner: Node, tag: &str) -> Result<[f64; N], ImportError> {
+        let field = child(owner, tag).ok_or_else(|| self.missing(owner, tag))?;
+        let v = self.numbers_of(owner, field)?;
+        v.as_slice().try_into().map_err(|_| {
+            self.invalid(owner, field, text_of(field), &format!("expected {N} numbers, found {}", v.len()))
+        })
+    }
+
+    fn scalar(&self, owner: Node, tag: &str) -> Result<f64, ImportError> {
+        Ok(self.fixed::<1>(owner, tag)?[0])
+    }
+
+    fn scalar_or(&self, owner: Node, tag: &str, default: f64) -> Result<f64, ImportError> {
+        if child(owner, tag).is_some() { self.scalar(owner, tag) } else { Ok(default) }
+    }
+
+    fn boolean(&self, owner: Node, tag: &str, default: bool) -> Result<bool, ImportError> {
+        match child(owner, tag) {
+            None => Ok(default),
+            Some(f) => match text_of(f) {
+                "true" | "1" => Ok(true),
+                "false" | "0" => Ok(false),
+                other => Err(self.invalid(owner, f, other, "expected true or false")),
+            },
+        }
+    }
+
+    fn empty_set_or(
+        &self,
+        set: Option<Node>,
+        hint: &str,
+        notes: &mut Vec<String>,
+        ignore: bool,
+    ) -> Result<(), ImportError> {
+        let Some(set) = set else { return Ok(()) };
+        if let Some(objects) = child(set, "objects") {
+            if let Some(first) = children(objects).next() {
+                if ignore {
+                    notes.push(format!(
+                        "ignored {} element(s) of <{}> (first: <{}> `{}`, line {}): {hint}",
+                        children(objects).count(),
+                        set.tag_name().name(),
+                        first.tag_name().name(),
+                        name_of(first),
+                        self.line(first)
+                    ));
+                } else {
+                    return Err(self.unsupported(first, hint));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn model(&self) -> Result<OsimImport, ImportError> {
+        let root = self.doc.root_element();
+        if !root.has_tag_name("OpenSimDocument") {
+            return Err(self.unsupported(root, "an .osim file starts with <OpenSimDocument>"));
+        }
+        let version: u32 = root.attribute("Version").and_then(|v| v.trim().parse().ok()).unwrap_or(0);
+        if version < 40000 {
+            return Err(self.unsupported(
+                root,
+                &format!("OpenSim document version {version}: Sinew reads the 4.x format (Version >= 40000); open and re-save the model in OpenSim 4"),
+            ));
+        }
+        let model = self.required(root, "Model")?;
+        let mut notes = Vec::new();
+        for (tag, expected) in [("length_units", "meters"), ("force_units", "N")] {
+            if let Some(u) = child(model, tag) {
+                if text_of(u) != expected {
+                    return Err(self.invalid(model, u, text_of(u), &format!("Sinew needs {expected}")));
+                }
+            }
+        }
+        let gravity =
+            if child(model, "gravity").is_some() { self.fixed::<3>(model, "gravity")? } else { [0.0, -9.80665, 0.0] };
+        let credits = child(model, "credits").map(|n| text_of(n).to_owned()).unwrap_or_default();
+
+        // Ground: wrap objects would change muscle paths.
+        if let Some(ground) = child(model, "Ground") {
+            self.empty_set_or(child(ground, "WrapObjectSet"), "wrap objects are not supported", &mut notes, false)?;
+        }
+        // Sets that change the physics must be empty; others are noted.
+        self.empty_set_or(child(model, "ConstraintSet"), "kinematic constraints are not supported", &mut notes, false)?;
+        self.empty_set_or(child(model, "MarkerSet"), "markers are not used by Sinew", &mut notes, true)?;
+        self.empty_set_or(
+            child(model, "ContactGeometrySet"),
+            "contact geometry is not used (Sinew has its own foot contact points)",
+            &mut notes,
+            true,
+        )?;
+        self.empty_set_or(child(model, "ControllerSet"), "controllers are not used", &mut notes, true)?;
+        self.empty_set_or(child(model, "ProbeSet"), "probes are not used", &mut notes, true)?;
+        self.empty_set_or(child(model, "ComponentSet"), "components are not supported", &mut notes, false)?;
+
+        let bodies = self.bodies(model)?;
+        let joints = self.joints(model, &bodies)?;
+        let (muscles, groups) = self.forces(model, &bodies, &joints, &mut notes)?;
+        let mut spec = ModelSpec {
+            name: root.children().find(|n| n.has_tag_name("Model")).map(name_of).unwrap_or_default(),
+            credits,
+            source: format!(
+                "imported from {} by sinew-io",
+                self.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default()
+            ),
+            gravity,
+            bodies,
+            joints,
+            muscles,
+            groups,
+            contact_points: Vec::new(),
+        };
+        spec.add_standard_groups();
+        spec.compile().map_err(|source| ImportError::Model { path: self.path.clone(), source })?;
+        Ok(OsimImport { spec, notes })
+    }
+
+    fn bodies(&self, model: Node) -> Result<Vec<BodySpec>, ImportError> {
+        let set = self.required(model, "BodySet")?;
+        let objects = self.required(set, "objects")?;
+        let mut out = Vec::new();
+        for b in children(objects) {
+            if !b.has_tag_name("Body") {
+                return Err(self.unsupported(b, "the body set may hold only <Body>"));
+            }
+            self.empty_set_or(child(b, "WrapObjectSet"), "wrap objects are not supported", &mut Vec::new(), false)?;
+            let inertia = {
+                let field = self.required(b, "inertia")?;
+                let v = self.numbers_of(b, field)?;
+                match v.len() {
+                    6 => [v[0], v[1], v[2], v[3], v[4], v[5]],
+                    3 => [v[0], v[1], v[2], 0.0, 0.0, 0.0],
+                    n => {
+                        return Err(self.invalid(
+                            b,
+                            field,
+                            text_of(field),
+                            &format!("expected 6 numbers [Ixx Iyy Izz Ixy Ixz Iyz], found {n}"),
+                        ));
+                    }
+                }
+            };
+            let name = name_of(b);
+            if name.is_empty() {
+                return Err(self.missing(b, "name attribute"));
+            }
+            out.push(BodySpec {
+                name,
+                mass: self.scalar(b, "mass")?,
+                mass_center: self.fixed::<3>(b, "mass_center")?,
+                inertia,
+            });
+        }
+        Ok(out)
+    }
+
+    /// Resolves a frame reference (`/bodyset/femur_r`, `/ground`, or a joint-local offset frame).
+    fn resolve_frame(
+        &self,
+        owner: Node,
+        socket: &str,
+        locals: &[(String, OffsetFrameSpec)],
+        bodies: &[BodySpec],
+    ) -> Result<OffsetFrameSpec, ImportError> {
+        let field = self.required(owner, socket)?;
+        let target = text_of(field);
+        let last = last_component(target);
+        if let Some((_, f)) = locals.iter().find(|(n, _)| n == last) {
+            return Ok(f.clone());
+        }
+        if last == GROUND || bodies.iter().any(|b| b.name == last) {
+            return Ok(OffsetFrameSpec { body: last.to_owned(), translation: [0.0; 3], orientation: [0.0; 3] });
+        }
+        Err(ImportError::UnknownReference {
+            path: self.path.clone(),
+            line: self.line(field),
+            element: owner.tag_name().name().to_owned(),
+            name: name_of(owner),
+            kind: "frame or body",
+            target: target.to_owned(),
+        })
+    }
+
+    fn body_ref(&self, owner: Node, socket: &str, bodies: &[BodySpec]) -> Result<String, ImportError> {
+        let field = self.required(owner, socket)?;
+        let target = text_of(field);
+        let last = last_component(target);
+        if last == GROUND || bodies.iter().any(|b| b.name == last) {
+            Ok(last.to_owned())
+        } else {
+            Err(ImportError::UnknownReference {
+                path: self.path.clone(),
+                line: self.line(field),
+                element: owner.tag_name().name().to_owned(),
+                name: name_of(owner),
+                kind: "body",
+                target: target.to_owned(),
+            })
+        }
+    }
+
+    fn joints(&self, model: Node, bodies: &[BodySpec]) -> Result<Vec<JointSpec>, ImportError> {
+        let set = self.required(model, "JointSet")?;
+        let objects = self.required(set, "objects")?;
+        let mut out = Vec::new();
+        for j in children(objects) {
+            if !j.has_tag_name("CustomJoint") {
+                return Err(self.unsupported(
+                    j,
+                    "Sinew supports CustomJoint (gait2392's joint type); express the joint as a CustomJoint",
+                ));
+            }
+            out.push(self.custom_joint(j, bodies)?);
+        }
+        Ok(out)
+    }
+
+    fn custom_joint(&self, j: Node, bodies: &[BodySpec]) -> Result<JointSpec, ImportError> {
+        let name = name_of(j);
+        // Offset frames local to the joint.
+        let mut locals = Vec::new();
+        if let Some(frames) = child(j, "frames") {
+            for f in children(frames) {
+                if !f.has_tag_name("PhysicalOffsetFrame") {
+                    return Err(self.unsupported(f, "joint frames must be PhysicalOffsetFrame"));
+                }
+                let body = self.body_ref(f, "socket_parent", bodies)?;
+                locals.push((
+                    name_of(f),
+                    OffsetFrameSpec {
+                        body,
+                        translation: self.fixed::<3>(f, "translation")?,
+                        orientation: self.fixed::<3>(f, "orientation")?,
+                    },
+                ));
+            }
+        }
+        let parent = self.resolve_frame(j, "socket_parent_frame", &locals, bodies)?;
+        let child_frame = self.resolve_frame(j, "socket_child_frame", &locals, bodies)?;
+        // Coordinates (motion type decided by the axes they drive, as OpenSim 4 does).
+        let mut coordinates = Vec::new();
+        if let Some(cs) = child(j, "coordinates") {
+            for c in children(cs) {
+                if !c.has_tag_name("Coordinate") {
+                    return Err(self.unsupported(c, "expected <Coordinate>"));
+                }
+                if self.boolean(c, "prescribed", false)? {
+                    return Err(self.unsupported(c, "prescribed coordinates are not supported"));
+                }
+                let range = self.fixed::<2>(c, "range")?;
+                coordinates.push(CoordinateSpec {
+                    name: name_of(c),
+                    motion_type: MotionType::Rotational,
+                    range,
+                    default_value: self.scalar_or(c, "default_value", 0.0)?,
+                    default_speed: self.scalar_or(c, "default_speed_value", 0.0)?,
+                    clamped: self.boolean(c, "clamped", false)?,
+                    locked: self.boolean(c, "locked", false)?,
+                });
+            }
+        }
+        // Spatial transform.
+        let st = self.required(j, "SpatialTransform")?;
+        let names = ["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"];
+        let mut axes = Vec::with_capacity(6);
+        // A coordinate is translational only if it drives translations and no rotation.
+        let (mut rotational, mut translational) = (Vec::new(), Vec::new());
+        for (i, axis_name) in names.iter().enumerate() {
+            let ta = children(st)
+                .find(|n| n.has_tag_name("TransformAxis") && n.attribute("name") == Some(axis_name))
+                .ok_or_else(|| self.missing(st, &format!("TransformAxis name=\"{axis_name}\"")))?;
+            let axis = self.fixed::<3>(ta, "axis")?;
+            let coords: Vec<&str> =
+                child(ta, "coordinates").map(|n| text_of(n).split_whitespace().collect()).unwrap_or_default();
+            if coords.len() > 1 {
+                return Err(self.unsupported(ta, "a transform axis driven by several coordinates is not supported"));
+            }
+            let coordinate = coords.first().map(|s| (*s).to_owned());
+            if let Some(cn) = &coordinate {
+                match coordinates.iter().position(|c| &c.name == cn) {
+                    Some(k) if i >= 3 => translational.push(k),
+                    Some(k) => rotational.push(k),
+                    None => {
+                        return Err(ImportError::UnknownReference {
+                            path: self.path.clone(),
+                            line: self.line(ta),
+                            element: "TransformAxis".to_owned(),
+                            name: format!("{name}/{axis_name}"),
+                            kind: "coordinate of this joint",
+                            target: cn.clone(),
+                        });
+                    }
+                }
+            }
+            let function = match children(ta).find(|n| !matches!(n.tag_name().name(), "coordinates" | "axis")) {
+                Some(f) => self.function(ta, f)?,
+                None => FunctionSpec::Constant { value: 0.0 },
+            };
+            axes.push(TransformAxisSpec { axis, coordinate, function });
+        }
+        for k in translational {
+            if !rotational.contains(&k) {
+                coordinates[k].motion_type = MotionType::Translational;
+            }
+        }
+        let axes: [TransformAxisSpec; 6] = axes.try_into().expect("six axes");
+        Ok(JointSpec { name, parent, child: child_frame, coordinates, axes })
+    }
+
+    /// A function element (`<LinearFunction>`, `<SimmSpline>`, ...); `owner` for messages.
+    fn function(&self, owner: Node, f: Node) -> Result<FunctionSpec, ImportError> {
+        match f.tag_name().name() {
+            "Constant" => Ok(FunctionSpec::Constant { value: self.scalar(f, "value")? }),
+            "LinearFunction" => {
+                let c = self.fixed::<2>(f, "coefficients")?;
+                Ok(FunctionSpec::Linear { slope: c[0], intercept: c[1] })
+            }
+            "SimmSpline" => {
+                let x = self.numbers(f, "x")?;
+                let y = self.numbers(f, "y")?;
+                if x.len() != y.len() || x.len() < 2 || x.windows(2).any(|w| w[1] <= w[0]) {
+                    let field = self.required(f, "x")?;
+                    return Err(self.invalid(f, field, text_of(field), &format!(
+                        "a SimmSpline needs at least 2 strictly increasing x values and as many y values ({} x, {} y)",
+                        x.len(),
+                        y.len()
+                    )));
+                }
+                Ok(FunctionSpec::SimmSpline { x, y })
+            }
+            "MultiplierFunction" => {
+                let scale = self.scalar(f, "scale")?;
+                let wrapper = self.required(f, "function")?;
+                let inner = children(wrapper).next().ok_or_else(|| self.missing(wrapper, "function element"))?;
+                Ok(FunctionSpec::Multiplier { scale, function: Box::new(self.function(owner, inner)?) })
+            }
+            _ => Err(self.unsupported(f, &format!(
+                "unsupported function type in <{}> `{}`; Sinew supports Constant, LinearFunction, SimmSpline and MultiplierFunction",
+                owner.tag_name().name(),
+                name_of(owner)
+            ))),
+        }
+    }
+
+    fn function_child(&self, owner: Node, tag: &str) -> Result<FunctionSpec, ImportError> {
+        let holder = self.required(owner, tag)?;
+        let f = children(holder).next().ok_or_else(|| self.missing(holder, "function element"))?;
+        self.function(owner, f)
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn forces(
+        &self,
+        model: Node,
+        bodies: &[BodySpec],
+        joints: &[JointSpec],
+        notes: &mut Vec<String>,
+    ) -> Result<(Vec<MuscleSpec>, Vec<MuscleGroupSpec>), ImportError> {
+        let Some(set) = child(model, "ForceSet") else { return Ok((Vec::new(), Vec::new())) };
+        let coord_exists = |name: &str| joints.iter().any(|j| j.coordinates.iter().any(|c| c.name == name));
+        let mut muscles = Vec::new();
+        let mut skipped = Vec::new();
+        if let Some(objects) = child(set, "objects") {
+            for m in children(objects) {
+                if !m.has_tag_name("Thelen2003Muscle") {
+                    return Err(self.unsupported(m, "Sinew imports Thelen2003Muscle (gait2392's muscle type); other forces and actuators are not supported"));
+                }
+                if !self.boolean(m, "appliesForce", true)? {
+                    skipped.push(name_of(m));
+                    continue;
+                }
+                muscles.push(self.muscle(m, bodies, &coord_exists)?);
+            }
+        }
+        if !skipped.is_empty() {
+            notes.push(format!("skipped {} muscle(s) with appliesForce=false: {}", skipped.len(), skipped.join(", ")));
+        }
+        let mut groups = Vec::new();
+        if let Some(gs) = child(set, "groups") {
+            for g in children(gs) {
+                if !g.has_tag_name("ObjectGroup") {
+                    continue;
+                }
+                let members: Vec<String> = child(g, "members")
+                    .map(|n| {
+                        text_of(n)
+                            .split_whitespace()
+                            .filter(|m| !skipped.iter().any(|s| s == m))
+                            .map(str::to_owned)
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                for member in &members {
+                    if !muscles.iter().any(|m: &MuscleSpec| &m.name == member) {
+                        return Err(ImportError::UnknownReference {
+                            path: self.path.clone(),
+                            line: self.line(g),
+                            element: "ObjectGroup".to_owned(),
+                            name: name_of(g),
+                            kind: "muscle",
+                            target: member.clone(),
+                        });
+                    }
+                }
+                groups.push(MuscleGroupSpec { name: name_of(g), muscles: members });
+            }
+        }
+        Ok((muscles, groups))
+    }
+
+    fn coordinate_ref(&self, owner: Node, socket: &str, exists: &dyn Fn(&str) -> bool) -> Result<String, ImportError> {
+        let field = self.required(owner, socket)?;
+        let last = last_component(text_of(field));
+        if exists(last) {
+            Ok(last.to_owned())
+        } else {
+            Err(ImportError::UnknownReference {
+                path: self.path.clone(),
+                line: self.line(field),
+                element: owner.tag_name().name().to_owned(),
+                name: name_of(owner),
+                kind: "coordinate",
+                target: text_of(field).to_owned(),
+            })
+        }
+    }
+
+    fn muscle(
+        &self,
+        m: Node,
+        bodies: &[BodySpec],
+        coord_exists: &dyn Fn(&str) -> bool,
+    ) -> Result<MuscleSpec, ImportError> {
+        let path_node = self.required(m, "GeometryPath")?;
+        self.empty_set_or(child(path_node, "PathWrapSet"), "path wrapping is not supported", &mut Vec::new(), false)?;
+        let pps = self.required(path_node, "PathPointSet")?;
+        let objects = self.required(pps, "objects")?;
+        let mut path = Vec::new();
+        for p in children(objects) {
+            let body = self.body_ref(p, "socket_parent_frame", bodies)?;
+            let kind = match p.tag_name().name() {
+                "PathPoint" => PathPointKind::Fixed { location: self.fixed::<3>(p, "location")? },
+                "ConditionalPathPoint" => PathPointKind::Conditional {
+                    location: self.fixed::<3>(p, "location")?,
+                    coordinate: self.coordinate_ref(p, "socket_coordinate", coord_exists)?,
+                    range: self.fixed::<2>(p, "range")?,
+                },
+                "MovingPathPoint" => {
+                    let comp = |axis: &str| -> Result<MovingComponent, ImportError> {
+                        Ok(MovingComponent {
+                            coordinate: self.coordinate_ref(p, &format!("socket_{axis}_coordinate"), coord_exists)?,
+                            function: self.function_child(p, &format!("{axis}_location"))?,
+                        })
+                    };
+                    PathPointKind::Moving { location: [comp("x")?, comp("y")?, comp("z")?] }
+                }
+                _ => {
+                    return Err(
+                        self.unsupported(p, "path points must be PathPoint, ConditionalPathPoint or MovingPathPoint")
+                    );
+                }
+            };
+            path.push(PathPointSpec { name: name_of(p), body, kind });
+        }
+        let defaults = ThelenParams::default();
+        Ok(MuscleSpec {
+            name: name_of(m),
+            max_isometric_force: self.scalar(m, "max_isometric_force")?,
+            optimal_fiber_length: self.scalar(m, "optimal_fiber_length")?,
+            tendon_slack_length: self.scalar(m, "tendon_slack_length")?,
+            pennation_angle_at_optimal: self.scalar_or(m, "pennation_angle_at_optimal", 0.0)?,
+            max_contraction_velocity: self.scalar_or(m, "max_contraction_velocity", 10.0)?,
+            thelen: ThelenParams {
+                fmax_tendon_strain: self.scalar_or(m, "FmaxTendonStrain", defaults.fmax_tendon_strain)?,
+                fmax_muscle_strain: self.scalar_or(m, "FmaxMuscleStrain", defaults.fmax_muscle_strain)?,
+                kshape_active: self.scalar_or(m, "KshapeActive", defaults.kshape_active)?,
+                kshape_passive: self.scalar_or(m, "KshapePassive", defaults.kshape_passive)?,
+                af: self.scalar_or(m, "Af", defaults.af)?,
+                flen: self.scalar_or(m, "Flen", defaults.flen)?,
+            },
+            activation_time_constant: self.scalar_or(m, "activation_time_constant", 0.01)?,
+            deactivation_time_constant: self.scalar_or(m, "deactivation_time_constant", 0.04)?,
+            curves: CurveFamily::Thelen2003,
+            path,
+        })
+    }
+}

@@ -1,0 +1,368 @@
+//! Scalar functions of one coordinate, as OpenSim uses them in `CustomJoint` transform axes and
+//! `MovingPathPoint` locations.
+//!
+//! * `Constant`, `LinearFunction` (`slope * x + intercept`),
+//! * `SimmSpline`: an interpolating cubic spline with the end conditions of Forsythe, Malcolm &
+//!   Moler ("Computer Methods for Mathematical Computations", 1977, routine SPLINE): the third
+//!   derivative at each end matches that of the cubic through the four end knots. It is *not* a
+//!   natural spline. Outside the knots it extends linearly with the end slope (OpenSim's
+//!   behaviour), so its second derivative there is zero.
+//! * `MultiplierFunction`: `scale * f(x)` (OpenSim's Scale tool wraps joint translations in it).
+
+use serde::{Deserialize, Serialize};
+
+use crate::ModelError;
+
+/// An editable function description (part of [`ModelSpec`](crate::ModelSpec)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum FunctionSpec {
+    /// `f(x) = value`.
+    Constant {
+        /// The value (unit of the driven quantity: rad or m).
+        value: f64,
+    },
+    /// `f(x) = slope * x + intercept` (OpenSim `LinearFunction`, coefficients `[slope, intercept]`).
+    Linear {
+        /// Slope.
+        slope: f64,
+        /// Intercept.
+        intercept: f64,
+    },
+    /// OpenSim `SimmSpline` through the knots `(x[i], y[i])`, `x` strictly increasing.
+    SimmSpline {
+        /// Knot abscissae (unit of the coordinate), strictly increasing, at least 2.
+        x: Vec<f64>,
+        /// Knot values.
+        y: Vec<f64>,
+    },
+    /// OpenSim `MultiplierFunction`: `scale * function(x)`.
+    Multiplier {
+        /// The factor.
+        scale: f64,
+        /// The wrapped function.
+        function: Box<FunctionSpec>,
+    },
+}
+
+impl FunctionSpec {
+    /// `true` if the function does not depend on its argument.
+    #[must_use]
+    pub fn is_constant(&self) -> bool {
+        match self {
+            FunctionSpec::Constant { .. } => true,
+            FunctionSpec::Linear { slope, .. } => *slope == 0.0,
+            FunctionSpec::SimmSpline { .. } => false,
+            FunctionSpec::Multiplier { scale, function } => *scale == 0.0 || function.is_constant(),
+        }
+    }
+
+    /// Multiplies the function by `factor` (wrapping it in, or updating, a multiplier), as
+    /// OpenSim's Scale tool does for joint translations.
+    pub fn scale_by(&mut self, factor: f64) {
+        match self {
+            FunctionSpec::Multiplier { scale, .. } => *scale *= factor,
+            FunctionSpec::Constant { value } => *value *= factor,
+            other => {
+                let inner = std::mem::replace(other, FunctionSpec::Constant { value: 0.0 });
+                *other = FunctionSpec::Multiplier { scale: factor, function: Box::new(inner) };
+            }
+        }
+    }
+
+    /// Compiles the description into an evaluable [`Function`], validating it.
+    ///
+    /// `element` names the owner for error messages.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidFunction`] for a spline with fewer than two knots, mismatched
+    /// lengths or non-increasing abscissae; [`ModelError::InvalidValue`] for non-finite numbers.
+    pub fn compile(&self, element: &str) -> Result<Function, ModelError> {
+        self.compile_scaled(element, 1.0)
+    }
+
+    fn compile_scaled(&self, element: &str, factor: f64) -> Result<Function, ModelError> {
+        let finite = |field: &'static str, v: f64| {
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(ModelError::InvalidValue {
+                    element: element.to_owned(),
+                    field,
+                    value: v,
+                    expected: "a finite number",
+                })
+            }
+        };
+        match self {
+            FunctionSpec::Constant { value } => Ok(Function::Constant(factor * finite("value", *value)?)),
+            FunctionSpec::Linear { slope, intercept } => Ok(Function::Linear {
+                slope: factor * finite("slope", *slope)?,
+                intercept: factor * finite("intercept", *intercept)?,
+            }),
+            FunctionSpec::SimmSpline { x, y } => {
+                for &v in x {
+                    finite("x", v)?;
+                }
+                for &v in y {
+                    finite("y", v)?;
+                }
+                let scaled: Vec<f64> = y.iter().map(|v| v * factor).collect();
+                SimmSpline::new(x.clone(), scaled)
+                    .map(Function::Spline)
+                    .map_err(|reason| ModelError::InvalidFunction { element: element.to_owned(), reason })
+            }
+            FunctionSpec::Multiplier { scale, function } => {
+                let s = finite("scale", *scale)?;
+                function.compile_scaled(element, factor * s)
+            }
+        }
+    }
+}
+
+/// A compiled, evaluable function of one variable. Multipliers are folded in at compile time.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Function {
+    /// `f(x) = c`.
+    Constant(f64),
+    /// `f(x) = slope * x + intercept`.
+    Linear {
+        /// Slope.
+        slope: f64,
+        /// Intercept.
+        intercept: f64,
+    },
+    /// A SimmSpline (see the module docs).
+    Spline(SimmSpline),
+}
+
+impl Function {
+    /// Value, first and second derivative at `x`.
+    #[inline]
+    #[must_use]
+    pub fn eval(&self, x: f64) -> (f64, f64, f64) {
+        match self {
+            Function::Constant(c) => (*c, 0.0, 0.0),
+            Function::Linear { slope, intercept } => (slope * x + intercept, *slope, 0.0),
+            Function::Spline(s) => s.eval(x),
+        }
+    }
+
+    /// Value at `x`.
+    #[inline]
+    #[must_use]
+    pub fn value(&self, x: f64) -> f64 {
+        self.eval(x).0
+    }
+
+    /// `true` if the function is a constant.
+    #[must_use]
+    pub fn is_constant(&self) -> bool {
+        matches!(self, Function::Constant(_))
+    }
+}
+
+/// OpenSim's `SimmSpline`: piecewise cubic `y_i + b_i d + c_i d² + e_i d³`, `d = x − x_i`,
+/// with Forsythe–Malcolm–Moler end conditions and linear extrapolation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimmSpline {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl SimmSpline {
+    /// Builds the spline through `(x[i], y[i])`.
+    ///
+    /// # Errors
+    /// A message if there are fewer than two knots, `x` and `y` differ in length, or `x` is not
+    /// strictly increasing.
+    pub fn new(x: Vec<f64>, y: Vec<f64>) -> Result<Self, String> {
+        let n = x.len();
+        if n != y.len() {
+            return Err(format!("{} x values but {} y values", n, y.len()));
+        }
+        if n < 2 {
+            return Err(format!("{n} knots; a spline needs at least 2"));
+        }
+        if let Some(i) = (1..n).find(|&i| x[i] <= x[i - 1]) {
+            return Err(format!(
+                "x must be strictly increasing, but x[{}] = {} follows x[{}] = {}",
+                i,
+                x[i],
+                i - 1,
+                x[i - 1]
+            ));
+        }
+        let (b, c, d) = fmm_coefficients(&x, &y);
+        Ok(Self { x, y, b, c, d })
+    }
+
+    /// Knot abscissae.
+    #[must_use]
+    pub fn knots_x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Knot values.
+    #[must_use]
+    pub fn knots_y(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Value, first and second derivative at `t`.
+    #[inline]
+    #[must_use]
+    pub fn eval(&self, t: f64) -> (f64, f64, f64) {
+        let n = self.x.len();
+        // Linear extrapolation outside the knots.
+        if t < self.x[0] {
+            return (self.y[0] + self.b[0] * (t - self.x[0]), self.b[0], 0.0);
+        }
+        if t > self.x[n - 1] {
+            return (self.y[n - 1] + self.b[n - 1] * (t - self.x[n - 1]), self.b[n - 1], 0.0);
+        }
+        // Interval k with x[k] <= t (the last knot maps onto the last interval's end).
+        let k = match self.x.partition_point(|&xi| xi <= t) {
+            0 => 0,
+            p => (p - 1).min(n - 2),
+        };
+        let dx = t - self.x[k];
+        let (b, c, d) = (self.b[k], self.c[k], self.d[k]);
+        let value = self.y[k] + dx * (b + dx * (c + dx * d));
+        let d1 = b + dx * (2.0 * c + 3.0 * d * dx);
+        let d2 = 2.0 * c + 6.0 * d * dx;
+        (value, d1, d2)
+    }
+}
+
+/// Spline coefficients after Forsythe, Malcolm & Moler (1977), routine SPLINE: a tridiagonal
+/// system for the second derivatives, end conditions from third divided differences.
+fn fmm_coefficients(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    let mut b = vec![0.0; n];
+    let mut c = vec![0.0; n];
+    let mut d = vec![0.0; n];
+    // Two knots: a straight line.
+    if n == 2 {
+        let slope = (y[1] - y[0]) / (x[1] - x[0]);
+        b.fill(slope);
+        return (b, c, d);
+    }
+    let last = n - 1;
+    // Tridiagonal system: b = diagonal, d = off-diagonal (interval widths), c = right side.
+    d[0] = x[1] - x[0];
+    c[1] = (y[1] - y[0]) / d[0];
+    for i in 1..last {
+        d[i] = x[i + 1] - x[i];
+        b[i] = 2.0 * (d[i - 1] + d[i]);
+        c[i + 1] = (y[i + 1] - y[i]) / d[i];
+        c[i] = c[i + 1] - c[i];
+    }
+    // End conditions: match the third derivative of the cubic through the end knots.
+    b[0] = -d[0];
+    b[last] = -d[last - 1];
+    c[0] = 0.0;
+    c[last] = 0.0;
+    if n > 3 {
+        c[0] = c[2] / (x[3] - x[1]) - c[1] / (x[2] - x[0]);
+        c[last] = c[last - 1] / (x[last] - x[n - 3]) - c[n - 3] / (x[last - 1] - x[n - 4]);
+        c[0] = c[0] * d[0] * d[0] / (x[3] - x[0]);
+        c[last] = -c[last] * d[last - 1] * d[last - 1] / (x[last] - x[n - 4]);
+    }
+    // Forward elimination.
+    for i in 1..n {
+        let t = d[i - 1] / b[i - 1];
+        b[i] -= t * d[i - 1];
+        c[i] -= t * c[i - 1];
+    }
+    // Back substitution.
+    c[last] /= b[last];
+    for i in (0..last).rev() {
+        c[i] = (c[i] - d[i] * c[i + 1]) / b[i];
+    }
+    // Polynomial coefficients.
+    b[last] = (y[last] - y[last - 1]) / d[last - 1] + d[last - 1] * (c[last - 1] + 2.0 * c[last]);
+    for i in 0..last {
+        b[i] = (y[i + 1] - y[i]) / d[i] - d[i] * (c[i + 1] + 2.0 * c[i]);
+        d[i] = (c[i + 1] - c[i]) / d[i];
+        c[i] *= 3.0;
+    }
+    c[last] *= 3.0;
+    d[last] = d[last - 1];
+    (b, c, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spline_interpolates_its_knots() {
+        let x = vec![-2.0, -1.0, 0.0, 0.5, 2.0];
+        let y = vec![1.0, -1.0, 0.3, 0.2, 4.0];
+        let s = SimmSpline::new(x.clone(), y.clone()).unwrap();
+        for (xi, yi) in x.iter().zip(&y) {
+            assert!((s.eval(*xi).0 - yi).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn spline_reproduces_a_cubic_exactly() {
+        // FMM end conditions are exact for cubics (a natural spline is not).
+        let f = |t: f64| 0.5 * t * t * t - t * t + 2.0 * t - 1.0;
+        let x: Vec<f64> = vec![-1.0, -0.4, 0.3, 1.1, 2.0, 2.5];
+        let y = x.iter().map(|&t| f(t)).collect();
+        let s = SimmSpline::new(x, y).unwrap();
+        for i in 0..=30 {
+            let t = -1.0 + 3.5 * f64::from(i) / 30.0;
+            assert!((s.eval(t).0 - f(t)).abs() < 1e-12, "t = {t}");
+            let d1 = 1.5 * t * t - 2.0 * t + 2.0;
+            assert!((s.eval(t).1 - d1).abs() < 1e-11);
+        }
+    }
+
+    #[test]
+    fn spline_extrapolates_linearly() {
+        let s = SimmSpline::new(vec![0.0, 1.0, 2.0, 3.0], vec![0.0, 1.0, 8.0, 27.0]).unwrap();
+        let (v0, d0, _) = s.eval(0.0);
+        let (v, d, dd) = s.eval(-0.5);
+        assert!((v - (v0 - 0.5 * d0)).abs() < 1e-14);
+        assert_eq!(d, d0);
+        assert_eq!(dd, 0.0);
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        let s = SimmSpline::new(vec![-2.0, -1.2, 0.0, 0.7, 2.0], vec![0.1, 0.4, -0.2, 0.0, 0.3]).unwrap();
+        let h = 1e-6;
+        for i in 0..40 {
+            let t = -1.95 + 3.9 * f64::from(i) / 40.0;
+            let (_, d1, d2) = s.eval(t);
+            let fd1 = (s.eval(t + h).0 - s.eval(t - h).0) / (2.0 * h);
+            let fd2 = (s.eval(t + h).1 - s.eval(t - h).1) / (2.0 * h);
+            assert!((d1 - fd1).abs() < 1e-7, "t = {t}");
+            assert!((d2 - fd2).abs() < 1e-5, "t = {t}");
+        }
+    }
+
+    #[test]
+    fn bad_splines_are_errors() {
+        assert!(SimmSpline::new(vec![0.0], vec![1.0]).is_err());
+        assert!(SimmSpline::new(vec![0.0, 1.0], vec![1.0]).is_err());
+        assert!(SimmSpline::new(vec![0.0, 0.0, 1.0], vec![1.0, 2.0, 3.0]).is_err());
+        let nan = FunctionSpec::Linear { slope: f64::NAN, intercept: 0.0 };
+        assert!(matches!(nan.compile("t"), Err(ModelError::InvalidValue { .. })));
+    }
+
+    #[test]
+    fn multiplier_folds_into_the_function() {
+        let f = FunctionSpec::Multiplier {
+            scale: 2.0,
+            function: Box::new(FunctionSpec::Linear { slope: 3.0, intercept: 1.0 }),
+        };
+        assert_eq!(f.compile("t").unwrap().eval(1.0), (8.0, 6.0, 0.0));
+    }
+}

@@ -1,0 +1,272 @@
+//! Forward kinematics, muscle path kinematics (lengths, speeds, moment arms) and capacity.
+//!
+//! All results are written into a preallocated [`Data`]; nothing here allocates.
+
+use nalgebra::{DMatrix, DVector, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+
+use crate::hill::Capacity;
+use crate::model::{AxisDriver, BodyId, Model, PointKind};
+use crate::rotation::axis_angle;
+
+/// Value, first and second derivative of one transform axis at the current `q`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AxisValue {
+    /// Angle [rad] or displacement [m].
+    pub value: f64,
+    /// Derivative with respect to its coordinate.
+    pub d1: f64,
+    /// Second derivative with respect to its coordinate.
+    pub d2: f64,
+}
+
+/// Per-evaluation scratch and results for one [`Model`], one per thread.
+///
+/// Build it once with [`Data::new`] and reuse it: the algorithms never allocate.
+#[derive(Debug, Clone)]
+pub struct Data {
+    nq: usize,
+    nm: usize,
+    /// Pose of every body in ground (index by [`BodyId`]; ground is the identity).
+    pub world_from_body: Vec<IsometryMatrix3<f64>>,
+    /// Pose of every joint's child offset frame `M` in ground (index by joint).
+    pub world_from_joint_frame: Vec<IsometryMatrix3<f64>>,
+    /// Transform-axis values of every joint at the current `q` (index by joint, then axis).
+    pub axis_values: Vec<[AxisValue; 6]>,
+    /// Per coordinate: angular velocity of its joint's child per unit coordinate speed, in
+    /// ground [rad/s per unit speed] (the angular part of the motion-subspace column).
+    pub coord_angular: Vec<Vector3<f64>>,
+    /// Per coordinate: velocity of the ground-fixed point at the origin, moving with the
+    /// child, per unit coordinate speed [m/s per unit speed] (Plücker linear part). A point `p`
+    /// moving with the joint's child has `∂p/∂q_c = ω_c × p + v0_c`.
+    pub coord_linear0: Vec<Vector3<f64>>,
+    /// Every path point in ground [m] (inactive conditional points included).
+    pub point_in_world: Vec<Vector3<f64>>,
+    /// Whether each path point is active.
+    pub point_active: Vec<bool>,
+    /// For moving points: derivative of the body-frame location component `i` with respect to
+    /// its coordinate [m per unit coordinate].
+    pub point_dlocal: Vec<[f64; 3]>,
+    /// Musculotendon lengths [m], `nm`.
+    pub mt_length: DVector<f64>,
+    /// Musculotendon lengthening speeds [m/s], `nm`.
+    pub mt_speed: DVector<f64>,
+    /// Moment arms `r = −∂L/∂q` [m or dimensionless for translations], `nv × nm`
+    /// (column = muscle). This is the matrix `A` that maps muscle forces to generalized forces.
+    pub moment_arm: DMatrix<f64>,
+    /// Capacity of every muscle (after strength multipliers), `nm`.
+    pub capacity: Vec<Capacity>,
+    /// Smallest force (passive) [N], `nm`.
+    pub f_min: DVector<f64>,
+    /// Largest force (full activation, after strength multipliers) [N], `nm`.
+    pub f_max: DVector<f64>,
+    active: Vec<usize>,
+}
+
+impl Data {
+    /// Scratch sized for `model`.
+    #[must_use]
+    pub fn new(model: &Model) -> Self {
+        let nb = model.nbodies();
+        let nj = model.joints().len();
+        let nq = model.nq();
+        let nm = model.nmuscles();
+        let np = model.path_points().len();
+        Self {
+            nq,
+            nm,
+            world_from_body: vec![IsometryMatrix3::identity(); nb],
+            world_from_joint_frame: vec![IsometryMatrix3::identity(); nj],
+            axis_values: vec![[AxisValue::default(); 6]; nj],
+            coord_angular: vec![Vector3::zeros(); nq],
+            coord_linear0: vec![Vector3::zeros(); nq],
+            point_in_world: vec![Vector3::zeros(); np],
+            point_active: vec![true; np],
+            point_dlocal: vec![[0.0; 3]; np],
+            mt_length: DVector::zeros(nm),
+            mt_speed: DVector::zeros(nm),
+            moment_arm: DMatrix::zeros(nq, nm),
+            capacity: vec![Capacity::default(); nm],
+            f_min: DVector::zeros(nm),
+            f_max: DVector::zeros(nm),
+            active: Vec::with_capacity(model.max_points_per_muscle),
+        }
+    }
+
+    fn check(&self, model: &Model) {
+        assert!(self.nq == model.nq() && self.nm == model.nmuscles(), "Data was built for another model");
+    }
+}
+
+/// Poses of all bodies in ground and the joints' motion-subspace columns at `q`.
+///
+/// # Panics
+/// If `q.len() != model.nq()` or `data` belongs to another model (broken invariants).
+pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
+    data.check(model);
+    assert_eq!(q.len(), model.nq(), "q has the wrong length");
+    for (k, joint) in model.joints.iter().enumerate() {
+        // Evaluate the six axis functions.
+        let mut vals = [AxisValue::default(); 6];
+        for (i, axis) in joint.axes.iter().enumerate() {
+            vals[i] = match &axis.driver {
+                AxisDriver::Constant(v) => AxisValue { value: *v, d1: 0.0, d2: 0.0 },
+                AxisDriver::Coordinate { coordinate, function } => {
+                    let (value, d1, d2) = function.eval(q[coordinate.0]);
+                    AxisValue { value, d1, d2 }
+                }
+            };
+        }
+        data.axis_values[k] = vals;
+        // Rotations in turn about axes in the rotating frame: R = R1 R2 R3.
+        let r1 = axis_angle(&joint.axes[0].direction, vals[0].value);
+        let r12 = r1 * axis_angle(&joint.axes[1].direction, vals[1].value);
+        let r = r12 * axis_angle(&joint.axes[2].direction, vals[2].value);
+        // Translations along the parent offset frame's axes.
+        let p = joint.axes[3].direction * vals[3].value
+            + joint.axes[4].direction * vals[4].value
+            + joint.axes[5].direction * vals[5].value;
+        // Compose ground ← parent ← F ← M ← child.
+        let world_from_f = data.world_from_body[joint.parent.0] * joint.parent_from_frame;
+        let f_from_m = IsometryMatrix3::from_parts(Translation3::from(p), Rotation3::from_matrix_unchecked(r));
+        let world_from_m = world_from_f * f_from_m;
+        data.world_from_body[joint.child.0] = world_from_m * joint.frame_from_child;
+        data.world_from_joint_frame[k] = world_from_m;
+        // Motion-subspace columns in ground, one per coordinate of the joint.
+        let world_r_f: &Matrix3<f64> = world_from_f.rotation.matrix();
+        let rot_axes_in_f = [joint.axes[0].direction, r1 * joint.axes[1].direction, r12 * joint.axes[2].direction];
+        let origin_m = world_from_m.translation.vector;
+        for c in joint.q_start..joint.q_start + joint.nq {
+            let mut w = Vector3::zeros();
+            let mut v = Vector3::zeros();
+            for (i, axis) in joint.axes.iter().enumerate() {
+                if let AxisDriver::Coordinate { coordinate, .. } = axis.driver {
+                    if coordinate.0 == c {
+                        if i < 3 {
+                            w += rot_axes_in_f[i] * vals[i].d1;
+                        } else {
+                            v += axis.direction * vals[i].d1;
+                        }
+                    }
+                }
+            }
+            let w_world = world_r_f * w;
+            let v_world = world_r_f * v;
+            data.coord_angular[c] = w_world;
+            data.coord_linear0[c] = v_world - w_world.cross(&origin_m);
+        }
+    }
+}
+
+/// Musculotendon lengths, lengthening speeds and the moment-arm matrix at `(q, v)`.
+///
+/// Runs [`forward_kinematics`] first. Each muscle's length is the sum of the straight segments
+/// between its active path points; `r = −∂L/∂q` is exact (analytic) including moving points
+/// and spline-coupled joints; `L̇ = −rᵀ v`.
+///
+/// # Panics
+/// If `q` or `v` has the wrong length, or `data` belongs to another model.
+pub fn muscle_kinematics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
+    assert_eq!(v.len(), model.nv(), "v has the wrong length");
+    forward_kinematics(model, data, q);
+    // Path points in ground.
+    for (i, p) in model.path_points.iter().enumerate() {
+        let pose = &data.world_from_body[p.body.0];
+        let (local, active) = match &p.kind {
+            PointKind::Fixed(loc) => (*loc, true),
+            PointKind::Conditional { location, coordinate, range } => {
+                let x = q[coordinate.0];
+                (*location, x >= range[0] && x <= range[1])
+            }
+            PointKind::Moving(comps) => {
+                let mut loc = Vector3::zeros();
+                for (k, (c, f)) in comps.iter().enumerate() {
+                    let (val, d1, _) = f.eval(q[c.0]);
+                    loc[k] = val;
+                    data.point_dlocal[i][k] = d1;
+                }
+                (loc, true)
+            }
+        };
+        data.point_active[i] = active;
+        data.point_in_world[i] = pose.rotation * local + pose.translation.vector;
+    }
+    // Per muscle: length and moment arms over the active segments.
+    for (m, muscle) in model.muscles.iter().enumerate() {
+        data.active.clear();
+        data.active.extend(muscle.points.clone().filter(|&i| data.point_active[i]));
+        let mut column = data.moment_arm.column_mut(m);
+        column.fill(0.0);
+        let mut length = 0.0;
+        for w in data.active.windows(2) {
+            let (i1, i2) = (w[0], w[1]);
+            let (p1, p2) = (data.point_in_world[i1], data.point_in_world[i2]);
+            let d = p2 - p1;
+            let seg = d.norm();
+            length += seg;
+            if seg <= 0.0 {
+                continue;
+            }
+            let u = d / seg;
+            let (b1, b2) = (model.path_points[i1].body, model.path_points[i2].body);
+            // Joints moving the far point but not the near one (and vice versa): r = −∂L/∂q.
+            let p2xu = p2.cross(&u);
+            for j in model.joints_between(b1, b2) {
+                let joint = &model.joints[j.0];
+                for c in joint.q_start..joint.q_start + joint.nq {
+                    column[c] -= data.coord_angular[c].dot(&p2xu) + data.coord_linear0[c].dot(&u);
+                }
+            }
+            let p1xu = p1.cross(&u);
+            for j in model.joints_between(b2, b1) {
+                let joint = &model.joints[j.0];
+                for c in joint.q_start..joint.q_start + joint.nq {
+                    column[c] += data.coord_angular[c].dot(&p1xu) + data.coord_linear0[c].dot(&u);
+                }
+            }
+            // Moving points: their body-frame location depends on a coordinate.
+            for (idx, body, sign) in [(i2, b2, -1.0), (i1, b1, 1.0)] {
+                if let PointKind::Moving(comps) = &model.path_points[idx].kind {
+                    let u_body = data.world_from_body[body.0].rotation.inverse_transform_vector(&u);
+                    for (k, (c, _)) in comps.iter().enumerate() {
+                        column[c.0] += sign * u_body[k] * data.point_dlocal[idx][k];
+                    }
+                }
+            }
+        }
+        data.mt_length[m] = length;
+        data.mt_speed[m] = -column.dot(&nalgebra::DVectorView::from_slice(v, v.len()));
+    }
+}
+
+/// Capacity (`f_min`, `f_max` and their derivatives) of every muscle at `(q, v)`, with
+/// per-muscle strength multipliers on the active part (`None` = all 1).
+///
+/// Runs [`muscle_kinematics`] first. `f_max = f_min + s · (f_max,Hill − f_min)`.
+///
+/// # Panics
+/// On wrong lengths of `q`, `v` or `strength`, or a `data` of another model.
+pub fn muscle_capacity(model: &Model, data: &mut Data, q: &[f64], v: &[f64], strength: Option<&[f64]>) {
+    muscle_kinematics(model, data, q, v);
+    if let Some(s) = strength {
+        assert_eq!(s.len(), model.nmuscles(), "strength has the wrong length");
+    }
+    for (m, muscle) in model.muscles.iter().enumerate() {
+        let mut c = muscle.hill.capacity(data.mt_length[m], data.mt_speed[m]);
+        if let Some(s) = strength {
+            let s = s[m];
+            c.f_max = c.f_min + s * (c.f_max - c.f_min);
+            c.df_max_dlength = c.df_min_dlength + s * (c.df_max_dlength - c.df_min_dlength);
+            c.df_max_dspeed *= s;
+        }
+        data.f_min[m] = c.f_min;
+        data.f_max[m] = c.f_max;
+        data.capacity[m] = c;
+    }
+}
+
+/// Position of a body-fixed point in ground after [`forward_kinematics`].
+#[must_use]
+pub fn body_point_in_world(data: &Data, body: BodyId, local: &Vector3<f64>) -> Vector3<f64> {
+    let pose = &data.world_from_body[body.0];
+    pose.rotation * local + pose.translation.vector
+}

@@ -1,0 +1,756 @@
+//! The compiled, immutable [`Model`] and its typed ids.
+
+use nalgebra::{DVector, IsometryMatrix3, Matrix3, Point3, Rotation3, Translation3, Vector3};
+
+use crate::ModelError;
+use crate::function::Function;
+use crate::hill::HillParams;
+use crate::rotation::body_xyz;
+use crate::spec::{GROUND, ModelSpec, MotionType, OffsetFrameSpec, PathPointKind, TransformAxisSpec};
+
+macro_rules! id_type {
+    ($(#[$doc:meta])* $name:ident) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub struct $name(pub usize);
+        impl $name {
+            /// The index into the model's flat arrays.
+            #[inline]
+            #[must_use]
+            pub fn index(self) -> usize {
+                self.0
+            }
+        }
+    };
+}
+
+id_type!(
+    /// A body; `BodyId(0)` is ground, bodies are numbered parent-first.
+    BodyId
+);
+id_type!(
+    /// A joint; joint `k` moves body `k + 1`.
+    JointId
+);
+id_type!(
+    /// A generalized coordinate: its index in `q` (and in `v`, since `nq == nv`).
+    CoordinateId
+);
+id_type!(
+    /// A muscle.
+    MuscleId
+);
+
+impl BodyId {
+    /// The ground body.
+    pub const GROUND: BodyId = BodyId(0);
+}
+
+/// A compiled rigid body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// Name.
+    pub name: String,
+    /// Mass [kg] (0 for ground).
+    pub mass: f64,
+    /// Centre of mass in the body frame [m].
+    pub mass_center: Vector3<f64>,
+    /// Inertia about the centre of mass, body frame [kg·m²].
+    pub inertia: Matrix3<f64>,
+    /// Parent body (ground's parent is ground).
+    pub parent: BodyId,
+}
+
+/// A compiled coordinate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coordinate {
+    /// Name.
+    pub name: String,
+    /// Rotational [rad] or translational [m].
+    pub motion_type: MotionType,
+    /// `[min, max]`.
+    pub range: [f64; 2],
+    /// Default value.
+    pub default_value: f64,
+    /// Default speed.
+    pub default_speed: f64,
+    /// OpenSim `clamped`.
+    pub clamped: bool,
+    /// OpenSim `locked`.
+    pub locked: bool,
+    /// The joint owning it.
+    pub joint: JointId,
+}
+
+/// What drives a transform axis.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AxisDriver {
+    /// A fixed value (rad or m).
+    Constant(f64),
+    /// A function of one of the joint's coordinates.
+    Coordinate {
+        /// The coordinate.
+        coordinate: CoordinateId,
+        /// The function.
+        function: Function,
+    },
+}
+
+/// A compiled transform axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransformAxis {
+    /// Unit direction (zero for an unused constant-zero axis).
+    pub direction: Vector3<f64>,
+    /// Value source.
+    pub driver: AxisDriver,
+}
+
+/// A compiled custom joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// Name.
+    pub name: String,
+    /// Parent body.
+    pub parent: BodyId,
+    /// Child body (`JointId(k)` moves `BodyId(k + 1)`).
+    pub child: BodyId,
+    /// Pose of the parent offset frame `F` in the parent body.
+    pub parent_from_frame: IsometryMatrix3<f64>,
+    /// Pose of the child body in the child offset frame `M` (inverse of the child offset).
+    pub frame_from_child: IsometryMatrix3<f64>,
+    /// Rotations 1–3, translations 1–3.
+    pub axes: [TransformAxis; 6],
+    /// First coordinate of this joint.
+    pub q_start: usize,
+    /// Number of coordinates of this joint.
+    pub nq: usize,
+}
+
+/// Where a compiled path point sits.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PointKind {
+    /// Fixed in the body [m].
+    Fixed(Vector3<f64>),
+    /// Active while `coordinate ∈ range` (inclusive).
+    Conditional {
+        /// Location in the body [m].
+        location: Vector3<f64>,
+        /// Deciding coordinate.
+        coordinate: CoordinateId,
+        /// Active range.
+        range: [f64; 2],
+    },
+    /// Location components as functions of coordinates.
+    Moving([(CoordinateId, Function); 3]),
+}
+
+/// A compiled path point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathPoint {
+    /// Body it is attached to.
+    pub body: BodyId,
+    /// Kind and location.
+    pub kind: PointKind,
+}
+
+/// A compiled muscle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Muscle {
+    /// Name.
+    pub name: String,
+    /// Capacity parameters.
+    pub hill: HillParams,
+    /// Range of this muscle's points in [`Model::path_points`].
+    pub points: std::ops::Range<usize>,
+}
+
+/// A compiled contact point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactPoint {
+    /// Name.
+    pub name: String,
+    /// Body.
+    pub body: BodyId,
+    /// Location in the body [m].
+    pub location: Vector3<f64>,
+}
+
+/// A compiled muscle group.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuscleGroup {
+    /// Name.
+    pub name: String,
+    /// Members, sorted.
+    pub muscles: Vec<MuscleId>,
+}
+
+/// An immutable, validated musculoskeletal model with flat, parent-first arrays.
+///
+/// Built by [`ModelSpec::compile`]; share it as `Arc<Model>`. Per-evaluation scratch lives in
+/// [`Data`](crate::Data).
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub(crate) spec: ModelSpec,
+    /// Gravity in ground [m/s²].
+    pub gravity: Vector3<f64>,
+    pub(crate) bodies: Vec<Body>,
+    pub(crate) joints: Vec<Joint>,
+    pub(crate) coordinates: Vec<Coordinate>,
+    pub(crate) muscles: Vec<Muscle>,
+    pub(crate) path_points: Vec<PathPoint>,
+    pub(crate) groups: Vec<MuscleGroup>,
+    pub(crate) contact_points: Vec<ContactPoint>,
+    /// For bodies `(a, b)`: the joints in `ancestors(b) \ ancestors(a)`, flattened.
+    pub(crate) between_start: Vec<usize>,
+    pub(crate) between_joints: Vec<JointId>,
+    pub(crate) max_points_per_muscle: usize,
+}
+
+impl Model {
+    /// The spec this model was compiled from.
+    #[must_use]
+    pub fn spec(&self) -> &ModelSpec {
+        &self.spec
+    }
+    /// Model name.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+    /// Bodies, ground first, parent-first.
+    #[must_use]
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+    /// Joints, parent-first (`joints()[k]` moves `bodies()[k + 1]`).
+    #[must_use]
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+    /// Coordinates in `q` order.
+    #[must_use]
+    pub fn coordinates(&self) -> &[Coordinate] {
+        &self.coordinates
+    }
+    /// Muscles.
+    #[must_use]
+    pub fn muscles(&self) -> &[Muscle] {
+        &self.muscles
+    }
+    /// All path points, muscle by muscle.
+    #[must_use]
+    pub fn path_points(&self) -> &[PathPoint] {
+        &self.path_points
+    }
+    /// Muscle groups.
+    #[must_use]
+    pub fn groups(&self) -> &[MuscleGroup] {
+        &self.groups
+    }
+    /// Contact points.
+    #[must_use]
+    pub fn contact_points(&self) -> &[ContactPoint] {
+        &self.contact_points
+    }
+    /// Number of generalized coordinates (dimension of `q`).
+    #[must_use]
+    pub fn nq(&self) -> usize {
+        self.coordinates.len()
+    }
+    /// Number of generalized speeds (dimension of `v`; equals `nq` for custom joints).
+    #[must_use]
+    pub fn nv(&self) -> usize {
+        self.coordinates.len()
+    }
+    /// Number of bodies including ground.
+    #[must_use]
+    pub fn nbodies(&self) -> usize {
+        self.bodies.len()
+    }
+    /// Number of muscles.
+    #[must_use]
+    pub fn nmuscles(&self) -> usize {
+        self.muscles.len()
+    }
+    /// Total mass [kg].
+    #[must_use]
+    pub fn total_mass(&self) -> f64 {
+        self.bodies.iter().map(|b| b.mass).sum()
+    }
+    /// Looks a body up by name (`"ground"` is `BodyId(0)`).
+    #[must_use]
+    pub fn body_id(&self, name: &str) -> Option<BodyId> {
+        self.bodies.iter().position(|b| b.name == name).map(BodyId)
+    }
+    /// Looks a coordinate up by name.
+    #[must_use]
+    pub fn coordinate_id(&self, name: &str) -> Option<CoordinateId> {
+        self.coordinates.iter().position(|c| c.name == name).map(CoordinateId)
+    }
+    /// Looks a muscle up by name.
+    #[must_use]
+    pub fn muscle_id(&self, name: &str) -> Option<MuscleId> {
+        self.muscles.iter().position(|m| m.name == name).map(MuscleId)
+    }
+    /// Looks a joint up by name.
+    #[must_use]
+    pub fn joint_id(&self, name: &str) -> Option<JointId> {
+        self.joints.iter().position(|j| j.name == name).map(JointId)
+    }
+    /// Looks a group up by name.
+    #[must_use]
+    pub fn group(&self, name: &str) -> Option<&MuscleGroup> {
+        self.groups.iter().find(|g| g.name == name)
+    }
+    /// The default configuration `q` (each coordinate's `default_value`).
+    #[must_use]
+    pub fn default_q(&self) -> DVector<f64> {
+        DVector::from_iterator(self.nq(), self.coordinates.iter().map(|c| c.default_value))
+    }
+    /// Joints whose motion moves body `b` but not body `a` (`ancestors(b) \ ancestors(a)`),
+    /// nearest to the common ancestor first.
+    #[must_use]
+    pub fn joints_between(&self, a: BodyId, b: BodyId) -> &[JointId] {
+        let k = a.0 * self.bodies.len() + b.0;
+        &self.between_joints[self.between_start[k]..self.between_start[k + 1]]
+    }
+    /// The coordinates a muscle crosses: those of every joint on the tree path between any two
+    /// bodies of its path points, plus those driving moving points. Sorted.
+    #[must_use]
+    pub fn crossed_coordinates(&self, m: MuscleId) -> Vec<CoordinateId> {
+        let points = &self.path_points[self.muscles[m.0].points.clone()];
+        let mut out = Vec::new();
+        for p in points {
+            for p2 in points {
+                for j in self.joints_between(p.body, p2.body) {
+                    let joint = &self.joints[j.0];
+                    out.extend((joint.q_start..joint.q_start + joint.nq).map(CoordinateId));
+                }
+            }
+            if let PointKind::Moving(comps) = &p.kind {
+                out.extend(comps.iter().map(|(c, _)| *c));
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+}
+
+fn offset_isometry(f: &OffsetFrameSpec) -> IsometryMatrix3<f64> {
+    IsometryMatrix3::from_parts(
+        Translation3::new(f.translation[0], f.translation[1], f.translation[2]),
+        Rotation3::from_matrix_unchecked(body_xyz(f.orientation)),
+    )
+}
+
+fn check_finite(element: &str, field: &'static str, v: f64) -> Result<f64, ModelError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(ModelError::InvalidValue { element: element.to_owned(), field, value: v, expected: "a finite number" })
+    }
+}
+
+fn check_all(element: &str, field: &'static str, vs: &[f64]) -> Result<(), ModelError> {
+    for &v in vs {
+        check_finite(element, field, v)?;
+    }
+    Ok(())
+}
+
+fn check_unique<'a>(kind: &'static str, names: impl Iterator<Item = &'a str>) -> Result<(), ModelError> {
+    let mut seen = std::collections::HashSet::new();
+    for n in names {
+        if !seen.insert(n) {
+            return Err(ModelError::DuplicateName { kind, name: n.to_owned() });
+        }
+    }
+    Ok(())
+}
+
+impl ModelSpec {
+    /// Validates the spec and compiles it into an immutable [`Model`].
+    ///
+    /// Orders bodies and joints parent-first, assigns coordinate indices, folds function
+    /// multipliers, normalizes axes and precomputes the body-pair tables the moment arms use.
+    ///
+    /// # Errors
+    /// A [`ModelError`] naming the element: duplicate names, unknown bodies or coordinates,
+    /// non-finite or out-of-bounds parameters, malformed splines, a joint graph that is not a
+    /// tree rooted at ground, muscle paths with fewer than two points.
+    #[allow(clippy::too_many_lines)]
+    pub fn compile(&self) -> Result<Model, ModelError> {
+        // Names.
+        check_unique("body", self.bodies.iter().map(|b| b.name.as_str()))?;
+        check_unique("joint", self.joints.iter().map(|j| j.name.as_str()))?;
+        check_unique("coordinate", self.coordinate_names().into_iter())?;
+        check_unique("muscle", self.muscles.iter().map(|m| m.name.as_str()))?;
+        check_unique("group", self.groups.iter().map(|g| g.name.as_str()))?;
+        if self.bodies.iter().any(|b| b.name == GROUND) {
+            return Err(ModelError::DuplicateName { kind: "body", name: GROUND.to_owned() });
+        }
+        let gravity = Vector3::from(self.gravity);
+        check_all("model", "gravity", &self.gravity)?;
+
+        // Parent-first order: breadth-first from ground over the joints.
+        let body_spec_index = |name: &str| self.bodies.iter().position(|b| b.name == name);
+        for j in &self.joints {
+            for (frame, what) in [(&j.parent, "parent frame"), (&j.child, "child frame")] {
+                if frame.body != GROUND && body_spec_index(&frame.body).is_none() {
+                    return Err(ModelError::UnknownReference {
+                        referrer: format!("joint `{}`, {what}", j.name),
+                        kind: "body",
+                        name: frame.body.clone(),
+                    });
+                }
+            }
+            if j.child.body == GROUND {
+                return Err(ModelError::Topology { reason: format!("joint `{}` has ground as its child", j.name) });
+            }
+        }
+        for b in &self.bodies {
+            let n = self.joints.iter().filter(|j| j.child.body == b.name).count();
+            if n != 1 {
+                return Err(ModelError::Topology {
+                    reason: format!("body `{}` is the child of {n} joints; every body needs exactly one", b.name),
+                });
+            }
+        }
+        let mut order: Vec<usize> = Vec::with_capacity(self.joints.len()); // joint spec indices
+        let mut placed: Vec<&str> = vec![GROUND];
+        let mut frontier = 0;
+        while frontier < placed.len() {
+            let parent = placed[frontier];
+            for (k, j) in self.joints.iter().enumerate() {
+                if j.parent.body == parent && !order.contains(&k) {
+                    order.push(k);
+                    placed.push(j.child.body.as_str());
+                }
+            }
+            frontier += 1;
+        }
+        if order.len() != self.joints.len() {
+            return Err(ModelError::Topology {
+                reason: "some joints are not connected to ground (a cycle or a detached chain)".to_owned(),
+            });
+        }
+
+        // Bodies.
+        let mut bodies = vec![Body {
+            name: GROUND.to_owned(),
+            mass: 0.0,
+            mass_center: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+            parent: BodyId::GROUND,
+        }];
+        for &k in &order {
+            let j = &self.joints[k];
+            let b = &self.bodies[body_spec_index(&j.child.body).expect("checked above")];
+            let element = format!("body `{}`", b.name);
+            check_finite(&element, "mass", b.mass)?;
+            if b.mass < 0.0 {
+                return Err(ModelError::InvalidValue { element, field: "mass", value: b.mass, expected: "mass >= 0" });
+            }
+            check_all(&element, "mass_center", &b.mass_center)?;
+            check_all(&element, "inertia", &b.inertia)?;
+            let [ixx, iyy, izz, ixy, ixz, iyz] = b.inertia;
+            let parent =
+                bodies.iter().position(|p| p.name == j.parent.body).map(BodyId).expect("parent placed before child");
+            bodies.push(Body {
+                name: b.name.clone(),
+                mass: b.mass,
+                mass_center: Vector3::from(b.mass_center),
+                inertia: Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz),
+                parent,
+            });
+        }
+        let body_id = |name: &str| bodies.iter().position(|b| b.name == name).map(BodyId);
+
+        // Coordinates and joints.
+        let mut coordinates = Vec::new();
+        let mut joints = Vec::with_capacity(order.len());
+        for (jk, &k) in order.iter().enumerate() {
+            let j = &self.joints[k];
+            let q_start = coordinates.len();
+            for c in &j.coordinates {
+                let element = format!("coordinate `{}`", c.name);
+                check_all(&element, "range", &c.range)?;
+                check_finite(&element, "default_value", c.default_value)?;
+                check_finite(&element, "default_speed", c.default_speed)?;
+                if c.range[0] > c.range[1] {
+                    return Err(ModelError::InvalidValue {
+                        element,
+                        field: "range",
+                        value: c.range[0],
+                        expected: "range[0] <= range[1]",
+                    });
+                }
+                coordinates.push(Coordinate {
+                    name: c.name.clone(),
+                    motion_type: c.motion_type,
+                    range: c.range,
+                    default_value: c.default_value,
+                    default_speed: c.default_speed,
+                    clamped: c.clamped,
+                    locked: c.locked,
+                    joint: JointId(jk),
+                });
+            }
+            let compile_axis = |i: usize, a: &TransformAxisSpec| -> Result<TransformAxis, ModelError> {
+                let element = format!("joint `{}`, transform axis {}", j.name, i + 1);
+                check_all(&element, "axis", &a.axis)?;
+                let dir = Vector3::from(a.axis);
+                let function = a.function.compile(&element)?;
+                let driver = match &a.coordinate {
+                    None => AxisDriver::Constant(function.value(0.0)),
+                    Some(name) => {
+                        let local = j.coordinates.iter().position(|c| &c.name == name).ok_or_else(|| {
+                            ModelError::UnknownReference {
+                                referrer: element.clone(),
+                                kind: "coordinate of this joint",
+                                name: name.clone(),
+                            }
+                        })?;
+                        if function.is_constant() {
+                            AxisDriver::Constant(function.value(0.0))
+                        } else {
+                            AxisDriver::Coordinate { coordinate: CoordinateId(q_start + local), function }
+                        }
+                    }
+                };
+                let unused = matches!(driver, AxisDriver::Constant(v) if v == 0.0);
+                let norm = dir.norm();
+                if norm < 1e-12 && !unused {
+                    return Err(ModelError::InvalidValue {
+                        element,
+                        field: "axis",
+                        value: norm,
+                        expected: "a non-zero axis",
+                    });
+                }
+                let direction = if norm < 1e-12 { Vector3::zeros() } else { dir / norm };
+                Ok(TransformAxis { direction, driver })
+            };
+            let axes = [
+                compile_axis(0, &j.axes[0])?,
+                compile_axis(1, &j.axes[1])?,
+                compile_axis(2, &j.axes[2])?,
+                compile_axis(3, &j.axes[3])?,
+                compile_axis(4, &j.axes[4])?,
+                compile_axis(5, &j.axes[5])?,
+            ];
+            for (frame, field) in [(&j.parent, "parent frame"), (&j.child, "child frame")] {
+                let element = format!("joint `{}`, {field}", j.name);
+                check_all(&element, "translation", &frame.translation)?;
+                check_all(&element, "orientation", &frame.orientation)?;
+            }
+            joints.push(Joint {
+                name: j.name.clone(),
+                parent: body_id(&j.parent.body).expect("checked"),
+                child: BodyId(jk + 1),
+                parent_from_frame: offset_isometry(&j.parent),
+                frame_from_child: offset_isometry(&j.child).inverse(),
+                axes,
+                q_start,
+                nq: j.coordinates.len(),
+            });
+        }
+        let coord_id = |referrer: &str, name: &str| {
+            coordinates.iter().position(|c| c.name == name).map(CoordinateId).ok_or_else(|| {
+                ModelError::UnknownReference {
+                    referrer: referrer.to_owned(),
+                    kind: "coordinate",
+                    name: name.to_owned(),
+                }
+            })
+        };
+        let find_body = |referrer: &str, name: &str| {
+            body_id(name).ok_or_else(|| ModelError::UnknownReference {
+                referrer: referrer.to_owned(),
+                kind: "body",
+                name: name.to_owned(),
+            })
+        };
+
+        // Muscles and their path points.
+        let mut muscles = Vec::with_capacity(self.muscles.len());
+        let mut path_points = Vec::new();
+        let mut max_points = 0;
+        for m in &self.muscles {
+            let element = format!("muscle `{}`", m.name);
+            let positive = |field: &'static str, v: f64| -> Result<f64, ModelError> {
+                check_finite(&element, field, v)?;
+                if v > 0.0 {
+                    Ok(v)
+                } else {
+                    Err(ModelError::InvalidValue {
+                        element: element.clone(),
+                        field,
+                        value: v,
+                        expected: "a positive number",
+                    })
+                }
+            };
+            positive("max_isometric_force", m.max_isometric_force)?;
+            positive("optimal_fiber_length", m.optimal_fiber_length)?;
+            positive("max_contraction_velocity", m.max_contraction_velocity)?;
+            positive("KshapeActive", m.thelen.kshape_active)?;
+            positive("KshapePassive", m.thelen.kshape_passive)?;
+            positive("FmaxMuscleStrain", m.thelen.fmax_muscle_strain)?;
+            positive("Af", m.thelen.af)?;
+            check_finite(&element, "FmaxTendonStrain", m.thelen.fmax_tendon_strain)?;
+            check_finite(&element, "tendon_slack_length", m.tendon_slack_length)?;
+            if m.tendon_slack_length < 0.0 {
+                return Err(ModelError::InvalidValue {
+                    element,
+                    field: "tendon_slack_length",
+                    value: m.tendon_slack_length,
+                    expected: "tendon_slack_length >= 0",
+                });
+            }
+            check_finite(&element, "Flen", m.thelen.flen)?;
+            if m.thelen.flen <= 1.0 {
+                return Err(ModelError::InvalidValue {
+                    element,
+                    field: "Flen",
+                    value: m.thelen.flen,
+                    expected: "Flen > 1",
+                });
+            }
+            let alpha = check_finite(&element, "pennation_angle_at_optimal", m.pennation_angle_at_optimal)?;
+            if !(0.0..std::f64::consts::FRAC_PI_2).contains(&alpha) {
+                return Err(ModelError::InvalidValue {
+                    element,
+                    field: "pennation_angle_at_optimal",
+                    value: alpha,
+                    expected: "0 <= angle < pi/2",
+                });
+            }
+            if m.path.len() < 2 {
+                return Err(ModelError::InvalidPath {
+                    muscle: m.name.clone(),
+                    reason: format!("{} path points; a path needs at least 2", m.path.len()),
+                });
+            }
+            let start = path_points.len();
+            for p in &m.path {
+                let referrer = format!("muscle `{}`, path point `{}`", m.name, p.name);
+                let body = find_body(&referrer, &p.body)?;
+                let kind = match &p.kind {
+                    PathPointKind::Fixed { location } => {
+                        check_all(&referrer, "location", location)?;
+                        PointKind::Fixed(Vector3::from(*location))
+                    }
+                    PathPointKind::Conditional { location, coordinate, range } => {
+                        check_all(&referrer, "location", location)?;
+                        check_all(&referrer, "range", range)?;
+                        PointKind::Conditional {
+                            location: Vector3::from(*location),
+                            coordinate: coord_id(&referrer, coordinate)?,
+                            range: *range,
+                        }
+                    }
+                    PathPointKind::Moving { location } => {
+                        let comp = |i: usize| -> Result<(CoordinateId, Function), ModelError> {
+                            let c = &location[i];
+                            Ok((coord_id(&referrer, &c.coordinate)?, c.function.compile(&referrer)?))
+                        };
+                        PointKind::Moving([comp(0)?, comp(1)?, comp(2)?])
+                    }
+                };
+                path_points.push(PathPoint { body, kind });
+            }
+            max_points = max_points.max(m.path.len());
+            muscles.push(Muscle {
+                name: m.name.clone(),
+                hill: HillParams {
+                    max_isometric_force: m.max_isometric_force,
+                    optimal_fiber_length: m.optimal_fiber_length,
+                    tendon_slack_length: m.tendon_slack_length,
+                    pennation_angle_at_optimal: alpha,
+                    max_contraction_velocity: m.max_contraction_velocity,
+                    thelen: m.thelen,
+                    curves: m.curves,
+                },
+                points: start..path_points.len(),
+            });
+        }
+
+        // Groups.
+        let mut groups = Vec::with_capacity(self.groups.len());
+        for g in &self.groups {
+            let mut members = Vec::with_capacity(g.muscles.len());
+            for name in &g.muscles {
+                let id = muscles.iter().position(|m| &m.name == name).map(MuscleId).ok_or_else(|| {
+                    ModelError::UnknownReference {
+                        referrer: format!("group `{}`", g.name),
+                        kind: "muscle",
+                        name: name.clone(),
+                    }
+                })?;
+                members.push(id);
+            }
+            members.sort_unstable();
+            members.dedup();
+            groups.push(MuscleGroup { name: g.name.clone(), muscles: members });
+        }
+
+        // Contact points.
+        let mut contact_points = Vec::with_capacity(self.contact_points.len());
+        for c in &self.contact_points {
+            let referrer = format!("contact point `{}`", c.name);
+            check_all(&referrer, "location", &c.location)?;
+            contact_points.push(ContactPoint {
+                name: c.name.clone(),
+                body: find_body(&referrer, &c.body)?,
+                location: Vector3::from(c.location),
+            });
+        }
+
+        // Body-pair table: joints in ancestors(b) \ ancestors(a), root side first.
+        let nb = bodies.len();
+        let ancestors = |b: BodyId| {
+            let mut chain = Vec::new();
+            let mut cur = b;
+            while cur != BodyId::GROUND {
+                chain.push(JointId(cur.0 - 1));
+                cur = bodies[cur.0].parent;
+            }
+            chain.reverse();
+            chain
+        };
+        let mut between_start = Vec::with_capacity(nb * nb + 1);
+        let mut between_joints = Vec::new();
+        for a in 0..nb {
+            let anc_a = ancestors(BodyId(a));
+            for b in 0..nb {
+                between_start.push(between_joints.len());
+                between_joints.extend(ancestors(BodyId(b)).into_iter().filter(|j| !anc_a.contains(j)));
+            }
+        }
+        between_start.push(between_joints.len());
+
+        Ok(Model {
+            spec: self.clone(),
+            gravity,
+            bodies,
+            joints,
+            coordinates,
+            muscles,
+            path_points,
+            groups,
+            contact_points,
+            between_start,
+            between_joints,
+            max_points_per_muscle: max_points,
+        })
+    }
+}
+
+/// Transforms a body-frame point to ground.
+#[inline]
+#[must_use]
+pub fn point_in_world(world_from_body: &IsometryMatrix3<f64>, p: &Vector3<f64>) -> Vector3<f64> {
+    (world_from_body * Point3::from(*p)).coords
+}

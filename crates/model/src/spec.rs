@@ -1,0 +1,274 @@
+//! `ModelSpec`: the editable, serde-able description of a musculoskeletal model.
+//!
+//! Importers (OpenSim `.osim`, the project's own JSON) produce it, editors change it (scaling,
+//! strength), and [`ModelSpec::compile`] turns it into an immutable [`Model`](crate::Model).
+//! All quantities are SI: m, kg, kg·m², rad, N, s.
+
+use serde::{Deserialize, Serialize};
+
+use crate::function::FunctionSpec;
+use crate::hill::CurveFamily;
+
+/// The name every model uses for the fixed world frame (OpenSim's `ground`).
+pub const GROUND: &str = "ground";
+
+/// A whole model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelSpec {
+    /// Model name.
+    pub name: String,
+    /// Authors and licence of the model (kept with every derived file).
+    #[serde(default)]
+    pub credits: String,
+    /// Where the model came from (file, conversion), for provenance.
+    #[serde(default)]
+    pub source: String,
+    /// Gravity in ground [m/s²]; OpenSim's convention is `(0, −9.80665, 0)`, Y up.
+    pub gravity: [f64; 3],
+    /// Rigid bodies (ground excluded).
+    pub bodies: Vec<BodySpec>,
+    /// Joints, one per body; each joint's child is a body, its parent a body or ground.
+    pub joints: Vec<JointSpec>,
+    /// Musculotendon actuators.
+    pub muscles: Vec<MuscleSpec>,
+    /// Named muscle groups (for strength and fatigue edits).
+    #[serde(default)]
+    pub groups: Vec<MuscleGroupSpec>,
+    /// Foot contact points (used by the balance term).
+    #[serde(default)]
+    pub contact_points: Vec<ContactPointSpec>,
+}
+
+/// A rigid body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BodySpec {
+    /// Unique name.
+    pub name: String,
+    /// Mass [kg], ≥ 0.
+    pub mass: f64,
+    /// Centre of mass in the body frame [m].
+    pub mass_center: [f64; 3],
+    /// Inertia about the centre of mass in the body frame [kg·m²], OpenSim's order
+    /// `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`.
+    pub inertia: [f64; 6],
+}
+
+/// A frame fixed on a body: OpenSim's `PhysicalOffsetFrame`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OffsetFrameSpec {
+    /// The body it is attached to (or [`GROUND`]).
+    pub body: String,
+    /// Origin of the frame in the body frame [m].
+    pub translation: [f64; 3],
+    /// Orientation relative to the body: body-fixed X-Y-Z Euler angles [rad]
+    /// (`R = Rx(o0)·Ry(o1)·Rz(o2)`, OpenSim's convention).
+    pub orientation: [f64; 3],
+}
+
+/// Whether a coordinate is an angle or a distance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionType {
+    /// Unit rad.
+    Rotational,
+    /// Unit m.
+    Translational,
+}
+
+/// A generalized coordinate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CoordinateSpec {
+    /// Unique name.
+    pub name: String,
+    /// Rotational [rad] or translational [m].
+    pub motion_type: MotionType,
+    /// Range `[min, max]` (rad or m).
+    pub range: [f64; 2],
+    /// Default value (rad or m).
+    pub default_value: f64,
+    /// Default speed (rad/s or m/s).
+    #[serde(default)]
+    pub default_speed: f64,
+    /// OpenSim's `clamped` flag: the value should stay inside `range`.
+    #[serde(default)]
+    pub clamped: bool,
+    /// OpenSim's `locked` flag: the value is held at `default_value`.
+    #[serde(default)]
+    pub locked: bool,
+}
+
+/// One of the six axes of a custom joint's spatial transform.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TransformAxisSpec {
+    /// Axis direction (normalized at compile time). Rotation axes are in the rotating frame,
+    /// translation axes in the parent offset frame.
+    pub axis: [f64; 3],
+    /// The coordinate driving the axis (one of the joint's), or `None` for a constant.
+    pub coordinate: Option<String>,
+    /// Rotation angle [rad] or translation [m] as a function of the coordinate.
+    pub function: FunctionSpec,
+}
+
+/// OpenSim's `CustomJoint`: three rotations applied in turn about axes in the rotating frame,
+/// then three translations along the parent offset frame's axes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointSpec {
+    /// Unique name.
+    pub name: String,
+    /// Parent offset frame `F`.
+    pub parent: OffsetFrameSpec,
+    /// Child offset frame `M` (on the child body).
+    pub child: OffsetFrameSpec,
+    /// The coordinates this joint owns, in order.
+    pub coordinates: Vec<CoordinateSpec>,
+    /// Rotations 1–3 then translations 1–3.
+    pub axes: [TransformAxisSpec; 6],
+}
+
+/// Where a muscle path point sits and when it is active.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum PathPointKind {
+    /// OpenSim `PathPoint`: fixed in its body.
+    Fixed {
+        /// Location in the body frame [m].
+        location: [f64; 3],
+    },
+    /// OpenSim `ConditionalPathPoint`: active only while `coordinate ∈ [range0, range1]`.
+    Conditional {
+        /// Location in the body frame [m].
+        location: [f64; 3],
+        /// The coordinate deciding activity.
+        coordinate: String,
+        /// Active range (inclusive), unit of the coordinate.
+        range: [f64; 2],
+    },
+    /// OpenSim `MovingPathPoint`: each location component a function of a coordinate.
+    Moving {
+        /// `(coordinate, function)` for x, y and z [m] in the body frame.
+        location: [MovingComponent; 3],
+    },
+}
+
+/// One component of a moving path point's location.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MovingComponent {
+    /// The coordinate the component depends on.
+    pub coordinate: String,
+    /// Location component [m] as a function of the coordinate.
+    pub function: FunctionSpec,
+}
+
+/// A muscle path point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PathPointSpec {
+    /// Name (OpenSim's, e.g. `vas_int_r-P4`).
+    pub name: String,
+    /// The body it is attached to.
+    pub body: String,
+    /// Fixed, conditional or moving.
+    #[serde(flatten)]
+    pub kind: PathPointKind,
+}
+
+/// Shape parameters of the Thelen 2003 curves as OpenSim's `Thelen2003Muscle` stores them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ThelenParams {
+    /// `FmaxTendonStrain` (unused with the rigid tendon; kept for export).
+    pub fmax_tendon_strain: f64,
+    /// `FmaxMuscleStrain`: passive strain at which passive force equals `F0` (ε₀ᴹ).
+    pub fmax_muscle_strain: f64,
+    /// `KshapeActive`: width γ of the Gaussian active force–length curve.
+    pub kshape_active: f64,
+    /// `KshapePassive`: exponential shape factor kᴾᴱ of the passive curve.
+    pub kshape_passive: f64,
+    /// `Af`: force–velocity shape factor.
+    pub af: f64,
+    /// `Flen`: maximum normalized lengthening force.
+    pub flen: f64,
+}
+
+impl Default for ThelenParams {
+    /// OpenSim's defaults (also gait2392's values).
+    fn default() -> Self {
+        Self {
+            fmax_tendon_strain: 0.033,
+            fmax_muscle_strain: 0.6,
+            kshape_active: 0.5,
+            kshape_passive: 4.0,
+            af: 0.3,
+            flen: 1.8,
+        }
+    }
+}
+
+/// A Hill-type musculotendon unit with a rigid tendon.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MuscleSpec {
+    /// Unique name.
+    pub name: String,
+    /// Peak isometric fiber force F₀ [N], > 0.
+    pub max_isometric_force: f64,
+    /// Optimal fiber length l₀ᴹ [m], > 0.
+    pub optimal_fiber_length: f64,
+    /// Tendon slack length lₛᵀ [m], ≥ 0.
+    pub tendon_slack_length: f64,
+    /// Pennation angle at optimal fiber length α₀ [rad], in `[0, π/2)`.
+    pub pennation_angle_at_optimal: f64,
+    /// Maximum contraction velocity [optimal fiber lengths per second], > 0.
+    pub max_contraction_velocity: f64,
+    /// Thelen 2003 curve parameters.
+    pub thelen: ThelenParams,
+    /// Activation time constant [s] (kept for export).
+    #[serde(default)]
+    pub activation_time_constant: f64,
+    /// Deactivation time constant [s] (kept for export).
+    #[serde(default)]
+    pub deactivation_time_constant: f64,
+    /// The curve family used for capacity.
+    #[serde(default)]
+    pub curves: CurveFamily,
+    /// Path points from origin to insertion (straight segments between active points).
+    pub path: Vec<PathPointSpec>,
+}
+
+/// A named set of muscles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MuscleGroupSpec {
+    /// Group name, e.g. `right_leg`, `hip_flexors_r`, or OpenSim's `R_hip_flex`.
+    pub name: String,
+    /// Member muscle names.
+    pub muscles: Vec<String>,
+}
+
+/// A point on a body that can touch the ground (heel, metatarsal heads, toe tip).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactPointSpec {
+    /// Name, e.g. `heel_r`.
+    pub name: String,
+    /// Body it is fixed to.
+    pub body: String,
+    /// Location in the body frame [m].
+    pub location: [f64; 3],
+}
+
+impl ModelSpec {
+    /// Sets the capacity curve family of every muscle.
+    pub fn set_curve_family(&mut self, family: CurveFamily) {
+        for m in &mut self.muscles {
+            m.curves = family;
+        }
+    }
+
+    /// Total mass [kg].
+    #[must_use]
+    pub fn total_mass(&self) -> f64 {
+        self.bodies.iter().map(|b| b.mass).sum()
+    }
+
+    /// Names of all coordinates in joint order.
+    #[must_use]
+    pub fn coordinate_names(&self) -> Vec<&str> {
+        self.joints.iter().flat_map(|j| j.coordinates.iter().map(|c| c.name.as_str())).collect()
+    }
+}

@@ -1,0 +1,26 @@
+//! # Sinew
+//!
+//! Physiologically based motion editing (Komura & Shinagawa): put a musculoskeletal model
+//! under a captured motion and compute the motion a different body would perform.
+//!
+//! This facade re-exports the workspace crates and holds the pipeline pieces the `sinew`
+//! program and the viewer share. Today it covers the model: import, the embedded gait2392,
+//! kinematics and muscle geometry.
+//!
+//! ```
+//! let model = sinew::gait2392().compile().unwrap();
+//! let mut data = sinew::model::Data::new(&model);
+//! let q = model.default_q();
+//! let v = vec![0.0; model.nv()];
+//! sinew::model::muscle_capacity(&model, &mut data, q.as_slice(), &v, None);
+//! let soleus = model.muscle_id("soleus_r").unwrap();
+//! let ankle = model.coordinate_id("ankle_angle_r").unwrap();
+//! // The soleus plantarflexes: a negative moment arm about ankle dorsiflexion.
+//! assert!(data.moment_arm[(ankle.index(), soleus.index())] < 0.0);
+//! ```
+
+pub mod report;
+
+pub use sinew_io as io;
+pub use sinew_io::{gait2392, load_model};
+pub use sinew_model as model;

@@ -1,0 +1,10 @@
+//! Sinew's end-to-end tests: OpenSim golden comparisons and whole-pipeline checks.
+//!
+//! Golden fixtures live in `tests/golden/` (made by `tools/golden/*.py` with OpenSim 4.6).
+//! `SINEW_TOL_SCALE` multiplies every tolerance; `SINEW_TOL_SCALE=0` prints the residuals
+//! without failing.
+
+mod common;
+mod golden_model;
+mod golden_scale;
+mod model_checks;
