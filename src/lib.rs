@@ -19,6 +19,8 @@
 //! assert!(data.moment_arm[(ankle.index(), soleus.index())] < 0.0);
 //! ```
 
+#![allow(clippy::result_large_err)] // ImportError carries file, line and element context.
+
 pub mod report;
 
 pub use sinew_io as io;

@@ -11,6 +11,9 @@
 //! assert_eq!(model.nmuscles(), 92);
 //! ```
 
+// Errors are cold and carry file, line and element context; boxing them buys nothing.
+#![allow(clippy::result_large_err)]
+
 mod error;
 pub mod json;
 pub mod osim;

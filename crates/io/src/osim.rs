@@ -166,20 +166,20 @@ impl<'a, 'input> Cx<'a, 'input> {
         ignore: bool,
     ) -> Result<(), ImportError> {
         let Some(set) = set else { return Ok(()) };
-        if let Some(objects) = child(set, "objects") {
-            if let Some(first) = children(objects).next() {
-                if ignore {
-                    notes.push(format!(
-                        "ignored {} element(s) of <{}> (first: <{}> `{}`, line {}): {hint}",
-                        children(objects).count(),
-                        set.tag_name().name(),
-                        first.tag_name().name(),
-                        name_of(first),
-                        self.line(first)
-                    ));
-                } else {
-                    return Err(self.unsupported(first, hint));
-                }
+        if let Some(objects) = child(set, "objects")
+            && let Some(first) = children(objects).next()
+        {
+            if ignore {
+                notes.push(format!(
+                    "ignored {} element(s) of <{}> (first: <{}> `{}`, line {}): {hint}",
+                    children(objects).count(),
+                    set.tag_name().name(),
+                    first.tag_name().name(),
+                    name_of(first),
+                    self.line(first)
+                ));
+            } else {
+                return Err(self.unsupported(first, hint));
             }
         }
         Ok(())
@@ -200,10 +200,10 @@ impl<'a, 'input> Cx<'a, 'input> {
         let model = self.required(root, "Model")?;
         let mut notes = Vec::new();
         for (tag, expected) in [("length_units", "meters"), ("force_units", "N")] {
-            if let Some(u) = child(model, tag) {
-                if text_of(u) != expected {
-                    return Err(self.invalid(model, u, text_of(u), &format!("Sinew needs {expected}")));
-                }
+            if let Some(u) = child(model, tag)
+                && text_of(u) != expected
+            {
+                return Err(self.invalid(model, u, text_of(u), &format!("Sinew needs {expected}")));
             }
         }
         let gravity =

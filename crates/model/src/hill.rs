@@ -158,15 +158,15 @@ pub mod degroote {
 /// The parameters of one compiled muscle that capacity needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HillParams {
-    /// Peak isometric force F₀ [N].
+    /// Peak isometric force F₀ \[N\].
     pub max_isometric_force: f64,
-    /// Optimal fiber length l₀ᴹ [m].
+    /// Optimal fiber length l₀ᴹ \[m\].
     pub optimal_fiber_length: f64,
-    /// Tendon slack length lₛᵀ [m].
+    /// Tendon slack length lₛᵀ \[m\].
     pub tendon_slack_length: f64,
-    /// Pennation at optimal length α₀ [rad].
+    /// Pennation at optimal length α₀ \[rad\].
     pub pennation_angle_at_optimal: f64,
-    /// Maximum contraction velocity [l₀/s].
+    /// Maximum contraction velocity \[l₀/s\].
     pub max_contraction_velocity: f64,
     /// Thelen shape factors.
     pub thelen: ThelenParams,
@@ -177,15 +177,15 @@ pub struct HillParams {
 /// What a muscle can do at one length and velocity, in the tendon direction.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Capacity {
-    /// Force at zero activation (passive) [N].
+    /// Force at zero activation (passive) \[N\].
     pub f_min: f64,
-    /// Force at full activation [N], ≥ `f_min`.
+    /// Force at full activation \[N\], ≥ `f_min`.
     pub f_max: f64,
-    /// ∂f_min/∂l_mt [N/m].
+    /// ∂f_min/∂l_mt \[N/m\].
     pub df_min_dlength: f64,
-    /// ∂f_max/∂l_mt [N/m].
+    /// ∂f_max/∂l_mt \[N/m\].
     pub df_max_dlength: f64,
-    /// ∂f_max/∂v_mt [N·s/m] (f_min does not depend on velocity).
+    /// ∂f_max/∂v_mt \[N·s/m\] (f_min does not depend on velocity).
     pub df_max_dspeed: f64,
     /// Normalized fiber length l̃ (dimensionless).
     pub norm_fiber_length: f64,
@@ -194,7 +194,7 @@ pub struct Capacity {
 }
 
 impl HillParams {
-    /// Capacity at musculotendon length `mt_length` [m] and lengthening speed `mt_speed` [m/s].
+    /// Capacity at musculotendon length `mt_length` \[m\] and lengthening speed `mt_speed` \[m/s\].
     ///
     /// If the musculotendon is shorter than the tendon slack length the fiber cannot carry
     /// force along the tendon and both bounds are zero.

@@ -11,7 +11,7 @@ use crate::rotation::axis_angle;
 /// Value, first and second derivative of one transform axis at the current `q`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct AxisValue {
-    /// Angle [rad] or displacement [m].
+    /// Angle \[rad\] or displacement \[m\].
     pub value: f64,
     /// Derivative with respect to its coordinate.
     pub d1: f64,
@@ -33,31 +33,31 @@ pub struct Data {
     /// Transform-axis values of every joint at the current `q` (index by joint, then axis).
     pub axis_values: Vec<[AxisValue; 6]>,
     /// Per coordinate: angular velocity of its joint's child per unit coordinate speed, in
-    /// ground [rad/s per unit speed] (the angular part of the motion-subspace column).
+    /// ground \[rad/s per unit speed\] (the angular part of the motion-subspace column).
     pub coord_angular: Vec<Vector3<f64>>,
     /// Per coordinate: velocity of the ground-fixed point at the origin, moving with the
-    /// child, per unit coordinate speed [m/s per unit speed] (Plücker linear part). A point `p`
+    /// child, per unit coordinate speed \[m/s per unit speed\] (Plücker linear part). A point `p`
     /// moving with the joint's child has `∂p/∂q_c = ω_c × p + v0_c`.
     pub coord_linear0: Vec<Vector3<f64>>,
-    /// Every path point in ground [m] (inactive conditional points included).
+    /// Every path point in ground \[m\] (inactive conditional points included).
     pub point_in_world: Vec<Vector3<f64>>,
     /// Whether each path point is active.
     pub point_active: Vec<bool>,
     /// For moving points: derivative of the body-frame location component `i` with respect to
-    /// its coordinate [m per unit coordinate].
+    /// its coordinate \[m per unit coordinate\].
     pub point_dlocal: Vec<[f64; 3]>,
-    /// Musculotendon lengths [m], `nm`.
+    /// Musculotendon lengths \[m\], `nm`.
     pub mt_length: DVector<f64>,
-    /// Musculotendon lengthening speeds [m/s], `nm`.
+    /// Musculotendon lengthening speeds \[m/s\], `nm`.
     pub mt_speed: DVector<f64>,
-    /// Moment arms `r = −∂L/∂q` [m or dimensionless for translations], `nv × nm`
+    /// Moment arms `r = −∂L/∂q` \[m or dimensionless for translations\], `nv × nm`
     /// (column = muscle). This is the matrix `A` that maps muscle forces to generalized forces.
     pub moment_arm: DMatrix<f64>,
     /// Capacity of every muscle (after strength multipliers), `nm`.
     pub capacity: Vec<Capacity>,
-    /// Smallest force (passive) [N], `nm`.
+    /// Smallest force (passive) \[N\], `nm`.
     pub f_min: DVector<f64>,
-    /// Largest force (full activation, after strength multipliers) [N], `nm`.
+    /// Largest force (full activation, after strength multipliers) \[N\], `nm`.
     pub f_max: DVector<f64>,
     active: Vec<usize>,
 }
@@ -139,13 +139,13 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
             let mut w = Vector3::zeros();
             let mut v = Vector3::zeros();
             for (i, axis) in joint.axes.iter().enumerate() {
-                if let AxisDriver::Coordinate { coordinate, .. } = axis.driver {
-                    if coordinate.0 == c {
-                        if i < 3 {
-                            w += rot_axes_in_f[i] * vals[i].d1;
-                        } else {
-                            v += axis.direction * vals[i].d1;
-                        }
+                if let AxisDriver::Coordinate { coordinate, .. } = axis.driver
+                    && coordinate.0 == c
+                {
+                    if i < 3 {
+                        w += rot_axes_in_f[i] * vals[i].d1;
+                    } else {
+                        v += axis.direction * vals[i].d1;
                     }
                 }
             }

@@ -51,11 +51,11 @@ impl BodyId {
 pub struct Body {
     /// Name.
     pub name: String,
-    /// Mass [kg] (0 for ground).
+    /// Mass \[kg\] (0 for ground).
     pub mass: f64,
-    /// Centre of mass in the body frame [m].
+    /// Centre of mass in the body frame \[m\].
     pub mass_center: Vector3<f64>,
-    /// Inertia about the centre of mass, body frame [kg·m²].
+    /// Inertia about the centre of mass, body frame \[kg·m²\].
     pub inertia: Matrix3<f64>,
     /// Parent body (ground's parent is ground).
     pub parent: BodyId,
@@ -66,7 +66,7 @@ pub struct Body {
 pub struct Coordinate {
     /// Name.
     pub name: String,
-    /// Rotational [rad] or translational [m].
+    /// Rotational \[rad\] or translational \[m\].
     pub motion_type: MotionType,
     /// `[min, max]`.
     pub range: [f64; 2],
@@ -129,11 +129,11 @@ pub struct Joint {
 /// Where a compiled path point sits.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PointKind {
-    /// Fixed in the body [m].
+    /// Fixed in the body \[m\].
     Fixed(Vector3<f64>),
     /// Active while `coordinate ∈ range` (inclusive).
     Conditional {
-        /// Location in the body [m].
+        /// Location in the body \[m\].
         location: Vector3<f64>,
         /// Deciding coordinate.
         coordinate: CoordinateId,
@@ -141,7 +141,7 @@ pub enum PointKind {
         range: [f64; 2],
     },
     /// Location components as functions of coordinates.
-    Moving([(CoordinateId, Function); 3]),
+    Moving(Box<[(CoordinateId, Function); 3]>),
 }
 
 /// A compiled path point.
@@ -171,7 +171,7 @@ pub struct ContactPoint {
     pub name: String,
     /// Body.
     pub body: BodyId,
-    /// Location in the body [m].
+    /// Location in the body \[m\].
     pub location: Vector3<f64>,
 }
 
@@ -191,7 +191,7 @@ pub struct MuscleGroup {
 #[derive(Debug, Clone)]
 pub struct Model {
     pub(crate) spec: ModelSpec,
-    /// Gravity in ground [m/s²].
+    /// Gravity in ground \[m/s²\].
     pub gravity: Vector3<f64>,
     pub(crate) bodies: Vec<Body>,
     pub(crate) joints: Vec<Joint>,
@@ -272,7 +272,7 @@ impl Model {
     pub fn nmuscles(&self) -> usize {
         self.muscles.len()
     }
-    /// Total mass [kg].
+    /// Total mass \[kg\].
     #[must_use]
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
@@ -656,7 +656,7 @@ impl ModelSpec {
                             let c = &location[i];
                             Ok((coord_id(&referrer, &c.coordinate)?, c.function.compile(&referrer)?))
                         };
-                        PointKind::Moving([comp(0)?, comp(1)?, comp(2)?])
+                        PointKind::Moving(Box::new([comp(0)?, comp(1)?, comp(2)?]))
                     }
                 };
                 path_points.push(PathPoint { body, kind });

@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-/// Rotation by `angle` [rad] about the unit axis `axis` (Rodrigues' formula).
+/// Rotation by `angle` \[rad\] about the unit axis `axis` (Rodrigues' formula).
 #[inline]
 #[must_use]
 pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
@@ -22,7 +22,7 @@ pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     )
 }
 
-/// Body-fixed X-Y-Z Euler angles [rad] to a rotation matrix: `Rx(a)·Ry(b)·Rz(c)`
+/// Body-fixed X-Y-Z Euler angles \[rad\] to a rotation matrix: `Rx(a)·Ry(b)·Rz(c)`
 /// (OpenSim's convention for offset frame `orientation`).
 #[must_use]
 pub fn body_xyz(angles: [f64; 3]) -> Matrix3<f64> {

@@ -29,7 +29,7 @@ pub struct ScaleSet {
     pub body_factors: Vec<(String, [f64; 3])>,
     /// Factors of unlisted bodies (default `[1, 1, 1]`).
     pub default_factors: [f64; 3],
-    /// Target total mass [kg]; `None` keeps the mass that results from scaling.
+    /// Target total mass \[kg\]; `None` keeps the mass that results from scaling.
     pub final_mass: Option<f64>,
     /// Keep the mass ratios between bodies (OpenSim's `preserve_mass_distribution`).
     pub preserve_mass_distribution: bool,
@@ -73,15 +73,15 @@ impl ScaleSet {
                 }
             }
         }
-        if let Some(m) = self.final_mass {
-            if !(m.is_finite() && m > 0.0) {
-                return Err(ModelError::InvalidValue {
-                    element: "scale set".to_owned(),
-                    field: "final_mass",
-                    value: m,
-                    expected: "a mass > 0",
-                });
-            }
+        if let Some(m) = self.final_mass
+            && !(m.is_finite() && m > 0.0)
+        {
+            return Err(ModelError::InvalidValue {
+                element: "scale set".to_owned(),
+                field: "final_mass",
+                value: m,
+                expected: "a mass > 0",
+            });
         }
         Ok(())
     }

@@ -23,7 +23,7 @@ pub struct ModelSpec {
     /// Where the model came from (file, conversion), for provenance.
     #[serde(default)]
     pub source: String,
-    /// Gravity in ground [m/s²]; OpenSim's convention is `(0, −9.80665, 0)`, Y up.
+    /// Gravity in ground \[m/s²\]; OpenSim's convention is `(0, −9.80665, 0)`, Y up.
     pub gravity: [f64; 3],
     /// Rigid bodies (ground excluded).
     pub bodies: Vec<BodySpec>,
@@ -44,11 +44,11 @@ pub struct ModelSpec {
 pub struct BodySpec {
     /// Unique name.
     pub name: String,
-    /// Mass [kg], ≥ 0.
+    /// Mass \[kg\], ≥ 0.
     pub mass: f64,
-    /// Centre of mass in the body frame [m].
+    /// Centre of mass in the body frame \[m\].
     pub mass_center: [f64; 3],
-    /// Inertia about the centre of mass in the body frame [kg·m²], OpenSim's order
+    /// Inertia about the centre of mass in the body frame \[kg·m²\], OpenSim's order
     /// `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`.
     pub inertia: [f64; 6],
 }
@@ -58,9 +58,9 @@ pub struct BodySpec {
 pub struct OffsetFrameSpec {
     /// The body it is attached to (or [`GROUND`]).
     pub body: String,
-    /// Origin of the frame in the body frame [m].
+    /// Origin of the frame in the body frame \[m\].
     pub translation: [f64; 3],
-    /// Orientation relative to the body: body-fixed X-Y-Z Euler angles [rad]
+    /// Orientation relative to the body: body-fixed X-Y-Z Euler angles \[rad\]
     /// (`R = Rx(o0)·Ry(o1)·Rz(o2)`, OpenSim's convention).
     pub orientation: [f64; 3],
 }
@@ -80,7 +80,7 @@ pub enum MotionType {
 pub struct CoordinateSpec {
     /// Unique name.
     pub name: String,
-    /// Rotational [rad] or translational [m].
+    /// Rotational \[rad\] or translational \[m\].
     pub motion_type: MotionType,
     /// Range `[min, max]` (rad or m).
     pub range: [f64; 2],
@@ -105,7 +105,7 @@ pub struct TransformAxisSpec {
     pub axis: [f64; 3],
     /// The coordinate driving the axis (one of the joint's), or `None` for a constant.
     pub coordinate: Option<String>,
-    /// Rotation angle [rad] or translation [m] as a function of the coordinate.
+    /// Rotation angle \[rad\] or translation \[m\] as a function of the coordinate.
     pub function: FunctionSpec,
 }
 
@@ -131,12 +131,12 @@ pub struct JointSpec {
 pub enum PathPointKind {
     /// OpenSim `PathPoint`: fixed in its body.
     Fixed {
-        /// Location in the body frame [m].
+        /// Location in the body frame \[m\].
         location: [f64; 3],
     },
     /// OpenSim `ConditionalPathPoint`: active only while `coordinate ∈ [range0, range1]`.
     Conditional {
-        /// Location in the body frame [m].
+        /// Location in the body frame \[m\].
         location: [f64; 3],
         /// The coordinate deciding activity.
         coordinate: String,
@@ -145,7 +145,7 @@ pub enum PathPointKind {
     },
     /// OpenSim `MovingPathPoint`: each location component a function of a coordinate.
     Moving {
-        /// `(coordinate, function)` for x, y and z [m] in the body frame.
+        /// `(coordinate, function)` for x, y and z \[m\] in the body frame.
         location: [MovingComponent; 3],
     },
 }
@@ -155,7 +155,7 @@ pub enum PathPointKind {
 pub struct MovingComponent {
     /// The coordinate the component depends on.
     pub coordinate: String,
-    /// Location component [m] as a function of the coordinate.
+    /// Location component \[m\] as a function of the coordinate.
     pub function: FunctionSpec,
 }
 
@@ -207,22 +207,22 @@ impl Default for ThelenParams {
 pub struct MuscleSpec {
     /// Unique name.
     pub name: String,
-    /// Peak isometric fiber force F₀ [N], > 0.
+    /// Peak isometric fiber force F₀ \[N\], > 0.
     pub max_isometric_force: f64,
-    /// Optimal fiber length l₀ᴹ [m], > 0.
+    /// Optimal fiber length l₀ᴹ \[m\], > 0.
     pub optimal_fiber_length: f64,
-    /// Tendon slack length lₛᵀ [m], ≥ 0.
+    /// Tendon slack length lₛᵀ \[m\], ≥ 0.
     pub tendon_slack_length: f64,
-    /// Pennation angle at optimal fiber length α₀ [rad], in `[0, π/2)`.
+    /// Pennation angle at optimal fiber length α₀ \[rad\], in `[0, π/2)`.
     pub pennation_angle_at_optimal: f64,
-    /// Maximum contraction velocity [optimal fiber lengths per second], > 0.
+    /// Maximum contraction velocity \[optimal fiber lengths per second\], > 0.
     pub max_contraction_velocity: f64,
     /// Thelen 2003 curve parameters.
     pub thelen: ThelenParams,
-    /// Activation time constant [s] (kept for export).
+    /// Activation time constant \[s\] (kept for export).
     #[serde(default)]
     pub activation_time_constant: f64,
-    /// Deactivation time constant [s] (kept for export).
+    /// Deactivation time constant \[s\] (kept for export).
     #[serde(default)]
     pub deactivation_time_constant: f64,
     /// The curve family used for capacity.
@@ -248,7 +248,7 @@ pub struct ContactPointSpec {
     pub name: String,
     /// Body it is fixed to.
     pub body: String,
-    /// Location in the body frame [m].
+    /// Location in the body frame \[m\].
     pub location: [f64; 3],
 }
 
@@ -260,7 +260,7 @@ impl ModelSpec {
         }
     }
 
-    /// Total mass [kg].
+    /// Total mass \[kg\].
     #[must_use]
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
