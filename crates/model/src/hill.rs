@@ -322,7 +322,8 @@ mod tests {
     fn capacity_is_ordered_and_its_derivatives_are_right() {
         for curves in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016] {
             let m = params(curves);
-            for &(l, v) in &[(0.28, 0.0), (0.31, -0.3), (0.33, 0.2), (0.36, 0.05)] {
+            // Away from Thelen's force–velocity kink at v = 0, where no derivative exists.
+            for &(l, v) in &[(0.28, 0.02), (0.31, -0.3), (0.33, 0.2), (0.36, -0.05)] {
                 let c = m.capacity(l, v);
                 assert!(c.f_max >= c.f_min && c.f_min >= 0.0);
                 let h = 1e-7;
