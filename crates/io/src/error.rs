@@ -117,4 +117,34 @@ pub enum ImportError {
         /// What is wrong.
         message: String,
     },
+    /// An OpenSim motion or storage file (`.mot`, `.sto`) is malformed or disagrees with its
+    /// header.
+    #[error("line {line}{}: {message} ({path})", column_note(.column))]
+    Motion {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line (the label line for problems with a whole column).
+        line: usize,
+        /// The column label the problem is about, if any.
+        column: Option<String>,
+        /// What is wrong and what to check.
+        message: String,
+    },
+    /// A time outside the range that a data file covers (no extrapolation is done).
+    #[error("time {time} s lies outside the data's time range [{first}, {last}] s ({path})")]
+    OutOfRange {
+        /// The data file.
+        path: PathBuf,
+        /// The requested time \[s\].
+        time: f64,
+        /// The first time of the data \[s\].
+        first: f64,
+        /// The last time of the data \[s\].
+        last: f64,
+    },
+}
+
+/// `, column `name`` for messages about a column, nothing otherwise.
+fn column_note(column: &Option<String>) -> String {
+    column.as_ref().map(|c| format!(", column `{c}`")).unwrap_or_default()
 }

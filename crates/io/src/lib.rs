@@ -15,13 +15,17 @@
 #![allow(clippy::result_large_err)]
 
 mod error;
+pub mod external_loads;
 pub mod json;
 pub mod osim;
+pub mod storage;
 pub mod table;
 
 pub use error::ImportError;
+pub use external_loads::{AppliedLoad, ExternalLoads, read_external_loads};
 pub use json::{model_from_json, model_to_json, read_model_json, write_model_json};
 pub use osim::{OsimImport, parse_osim, read_osim};
+pub use storage::{Storage, read_storage, write_storage};
 
 use std::path::Path;
 

@@ -172,6 +172,9 @@ pub struct HillParams {
     pub thelen: ThelenParams,
     /// Curve family.
     pub curves: CurveFamily,
+    /// Fiber thickness `l₀ᴹ sin α₀` \[m\], constant under the pennation model (derived: set
+    /// by [`HillParams::new`]).
+    pub fiber_height: f64,
 }
 
 /// What a muscle can do at one length and velocity, in the tendon direction.
@@ -194,6 +197,29 @@ pub struct Capacity {
 }
 
 impl HillParams {
+    /// Parameters with the derived fiber height computed.
+    #[must_use]
+    pub fn new(
+        max_isometric_force: f64,
+        optimal_fiber_length: f64,
+        tendon_slack_length: f64,
+        pennation_angle_at_optimal: f64,
+        max_contraction_velocity: f64,
+        thelen: ThelenParams,
+        curves: CurveFamily,
+    ) -> Self {
+        Self {
+            max_isometric_force,
+            optimal_fiber_length,
+            tendon_slack_length,
+            pennation_angle_at_optimal,
+            max_contraction_velocity,
+            thelen,
+            curves,
+            fiber_height: optimal_fiber_length * pennation_angle_at_optimal.sin(),
+        }
+    }
+
     /// Capacity at musculotendon length `mt_length` \[m\] and lengthening speed `mt_speed` \[m/s\].
     ///
     /// If the musculotendon is shorter than the tendon slack length the fiber cannot carry
@@ -206,7 +232,7 @@ impl HillParams {
             return Capacity::default();
         }
         // Fiber geometry under the constant-thickness pennation model.
-        let h = l0 * self.pennation_angle_at_optimal.sin();
+        let h = self.fiber_height;
         let lm = (w * w + h * h).sqrt();
         let cos_a = w / lm;
         let dcos_dw = (1.0 - cos_a * cos_a) / lm;
@@ -253,15 +279,7 @@ mod tests {
     use super::*;
 
     fn params(curves: CurveFamily) -> HillParams {
-        HillParams {
-            max_isometric_force: 1000.0,
-            optimal_fiber_length: 0.1,
-            tendon_slack_length: 0.2,
-            pennation_angle_at_optimal: 0.2,
-            max_contraction_velocity: 10.0,
-            thelen: ThelenParams::default(),
-            curves,
-        }
+        HillParams::new(1000.0, 0.1, 0.2, 0.2, 10.0, ThelenParams::default(), curves)
     }
 
     #[test]

@@ -191,10 +191,17 @@ pub fn muscle_kinematics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
         data.point_in_world[i] = pose.rotation * local + pose.translation.vector;
     }
     // Per muscle: length and moment arms over the active segments.
+    let nq = model.nq();
+    let nb = model.nbodies();
+    let arms = data.moment_arm.as_mut_slice();
     for (m, muscle) in model.muscles.iter().enumerate() {
         data.active.clear();
-        data.active.extend(muscle.points.clone().filter(|&i| data.point_active[i]));
-        let mut column = data.moment_arm.column_mut(m);
+        if model.muscle_has_conditional[m] {
+            data.active.extend(muscle.points.clone().filter(|&i| data.point_active[i]));
+        } else {
+            data.active.extend(muscle.points.clone());
+        }
+        let column = &mut arms[m * nq..(m + 1) * nq];
         column.fill(0.0);
         let mut length = 0.0;
         for w in data.active.windows(2) {
@@ -203,30 +210,33 @@ pub fn muscle_kinematics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
             let d = p2 - p1;
             let seg = d.norm();
             length += seg;
-            if seg <= 0.0 {
+            let (b1, b2) = (model.point_body[i1], model.point_body[i2]);
+            let (moving1, moving2) = (model.point_moving[i1], model.point_moving[i2]);
+            if seg <= 0.0 || (b1 == b2 && !moving1 && !moving2) {
                 continue;
             }
             let u = d / seg;
-            let (b1, b2) = (model.path_points[i1].body, model.path_points[i2].body);
-            // Joints moving the far point but not the near one (and vice versa): r = −∂L/∂q.
+            // Joints moving the far point but not the near one (and vice versa): r = −∂L/∂q,
+            // with ∂p/∂q_c = ω_c × p + v0_c and u·(ω × p) = ω·(p × u).
             let p2xu = p2.cross(&u);
-            for j in model.joints_between(b1, b2) {
-                let joint = &model.joints[j.0];
-                for c in joint.q_start..joint.q_start + joint.nq {
-                    column[c] -= data.coord_angular[c].dot(&p2xu) + data.coord_linear0[c].dot(&u);
-                }
+            for &c in &model.between_coords
+                [model.between_coords_start[b1 * nb + b2]..model.between_coords_start[b1 * nb + b2 + 1]]
+            {
+                column[c] -= data.coord_angular[c].dot(&p2xu) + data.coord_linear0[c].dot(&u);
             }
             let p1xu = p1.cross(&u);
-            for j in model.joints_between(b2, b1) {
-                let joint = &model.joints[j.0];
-                for c in joint.q_start..joint.q_start + joint.nq {
-                    column[c] += data.coord_angular[c].dot(&p1xu) + data.coord_linear0[c].dot(&u);
-                }
+            for &c in &model.between_coords
+                [model.between_coords_start[b2 * nb + b1]..model.between_coords_start[b2 * nb + b1 + 1]]
+            {
+                column[c] += data.coord_angular[c].dot(&p1xu) + data.coord_linear0[c].dot(&u);
             }
             // Moving points: their body-frame location depends on a coordinate.
-            for (idx, body, sign) in [(i2, b2, -1.0), (i1, b1, 1.0)] {
+            for (idx, body, sign, moving) in [(i2, b2, -1.0, moving2), (i1, b1, 1.0, moving1)] {
+                if !moving {
+                    continue;
+                }
                 if let PointKind::Moving(comps) = &model.path_points[idx].kind {
-                    let u_body = data.world_from_body[body.0].rotation.inverse_transform_vector(&u);
+                    let u_body = data.world_from_body[body].rotation.inverse_transform_vector(&u);
                     for (k, (c, _)) in comps.iter().enumerate() {
                         column[c.0] += sign * u_body[k] * data.point_dlocal[idx][k];
                     }
@@ -234,7 +244,7 @@ pub fn muscle_kinematics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
             }
         }
         data.mt_length[m] = length;
-        data.mt_speed[m] = -column.dot(&nalgebra::DVectorView::from_slice(v, v.len()));
+        data.mt_speed[m] = -column.iter().zip(v).map(|(r, vi)| r * vi).sum::<f64>();
     }
 }
 

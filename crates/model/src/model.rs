@@ -203,6 +203,14 @@ pub struct Model {
     /// For bodies `(a, b)`: the joints in `ancestors(b) \ ancestors(a)`, flattened.
     pub(crate) between_start: Vec<usize>,
     pub(crate) between_joints: Vec<JointId>,
+    /// The same table flattened to the joints' coordinates (the moment-arm hot loop).
+    pub(crate) between_coords_start: Vec<usize>,
+    pub(crate) between_coords: Vec<usize>,
+    /// Body of every path point, and whether it is a moving point (compact copies).
+    pub(crate) point_body: Vec<usize>,
+    pub(crate) point_moving: Vec<bool>,
+    /// Per muscle: whether any of its points is conditional.
+    pub(crate) muscle_has_conditional: Vec<bool>,
     pub(crate) max_points_per_muscle: usize,
 }
 
@@ -314,6 +322,14 @@ impl Model {
         let k = a.0 * self.bodies.len() + b.0;
         &self.between_joints[self.between_start[k]..self.between_start[k + 1]]
     }
+    /// Coordinates of [`Model::joints_between`], flattened.
+    #[inline]
+    #[must_use]
+    pub fn coordinates_between(&self, a: BodyId, b: BodyId) -> &[usize] {
+        let k = a.0 * self.bodies.len() + b.0;
+        &self.between_coords[self.between_coords_start[k]..self.between_coords_start[k + 1]]
+    }
+
     /// The coordinates a muscle crosses: those of every joint on the tree path between any two
     /// bodies of its path points, plus those driving moving points. Sorted.
     #[must_use]
@@ -664,15 +680,15 @@ impl ModelSpec {
             max_points = max_points.max(m.path.len());
             muscles.push(Muscle {
                 name: m.name.clone(),
-                hill: HillParams {
-                    max_isometric_force: m.max_isometric_force,
-                    optimal_fiber_length: m.optimal_fiber_length,
-                    tendon_slack_length: m.tendon_slack_length,
-                    pennation_angle_at_optimal: alpha,
-                    max_contraction_velocity: m.max_contraction_velocity,
-                    thelen: m.thelen,
-                    curves: m.curves,
-                },
+                hill: HillParams::new(
+                    m.max_isometric_force,
+                    m.optimal_fiber_length,
+                    m.tendon_slack_length,
+                    alpha,
+                    m.max_contraction_velocity,
+                    m.thelen,
+                    m.curves,
+                ),
                 points: start..path_points.len(),
             });
         }
@@ -730,6 +746,22 @@ impl ModelSpec {
             }
         }
         between_start.push(between_joints.len());
+        let mut between_coords_start = Vec::with_capacity(nb * nb + 1);
+        let mut between_coords = Vec::new();
+        for k in 0..nb * nb {
+            between_coords_start.push(between_coords.len());
+            for j in &between_joints[between_start[k]..between_start[k + 1]] {
+                let joint = &joints[j.0];
+                between_coords.extend(joint.q_start..joint.q_start + joint.nq);
+            }
+        }
+        between_coords_start.push(between_coords.len());
+        let point_body = path_points.iter().map(|p| p.body.0).collect();
+        let point_moving = path_points.iter().map(|p| matches!(p.kind, PointKind::Moving(_))).collect();
+        let muscle_has_conditional = muscles
+            .iter()
+            .map(|m| path_points[m.points.clone()].iter().any(|p| matches!(p.kind, PointKind::Conditional { .. })))
+            .collect();
 
         Ok(Model {
             spec: self.clone(),
@@ -743,6 +775,11 @@ impl ModelSpec {
             contact_points,
             between_start,
             between_joints,
+            between_coords_start,
+            between_coords,
+            point_body,
+            point_moving,
+            muscle_has_conditional,
             max_points_per_muscle: max_points,
         })
     }

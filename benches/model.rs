@@ -1,0 +1,66 @@
+//! Muscle geometry and capacity of gait2392 for one pose (issue 2's speed target: all 92
+//! lengths, the full moment-arm matrix and f_min/f_max in at most 10 µs on one core).
+//!
+//! `cargo bench --bench model`
+
+use std::hint::black_box;
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use sinew::model::{Data, forward_kinematics, muscle_capacity, muscle_kinematics};
+
+fn pose(model: &sinew::model::Model) -> Vec<f64> {
+    // A mid-stance-like pose: bent knee, slight hip flexion, ankle dorsiflexion.
+    let mut q: Vec<f64> = model.default_q().iter().copied().collect();
+    for (name, value) in [
+        ("hip_flexion_r", 0.3),
+        ("knee_angle_r", -0.5),
+        ("ankle_angle_r", 0.1),
+        ("hip_flexion_l", -0.2),
+        ("knee_angle_l", -0.1),
+        ("lumbar_extension", -0.1),
+    ] {
+        q[model.coordinate_id(name).unwrap().index()] = value;
+    }
+    q
+}
+
+fn bench(c: &mut Criterion) {
+    let model = sinew::gait2392().compile().unwrap();
+    let mut data = Data::new(&model);
+    let q = pose(&model);
+    let v = vec![0.1; model.nv()];
+    let mut g = c.benchmark_group("gait2392");
+    g.bench_function("baseline_body_loop", |b| {
+        b.iter(|| {
+            let mut s = 0.0;
+            for body in model.bodies() {
+                s += black_box(body.mass);
+            }
+            s
+        });
+    });
+    g.bench_function("forward_kinematics", |b| b.iter(|| forward_kinematics(&model, &mut data, black_box(&q))));
+    g.bench_function("muscle_kinematics", |b| {
+        b.iter(|| muscle_kinematics(&model, &mut data, black_box(&q), black_box(&v)))
+    });
+    g.bench_function("muscle_capacity", |b| {
+        b.iter(|| muscle_capacity(&model, &mut data, black_box(&q), black_box(&v), None));
+    });
+    g.bench_function("muscle_capacity_varied_pose", |b| {
+        let mut k = 0.0_f64;
+        b.iter_batched(
+            || {
+                k += 0.01;
+                let mut qq = q.clone();
+                qq[model.coordinate_id("knee_angle_r").unwrap().index()] = -1.0 + (k.sin());
+                qq
+            },
+            |qq| muscle_capacity(&model, &mut data, &qq, &v, None),
+            BatchSize::SmallInput,
+        );
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,545 @@
+//! OpenSim motion and storage files (`.mot`, `.sto`): reading, writing, and conversion to SI.
+//!
+//! The format: a name line, header lines (`key=value` pairs such as `version=1`, `nRows=211`,
+//! `nColumns=24`, `inDegrees=yes`, and free text) up to a line `endheader`, then a line of
+//! column labels starting with `time`, then one row of numbers per time. Labels are
+//! tab-separated (space-separated if the line has no tab); values are separated by any
+//! whitespace, and trailing tabs are allowed.
+//!
+//! ```
+//! use std::path::Path;
+//! use sinew_io::storage::{parse_storage, storage_to_string};
+//!
+//! let text = "Coordinates\nversion=1\nnRows=2\nnColumns=2\ninDegrees=yes\nendheader\n\
+//!             time\tknee_angle_r\n0.5\t-19.85\n0.51666667\t-13.62\n";
+//! let mut motion = parse_storage(text, Path::new("walk.mot")).unwrap();
+//! assert_eq!(motion.nrows(), 2);
+//! assert!(motion.in_degrees());
+//! motion.to_si_mut(&|label: &str| label.ends_with("_angle_r"));
+//! assert!((motion.column("knee_angle_r").unwrap()[0] - (-19.85f64).to_radians()).abs() < 1e-15);
+//! let again = parse_storage(&storage_to_string(&motion), Path::new("copy.sto")).unwrap();
+//! assert_eq!(again.columns(), motion.columns());
+//! ```
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::ImportError;
+
+/// A table of samples over time, as in an OpenSim `.mot` / `.sto` file.
+///
+/// Invariants (checked by the parser and by [`Storage::new`]): `time` is finite and strictly
+/// increasing, there is one column per label, and every column has one finite value per time.
+/// Values are in the file's units: angles are in degrees when [`Storage::in_degrees`] says so
+/// (use [`Storage::to_si`] to convert); everything else is SI in OpenSim's files.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Storage {
+    name: String,
+    header: Vec<(String, String)>,
+    description: Vec<String>,
+    in_degrees: bool,
+    labels: Vec<String>,
+    time: Vec<f64>,
+    columns: Vec<Vec<f64>>,
+}
+
+impl Storage {
+    /// A storage from columns: `labels[j]` names `columns[j]` (the time column is separate and
+    /// has no label here). The header is empty; the writer generates `version`, `nRows`,
+    /// `nColumns` and `inDegrees`.
+    ///
+    /// # Panics
+    /// If the shapes disagree, a time or value is not finite, the times do not strictly
+    /// increase, or a label is empty, duplicated, or contains a tab or line break: these are
+    /// bugs in the caller (file data goes through [`parse_storage`], which reports them as
+    /// errors).
+    #[must_use]
+    pub fn new(
+        name: impl Into<String>,
+        labels: Vec<String>,
+        time: Vec<f64>,
+        columns: Vec<Vec<f64>>,
+        in_degrees: bool,
+    ) -> Self {
+        assert_eq!(labels.len(), columns.len(), "Storage::new: one label per column");
+        assert!(time.iter().all(|t| t.is_finite()), "Storage::new: times must be finite");
+        assert!(time.windows(2).all(|w| w[0] < w[1]), "Storage::new: times must strictly increase");
+        for (label, column) in labels.iter().zip(&columns) {
+            assert_eq!(column.len(), time.len(), "Storage::new: column `{label}` has the wrong length");
+            assert!(column.iter().all(|v| v.is_finite()), "Storage::new: column `{label}` has a non-finite value");
+            assert!(
+                !label.is_empty() && !label.contains(['\t', '\n', '\r']),
+                "Storage::new: label `{label}` is empty or contains a tab or line break"
+            );
+        }
+        for (i, label) in labels.iter().enumerate() {
+            assert!(!labels[..i].contains(label), "Storage::new: duplicate label `{label}`");
+        }
+        let name = name.into().replace(['\n', '\r'], " ");
+        Self { name, header: Vec::new(), description: Vec::new(), in_degrees, labels, time, columns }
+    }
+
+    /// The name (the file's first line, e.g. `Coordinates`).
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Sets the name (line breaks are replaced by spaces).
+    pub fn set_name(&mut self, name: &str) {
+        self.name = name.replace(['\n', '\r'], " ");
+    }
+
+    /// The `key=value` header lines as read, in file order (keys and values trimmed). Empty for
+    /// a storage built with [`Storage::new`]. The writer regenerates `version`, `nRows`,
+    /// `nColumns` and `inDegrees` from the data and copies the other pairs.
+    #[must_use]
+    pub fn header(&self) -> &[(String, String)] {
+        &self.header
+    }
+
+    /// The value of header key `key` (exact, case-sensitive match), if present.
+    #[must_use]
+    pub fn header_value(&self, key: &str) -> Option<&str> {
+        self.header.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+    }
+
+    /// The header's free-text lines (those without `=`, blank lines dropped), in file order.
+    #[must_use]
+    pub fn description(&self) -> &[String] {
+        &self.description
+    }
+
+    /// Whether the rotational columns are in degrees (`inDegrees=yes`; `false` when the header
+    /// has no `inDegrees`, as in OpenSim).
+    #[must_use]
+    pub fn in_degrees(&self) -> bool {
+        self.in_degrees
+    }
+
+    /// Sets the `inDegrees` flag without touching the values (for files whose header is wrong,
+    /// such as `subject01_walk1_RRA_Kinematics_q.sto`, which holds degrees but says `no`).
+    pub fn set_in_degrees(&mut self, in_degrees: bool) {
+        self.in_degrees = in_degrees;
+        self.sync_in_degrees_header();
+    }
+
+    /// The column labels, without `time`.
+    #[must_use]
+    pub fn labels(&self) -> &[String] {
+        &self.labels
+    }
+
+    /// The time stamps \[s\], strictly increasing, length [`Storage::nrows`].
+    #[must_use]
+    pub fn time(&self) -> &[f64] {
+        &self.time
+    }
+
+    /// The data, column-major: `columns()[j][i]` is column `labels()[j]` at `time()[i]`.
+    #[must_use]
+    pub fn columns(&self) -> &[Vec<f64>] {
+        &self.columns
+    }
+
+    /// Index of the column labelled `label` (into [`Storage::labels`] and
+    /// [`Storage::columns`]).
+    #[must_use]
+    pub fn column_index(&self, label: &str) -> Option<usize> {
+        self.labels.iter().position(|l| l == label)
+    }
+
+    /// The column labelled `label`, one value per time.
+    #[must_use]
+    pub fn column(&self, label: &str) -> Option<&[f64]> {
+        self.column_index(label).map(|j| self.columns[j].as_slice())
+    }
+
+    /// The column labelled `label`, mutable (its length is fixed). Keep the values finite: the
+    /// writer does not check them.
+    pub fn column_mut(&mut self, label: &str) -> Option<&mut [f64]> {
+        self.column_index(label).map(|j| self.columns[j].as_mut_slice())
+    }
+
+    /// Number of rows (time stamps).
+    #[must_use]
+    pub fn nrows(&self) -> usize {
+        self.time.len()
+    }
+
+    /// Number of data columns, not counting `time`.
+    #[must_use]
+    pub fn ncolumns(&self) -> usize {
+        self.labels.len()
+    }
+
+    /// A copy in SI units: if [`Storage::in_degrees`], the columns for which
+    /// `is_rotational(label)` is true are converted from degrees to radians and the flag is
+    /// cleared; otherwise an unchanged copy.
+    #[must_use]
+    pub fn to_si(&self, is_rotational: &dyn Fn(&str) -> bool) -> Storage {
+        let mut s = self.clone();
+        s.to_si_mut(is_rotational);
+        s
+    }
+
+    /// In-place [`Storage::to_si`]: degrees → radians (x · π/180) on the rotational columns if
+    /// the storage is in degrees; then `in_degrees() == false`.
+    pub fn to_si_mut(&mut self, is_rotational: &dyn Fn(&str) -> bool) {
+        if !self.in_degrees {
+            return;
+        }
+        for (label, column) in self.labels.iter().zip(&mut self.columns) {
+            if is_rotational(label) {
+                for v in column.iter_mut() {
+                    *v = v.to_radians();
+                }
+            }
+        }
+        self.in_degrees = false;
+        self.sync_in_degrees_header();
+    }
+
+    fn sync_in_degrees_header(&mut self) {
+        let value = if self.in_degrees { "yes" } else { "no" };
+        for (k, v) in &mut self.header {
+            if k == "inDegrees" {
+                value.clone_into(v);
+            }
+        }
+    }
+}
+
+/// Reads a `.mot` / `.sto` file.
+///
+/// # Errors
+/// [`ImportError::Io`] if the file cannot be read, otherwise as [`parse_storage`].
+pub fn read_storage(path: &Path) -> Result<Storage, ImportError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    parse_storage(&text, path)
+}
+
+/// Header keys the writer generates from the data.
+const GENERATED_KEYS: [&str; 4] = ["version", "nRows", "nColumns", "inDegrees"];
+
+/// Parses the text of a `.mot` / `.sto` file; `path` is used in messages.
+///
+/// # Errors
+/// [`ImportError::Motion`] naming the line (and the column where it applies) for: no
+/// `endheader` line, no label line, a first column other than `time`, an empty or duplicated
+/// label, a row with the wrong number of values, a value that is not a number or is NaN/inf,
+/// times that do not strictly increase, no data rows, an `nRows` / `nColumns` that disagrees
+/// with the data, an `inDegrees` other than yes/no, or a `DataType` other than `double`.
+pub fn parse_storage(text: &str, path: &Path) -> Result<Storage, ImportError> {
+    let err = |line: usize, column: Option<&str>, message: String| ImportError::Motion {
+        path: path.to_owned(),
+        line,
+        column: column.map(str::to_owned),
+        message,
+    };
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
+
+    // Header: the name line, then key=value pairs and free text up to `endheader`.
+    let mut name = String::new();
+    let mut header: Vec<(String, String, usize)> = Vec::new();
+    let mut description = Vec::new();
+    let mut found_end = false;
+    let mut last_line = 0;
+    for (n, raw) in lines.by_ref() {
+        last_line = n;
+        let line = raw.trim();
+        if line.eq_ignore_ascii_case("endheader") {
+            found_end = true;
+            break;
+        }
+        if let Some((k, v)) = line.split_once('=') {
+            header.push((k.trim().to_owned(), v.trim().to_owned(), n));
+        } else if n == 1 {
+            line.clone_into(&mut name);
+        } else if !line.is_empty() {
+            description.push(line.to_owned());
+        }
+    }
+    if !found_end {
+        return Err(err(
+            last_line.max(1),
+            None,
+            "no `endheader` line: the header of an OpenSim .mot/.sto file ends with a line `endheader`".to_owned(),
+        ));
+    }
+    let value_of = |key: &str| header.iter().find(|(k, _, _)| k == key).map(|(_, v, n)| (v.as_str(), *n));
+    let in_degrees = match value_of("inDegrees") {
+        None => false,
+        Some((v, n)) => match v.to_ascii_lowercase().as_str() {
+            "yes" | "true" => true,
+            "no" | "false" => false,
+            _ => return Err(err(n, None, format!("inDegrees=`{v}`: expected yes or no"))),
+        },
+    };
+    if let Some((v, n)) = value_of("DataType")
+        && !v.eq_ignore_ascii_case("double")
+    {
+        return Err(err(n, None, format!("DataType=`{v}`: only tables of plain numbers (DataType=double) are supported")));
+    }
+
+    // Column labels: the first non-blank line after `endheader`.
+    let Some((label_line, label_text)) = lines.by_ref().find(|(_, l)| !l.trim().is_empty()) else {
+        return Err(err(last_line, None, "no column labels after `endheader`".to_owned()));
+    };
+    let all_labels: Vec<&str> = if label_text.contains('\t') {
+        label_text.split('\t').map(str::trim).filter(|l| !l.is_empty()).collect()
+    } else {
+        label_text.split_whitespace().collect()
+    };
+    match all_labels.first() {
+        Some(first) if first.eq_ignore_ascii_case("time") => {}
+        first => {
+            return Err(err(
+                label_line,
+                first.copied(),
+                "the first column must be `time` (is the label line missing?)".to_owned(),
+            ));
+        }
+    }
+    let labels: Vec<String> = all_labels[1..].iter().map(|l| (*l).to_owned()).collect();
+    for (i, label) in labels.iter().enumerate() {
+        if labels[..i].contains(label) || label.eq_ignore_ascii_case("time") {
+            return Err(err(label_line, Some(label), "duplicate column label".to_owned()));
+        }
+    }
+
+    // Data rows.
+    let width = all_labels.len();
+    let mut time = Vec::new();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); labels.len()];
+    let mut last_data_line = label_line;
+    for (n, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        last_data_line = n;
+        let mut count = 0;
+        for (j, cell) in line.split_whitespace().enumerate() {
+            count += 1;
+            if j >= width {
+                continue;
+            }
+            let label = all_labels[j];
+            let v: f64 = cell.parse().map_err(|_| err(n, Some(label), format!("`{cell}` is not a number")))?;
+            if !v.is_finite() {
+                return Err(err(n, Some(label), format!("`{cell}` is NaN or infinite")));
+            }
+            if j == 0 {
+                if let Some(&prev) = time.last()
+                    && v <= prev
+                {
+                    return Err(err(
+                        n,
+                        Some(label),
+                        format!("time {v} s does not increase after {prev} s (times must be strictly increasing)"),
+                    ));
+                }
+                time.push(v);
+            } else {
+                columns[j - 1].push(v);
+            }
+        }
+        if count != width {
+            return Err(err(n, None, format!("{count} values, but the label line (line {label_line}) has {width} columns")));
+        }
+    }
+    if time.is_empty() {
+        return Err(err(label_line, None, "no data rows after the column labels".to_owned()));
+    }
+
+    // The header's sizes, when given, must agree with the data.
+    for (key, actual, what) in [("nRows", time.len(), "data rows"), ("nColumns", width, "columns (including time)")] {
+        if let Some((v, n)) = value_of(key) {
+            match v.parse::<usize>() {
+                Ok(stated) if stated == actual => {}
+                Ok(stated) => {
+                    return Err(err(
+                        n,
+                        None,
+                        format!("{key}={stated}, but the file has {actual} {what} (line {last_data_line} is the last)"),
+                    ));
+                }
+                Err(_) => return Err(err(n, None, format!("{key}=`{v}` is not a whole number"))),
+            }
+        }
+    }
+
+    let header = header.into_iter().map(|(k, v, _)| (k, v)).collect();
+    Ok(Storage { name, header, description, in_degrees, labels, time, columns })
+}
+
+/// Formats a number so that it reads back as the same `f64` (shortest round-trip form), in
+/// positional notation for ordinary magnitudes and exponent notation for tiny or huge ones.
+fn push_number(out: &mut String, v: f64) {
+    let a = v.abs();
+    if a == 0.0 || (1e-5..1e16).contains(&a) {
+        let _ = write!(out, "{v}");
+    } else {
+        let _ = write!(out, "{v:e}");
+    }
+}
+
+/// The text of an OpenSim-readable `.sto`/`.mot` file: the name line, `version=1`, `nRows`,
+/// `nColumns` (including time), `inDegrees=yes|no`, the storage's other header pairs and
+/// description lines, `endheader`, the tab-separated labels, and one tab-separated row per
+/// time with every number at full (round-trip) precision.
+#[must_use]
+pub fn storage_to_string(storage: &Storage) -> String {
+    let mut s = String::with_capacity(64 + storage.nrows() * (storage.ncolumns() + 1) * 20);
+    let _ = writeln!(s, "{}", storage.name);
+    let _ = writeln!(s, "version=1");
+    let _ = writeln!(s, "nRows={}", storage.nrows());
+    let _ = writeln!(s, "nColumns={}", storage.ncolumns() + 1);
+    let _ = writeln!(s, "inDegrees={}", if storage.in_degrees { "yes" } else { "no" });
+    for (k, v) in &storage.header {
+        if !GENERATED_KEYS.contains(&k.as_str()) {
+            let _ = writeln!(s, "{k}={v}");
+        }
+    }
+    for line in &storage.description {
+        let _ = writeln!(s, "{line}");
+    }
+    s.push_str("endheader\ntime");
+    for label in &storage.labels {
+        s.push('\t');
+        s.push_str(label);
+    }
+    s.push('\n');
+    for (i, &t) in storage.time.iter().enumerate() {
+        push_number(&mut s, t);
+        for column in &storage.columns {
+            s.push('\t');
+            push_number(&mut s, column[i]);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Writes `storage` to `path` in the format of [`storage_to_string`].
+///
+/// # Errors
+/// [`ImportError::Io`] if the file cannot be written.
+pub fn write_storage(storage: &Storage, path: &Path) -> Result<(), ImportError> {
+    std::fs::write(path, storage_to_string(storage)).map_err(|source| ImportError::Io { path: path.to_owned(), source })
+}
+
+/// Where a parse error points, for tests: `(line, column)`.
+#[cfg(test)]
+fn location(e: &ImportError) -> (usize, Option<String>) {
+    match e {
+        ImportError::Motion { line, column, .. } => (*line, column.clone()),
+        other => panic!("expected ImportError::Motion, got {other}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use super::*;
+
+    fn p() -> PathBuf {
+        PathBuf::from("test.mot")
+    }
+
+    const GOOD: &str = "Coordinates\nversion=1\nnRows=3\nnColumns=3\ninDegrees=yes\n\nUnits are S.I. units\n\
+                        endheader\ntime\tknee_angle_r\tpelvis_tx\t\n0.5\t10\t0.1\t\n0.6\t20\t0.2\n 0.7 30 0.3\n";
+
+    #[test]
+    fn parses_header_labels_and_columns() {
+        let s = parse_storage(GOOD, &p()).unwrap();
+        assert_eq!(s.name(), "Coordinates");
+        assert!(s.in_degrees());
+        assert_eq!(s.header_value("nRows"), Some("3"));
+        assert_eq!(s.description(), ["Units are S.I. units"]);
+        assert_eq!(s.labels(), ["knee_angle_r", "pelvis_tx"]);
+        assert_eq!(s.time(), [0.5, 0.6, 0.7]);
+        assert_eq!(s.column("pelvis_tx").unwrap(), [0.1, 0.2, 0.3]);
+        assert_eq!(s.nrows(), 3);
+        assert_eq!(s.ncolumns(), 2);
+        assert!(s.column("time").is_none());
+    }
+
+    #[test]
+    fn converts_rotational_columns_to_si() {
+        let s = parse_storage(GOOD, &p()).unwrap().to_si(&|l: &str| l.contains("angle"));
+        assert!(!s.in_degrees());
+        assert_eq!(s.header_value("inDegrees"), Some("no"));
+        assert_eq!(s.column("knee_angle_r").unwrap()[1], 20f64.to_radians());
+        assert_eq!(s.column("pelvis_tx").unwrap()[1], 0.2);
+        // Already SI: unchanged.
+        assert_eq!(s.to_si(&|_: &str| true), s);
+    }
+
+    #[test]
+    fn round_trips_exactly() {
+        let vals = [0.1, -1.0 / 3.0, 1e-71, 6.02e23, 0.0, -0.0, 123_456.789, std::f64::consts::PI];
+        let time: Vec<f64> = (0..vals.len()).map(|i| f64::from(u32::try_from(i).unwrap()) * 0.1 + 1e-9).collect();
+        let columns = vec![vals.to_vec(), vals.iter().map(|v| v * 7.0).collect()];
+        let mut s = Storage::new("Inverse Dynamics", vec!["a_moment".into(), "b force".into()], time, columns, false);
+        let text = storage_to_string(&s);
+        assert!(text.starts_with("Inverse Dynamics\nversion=1\nnRows=8\nnColumns=3\ninDegrees=no\nendheader\n"));
+        let back = parse_storage(&text, &p()).unwrap();
+        assert_eq!(back.time(), s.time());
+        assert_eq!(back.columns(), s.columns());
+        assert_eq!(back.labels(), s.labels());
+        assert_eq!(back.name(), s.name());
+        // Through a file, and with a parsed header carried over.
+        let dir = std::env::temp_dir().join(format!("sinew_storage_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("rt.sto");
+        s.set_in_degrees(true);
+        write_storage(&s, &file).unwrap();
+        let back = read_storage(&file).unwrap();
+        assert!(back.in_degrees());
+        write_storage(&back, &file).unwrap();
+        assert_eq!(read_storage(&file).unwrap(), back);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    fn bad(text: &str) -> (usize, Option<String>, String) {
+        let e = parse_storage(text, &p()).unwrap_err();
+        let (line, column) = location(&e);
+        let msg = e.to_string();
+        assert!(msg.contains("test.mot"), "{msg}");
+        (line, column, msg)
+    }
+
+    #[test]
+    fn reports_bad_input_with_line_and_column() {
+        let h = "x\ninDegrees=no\nendheader\ntime\ta\tb\n";
+        assert_eq!(bad("x\nversion=1\ntime\ta\n0 1\n").0, 4);
+        let (line, col, msg) = bad(&format!("{h}0 1 2\n0.1 1\n"));
+        assert_eq!((line, col), (6, None));
+        assert!(msg.contains("2 values"), "{msg}");
+        assert_eq!(bad(&format!("{h}0 1 x2\n")).0, 5);
+        assert_eq!(bad(&format!("{h}0 1 x2\n")).1.as_deref(), Some("b"));
+        assert_eq!(bad(&format!("{h}0 nan 2\n")).1.as_deref(), Some("a"));
+        assert_eq!(bad(&format!("{h}0 1 inf\n")).1.as_deref(), Some("b"));
+        let (line, col, msg) = bad(&format!("{h}0 1 2\n0 1 2\n"));
+        assert_eq!((line, col.as_deref()), (6, Some("time")));
+        assert!(msg.contains("strictly increasing"), "{msg}");
+        assert_eq!(bad(&format!("{h}0.2 1 2\n0.1 1 2\n")).0, 6);
+        assert_eq!(bad(h).0, 4);
+        assert!(bad(h).2.contains("no data rows"));
+        assert_eq!(bad("x\nendheader\nknee\tb\n0 1\n").1.as_deref(), Some("knee"));
+        assert_eq!(bad("x\nendheader\n").0, 2);
+        assert_eq!(bad("x\nendheader\ntime\ta\ta\n0 1 2\n").1.as_deref(), Some("a"));
+        assert_eq!(bad("x\nnRows=2\nendheader\ntime\ta\n0 1\n").0, 2);
+        assert_eq!(bad("x\nnColumns=3\nendheader\ntime\ta\n0 1\n").0, 2);
+        assert_eq!(bad("x\ninDegrees=maybe\nendheader\ntime\ta\n0 1\n").0, 2);
+        assert_eq!(bad("x\nDataType=Vec3\nendheader\ntime\ta\n0 1\n").0, 2);
+    }
+
+    #[test]
+    #[should_panic(expected = "strictly increase")]
+    fn new_rejects_unsorted_time() {
+        let _ = Storage::new("x", vec!["a".into()], vec![1.0, 0.0], vec![vec![0.0, 0.0]], false);
+    }
+}
