@@ -5,6 +5,7 @@
 //! without failing.
 
 mod common;
+mod golden_id;
 mod golden_model;
 mod golden_scale;
 mod model_checks;

@@ -30,6 +30,13 @@ pub struct Data {
     pub world_from_body: Vec<IsometryMatrix3<f64>>,
     /// Pose of every joint's child offset frame `M` in ground (index by joint).
     pub world_from_joint_frame: Vec<IsometryMatrix3<f64>>,
+    /// Pose of every joint's parent offset frame `F` in ground (index by joint).
+    pub world_from_parent_frame: Vec<IsometryMatrix3<f64>>,
+    /// Per joint: the three rotation axes expressed in `F` after the preceding rotations
+    /// (`u1 = a1`, `u2 = R1 a2`, `u3 = R1 R2 a3`), unit vectors.
+    pub joint_rotation_axes: Vec<[Vector3<f64>; 3]>,
+    /// Per joint: the translation of `M`'s origin in `F` \[m\].
+    pub joint_translation: Vec<Vector3<f64>>,
     /// Transform-axis values of every joint at the current `q` (index by joint, then axis).
     pub axis_values: Vec<[AxisValue; 6]>,
     /// Per coordinate: angular velocity of its joint's child per unit coordinate speed, in
@@ -76,6 +83,9 @@ impl Data {
             nm,
             world_from_body: vec![IsometryMatrix3::identity(); nb],
             world_from_joint_frame: vec![IsometryMatrix3::identity(); nj],
+            world_from_parent_frame: vec![IsometryMatrix3::identity(); nj],
+            joint_rotation_axes: vec![[Vector3::zeros(); 3]; nj],
+            joint_translation: vec![Vector3::zeros(); nj],
             axis_values: vec![[AxisValue::default(); 6]; nj],
             coord_angular: vec![Vector3::zeros(); nq],
             coord_linear0: vec![Vector3::zeros(); nq],
@@ -131,9 +141,12 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
         let world_from_m = world_from_f * f_from_m;
         data.world_from_body[joint.child.0] = world_from_m * joint.frame_from_child;
         data.world_from_joint_frame[k] = world_from_m;
+        data.world_from_parent_frame[k] = world_from_f;
+        data.joint_translation[k] = p;
         // Motion-subspace columns in ground, one per coordinate of the joint.
         let world_r_f: &Matrix3<f64> = world_from_f.rotation.matrix();
         let rot_axes_in_f = [joint.axes[0].direction, r1 * joint.axes[1].direction, r12 * joint.axes[2].direction];
+        data.joint_rotation_axes[k] = rot_axes_in_f;
         let origin_m = world_from_m.translation.vector;
         for c in joint.q_start..joint.q_start + joint.nq {
             let mut w = Vector3::zeros();
