@@ -24,7 +24,7 @@
 pub mod report;
 pub mod signal;
 
+pub use sinew_dynamics as dynamics;
 pub use sinew_io as io;
 pub use sinew_io::{gait2392, load_model};
-pub use sinew_dynamics as dynamics;
 pub use sinew_model as model;

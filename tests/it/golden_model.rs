@@ -197,9 +197,9 @@ fn embedded_gait2392_is_the_importers_output() {
     let Some(path) = shared("opensim/models/gait2392_thelen2003muscle.osim", "embedded asset check") else { return };
     let mut imported = sinew::io::read_osim(&path).unwrap().spec;
     let embedded = sinew::gait2392();
-    // Provenance text and the contact points Sinew adds are the only intended differences.
+    // The provenance text is the only intended difference.
     imported.source.clone_from(&embedded.source);
-    imported.contact_points.clone_from(&embedded.contact_points);
+    assert_eq!(embedded.contact_points.len(), 8, "the importer adds the foot contact points");
     assert!(
         imported == embedded,
         "assets/models/gait2392.json is stale: regenerate it with `sinew model convert` (see assets/models/CREDITS.md)"

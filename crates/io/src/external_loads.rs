@@ -538,7 +538,9 @@ impl<'a, 'input> Cx<'a, 'input> {
         match found.as_slice() {
             &[x, y, z] => Ok(Some([x, y, z])),
             _ => {
-                let file = data_path.file_name().map_or_else(|| data_path.display().to_string(), |f| f.to_string_lossy().into_owned());
+                let file = data_path
+                    .file_name()
+                    .map_or_else(|| data_path.display().to_string(), |f| f.to_string_lossy().into_owned());
                 let field = field(f, tag).unwrap_or(f);
                 Err(self.invalid(
                     f,
@@ -578,7 +580,8 @@ mod tests {
 
     #[test]
     fn moment_about_adds_the_free_torque() {
-        let l = AppliedLoad { body: "b".into(), force: [0.0, 10.0, 0.0], point: [1.0, 0.0, 0.0], torque: [0.0, 0.5, 0.0] };
+        let l =
+            AppliedLoad { body: "b".into(), force: [0.0, 10.0, 0.0], point: [1.0, 0.0, 0.0], torque: [0.0, 0.5, 0.0] };
         assert_eq!(l.moment_about([0.0; 3]), [0.0, 0.5, 10.0]);
     }
 
@@ -634,7 +637,10 @@ mod tests {
         // Errors name the element and the data file.
         let e = read_external_loads(&write(&dir, "b1.xml", &xml("calcn_r", "f_v", "<datafile>grf.mot</datafile>")))
             .unwrap_err();
-        assert!(matches!(&e, ImportError::Unsupported { element, line: 7, .. } if element == "force_expressed_in_body"), "{e}");
+        assert!(
+            matches!(&e, ImportError::Unsupported { element, line: 7, .. } if element == "force_expressed_in_body"),
+            "{e}"
+        );
         let e = read_external_loads(&write(&dir, "b2.xml", &xml("ground", "f_w", "<datafile>grf.mot</datafile>")))
             .unwrap_err();
         let msg = e.to_string();

@@ -245,6 +245,11 @@ impl<'a, 'input> Cx<'a, 'input> {
             contact_points: Vec::new(),
         };
         spec.add_standard_groups();
+        if spec.add_gait2392_foot_contacts() {
+            notes.push(
+                "added Sinew's foot contact points (heel, metatarsal heads, toe tip) for the gait2392 feet".to_owned(),
+            );
+        }
         spec.compile().map_err(|source| ImportError::Model { path: self.path.clone(), source })?;
         Ok(OsimImport { spec, notes })
     }

@@ -279,7 +279,11 @@ pub fn parse_storage(text: &str, path: &Path) -> Result<Storage, ImportError> {
     if let Some((v, n)) = value_of("DataType")
         && !v.eq_ignore_ascii_case("double")
     {
-        return Err(err(n, None, format!("DataType=`{v}`: only tables of plain numbers (DataType=double) are supported")));
+        return Err(err(
+            n,
+            None,
+            format!("DataType=`{v}`: only tables of plain numbers (DataType=double) are supported"),
+        ));
     }
 
     // Column labels: the first non-blank line after `endheader`.
@@ -345,7 +349,11 @@ pub fn parse_storage(text: &str, path: &Path) -> Result<Storage, ImportError> {
             }
         }
         if count != width {
-            return Err(err(n, None, format!("{count} values, but the label line (line {label_line}) has {width} columns")));
+            return Err(err(
+                n,
+                None,
+                format!("{count} values, but the label line (line {label_line}) has {width} columns"),
+            ));
         }
     }
     if time.is_empty() {

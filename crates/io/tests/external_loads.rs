@@ -46,7 +46,7 @@ fn subject01_motion_files_parse() {
     let Some(path) = subject01("subject01_walk1_ik.mot", "subject01_motion_files_parse") else { return };
     let ik = read_storage(&path).unwrap();
     assert_eq!(ik.column("knee_angle_r").unwrap()[0], -19.85408256);
-    let si = ik.to_si(&|l: &str| !l.starts_with("pelvis_t"));
+    let si = ik.to_si(&|l: &str| !matches!(l, "pelvis_tx" | "pelvis_ty" | "pelvis_tz"));
     assert_eq!(si.column("knee_angle_r").unwrap()[0], (-19.85408256f64).to_radians());
     assert_eq!(si.column("pelvis_ty").unwrap()[0], 1.03324624);
     let grf = read_storage(&subject01("subject01_walk1_grf.mot", "").unwrap()).unwrap();

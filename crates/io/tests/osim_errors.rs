@@ -1,3 +1,5 @@
+#![allow(clippy::result_large_err)]
+
 //! Bad `.osim` input gives typed errors naming file, line and element; nothing panics.
 
 use std::path::Path;
@@ -100,7 +102,8 @@ fn malformed_xml_names_the_file_and_position() {
 
 #[test]
 fn a_missing_body_is_an_unknown_reference_with_its_line() {
-    let bad = GOOD.replace("<socket_parent>/bodyset/link</socket_parent>", "<socket_parent>/bodyset/shank</socket_parent>");
+    let bad =
+        GOOD.replace("<socket_parent>/bodyset/link</socket_parent>", "<socket_parent>/bodyset/shank</socket_parent>");
     match import(&bad).unwrap_err() {
         ImportError::UnknownReference { line, target, element, .. } => {
             assert_eq!(line, line_of(&bad, "/bodyset/shank"));
@@ -109,7 +112,10 @@ fn a_missing_body_is_an_unknown_reference_with_its_line() {
         }
         e => panic!("{e}"),
     }
-    let bad = GOOD.replace("<PathPoint name=\"flexor-P2\"><socket_parent_frame>/bodyset/link", "<PathPoint name=\"flexor-P2\"><socket_parent_frame>/bodyset/thigh");
+    let bad = GOOD.replace(
+        "<PathPoint name=\"flexor-P2\"><socket_parent_frame>/bodyset/link",
+        "<PathPoint name=\"flexor-P2\"><socket_parent_frame>/bodyset/thigh",
+    );
     let e = import(&bad).unwrap_err();
     assert!(e.to_string().contains("flexor-P2") && e.to_string().contains("thigh"), "{e}");
 }
@@ -152,12 +158,22 @@ fn nan_and_bad_numbers_name_the_field() {
 
 #[test]
 fn physics_changing_elements_are_refused_not_skipped() {
-    let bad = GOOD.replace("<Thelen2003Muscle name=\"flexor\">", "<Millard2012EquilibriumMuscle name=\"flexor\">").replace("</Thelen2003Muscle>", "</Millard2012EquilibriumMuscle>");
-    assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "Millard2012EquilibriumMuscle"));
-    let bad = GOOD.replace("<CustomJoint name=\"pin\">", "<PinJoint name=\"pin\">").replace("</CustomJoint>", "</PinJoint>");
+    let bad = GOOD
+        .replace("<Thelen2003Muscle name=\"flexor\">", "<Millard2012EquilibriumMuscle name=\"flexor\">")
+        .replace("</Thelen2003Muscle>", "</Millard2012EquilibriumMuscle>");
+    assert!(
+        matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "Millard2012EquilibriumMuscle")
+    );
+    let bad =
+        GOOD.replace("<CustomJoint name=\"pin\">", "<PinJoint name=\"pin\">").replace("</CustomJoint>", "</PinJoint>");
     assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "PinJoint"));
-    let bad = GOOD.replace("</JointSet>", "</JointSet><ConstraintSet><objects><CoordinateCouplerConstraint name=\"c\"/></objects></ConstraintSet>");
-    assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "CoordinateCouplerConstraint"));
+    let bad = GOOD.replace(
+        "</JointSet>",
+        "</JointSet><ConstraintSet><objects><CoordinateCouplerConstraint name=\"c\"/></objects></ConstraintSet>",
+    );
+    assert!(
+        matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "CoordinateCouplerConstraint")
+    );
     let bad = GOOD.replace("<OpenSimDocument Version=\"40000\">", "<OpenSimDocument Version=\"30000\">");
     assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { .. }));
 }
@@ -178,7 +194,9 @@ fn the_json_format_round_trips_and_reports_positions() {
     assert_eq!(back, spec);
     let broken = text.replacen("\"mass\": 1.5", "\"mass\": \"heavy\"", 1);
     match sinew_io::model_from_json(&broken, Path::new("tiny.json")).unwrap_err() {
-        ImportError::Json { line, .. } => assert_eq!(line, broken.lines().position(|l| l.contains("heavy")).unwrap() + 1),
+        ImportError::Json { line, .. } => {
+            assert_eq!(line, broken.lines().position(|l| l.contains("heavy")).unwrap() + 1)
+        }
         e => panic!("{e}"),
     }
 }

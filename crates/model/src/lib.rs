@@ -22,6 +22,7 @@
 //! assert!(data.f_max[0] >= data.f_min[0]);
 //! ```
 
+pub mod contact;
 mod error;
 pub mod function;
 pub mod hill;
