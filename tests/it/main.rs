@@ -5,6 +5,7 @@
 //! without failing.
 
 mod common;
+mod dynamics_checks;
 mod golden_id;
 mod golden_model;
 mod golden_scale;

@@ -18,10 +18,14 @@
 //! assert!((tau[0] - 9.80665 * 0.5 * 0.3_f64.sin()).abs() < 1e-12);
 //! ```
 
+pub mod contact;
 pub mod loads;
 pub mod rnea;
 pub mod spatial;
+pub mod zmp;
 
 pub use loads::{Band, ElasticBand, Environment, PointLoad};
 pub use rnea::{Data, Momentum, momentum, rnea};
+pub use contact::{ContactPointState, ContactThresholds, FrictionCone};
 pub use spatial::{Force, Inertia, Motion};
+pub use zmp::{Balance, SupportPolygon, balance, zmp};
