@@ -35,6 +35,85 @@ enum Command {
         #[arg(long)]
         bodies: Option<PathBuf>,
     },
+    /// Inverse dynamics: generalized forces of a motion (`--motion`) or of prescribed states (`--states`).
+    Id {
+        /// A .osim file, a Sinew .json model, or `gait2392`.
+        #[arg(long)]
+        model: String,
+        /// Coordinates over time (.mot/.sto); output like OpenSim's InverseDynamicsOutput.sto.
+        #[arg(long, conflicts_with = "states", required_unless_present = "states")]
+        motion: Option<PathBuf>,
+        /// Prescribed states, CSV `state_id,coordinate,q,qdot,qddot` (SI); output `state_id,coordinate,tau`.
+        #[arg(long)]
+        states: Option<PathBuf>,
+        /// OpenSim ExternalLoads .xml (with --motion): measured loads applied as external forces.
+        #[arg(long = "external-loads", requires = "motion")]
+        external_loads: Option<PathBuf>,
+        /// External forces for --states, CSV `state_id,body,Fx,Fy,Fz,px,py,pz,Tx,Ty,Tz` (ground).
+        #[arg(long = "external-forces", requires = "states")]
+        external_forces: Option<PathBuf>,
+        /// Zero-phase low-pass cutoff [Hz] (with --motion).
+        #[arg(long = "lowpass-hz")]
+        lowpass_hz: Option<f64>,
+        /// First time [s] (with --motion).
+        #[arg(long)]
+        start: Option<f64>,
+        /// Last time [s] (with --motion).
+        #[arg(long)]
+        end: Option<f64>,
+        /// Gravity in ground `gx,gy,gz` [m/s²] (default: the model's).
+        #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+        gravity: Option<[f64; 3]>,
+        /// Output file (.sto for --motion, .csv for --states).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Balance per frame: zero moment point, centre of mass, touching contact points, tau_plus.
+    Balance {
+        #[command(flatten)]
+        motion: MotionArgs,
+        /// Contact: largest height of a touching point [m].
+        #[arg(long = "contact-height", default_value_t = 0.03)]
+        contact_height: f64,
+        /// Contact: largest speed of a touching point [m/s] (raise it for treadmill walking).
+        #[arg(long = "contact-speed", default_value_t = 0.5)]
+        contact_speed: f64,
+        /// Output CSV.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// Arguments shared by the commands that read a motion.
+#[derive(clap::Args)]
+struct MotionArgs {
+    /// A .osim file, a Sinew .json model, or `gait2392`.
+    #[arg(long)]
+    model: String,
+    /// Coordinates over time (.mot/.sto: one column per coordinate).
+    #[arg(long)]
+    motion: PathBuf,
+    /// Zero-phase low-pass cutoff for the coordinates [Hz] (OpenSim's ID tool uses 6).
+    #[arg(long = "lowpass-hz")]
+    lowpass_hz: Option<f64>,
+    /// First time [s] (default: the motion's start).
+    #[arg(long)]
+    start: Option<f64>,
+    /// Last time [s] (default: the motion's end).
+    #[arg(long)]
+    end: Option<f64>,
+    /// Gravity in ground, `gx,gy,gz` [m/s²] (default: the model's).
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    gravity: Option<[f64; 3]>,
+}
+
+fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> =
+        s.split(',').map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}"))).collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(format!("expected three finite numbers gx,gy,gz, got `{s}`")),
+    }
 }
 
 #[derive(Subcommand)]
@@ -87,6 +166,59 @@ fn main() -> Result<()> {
             if let (Some(path), Some(text)) = (bodies, body_csv) {
                 std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
             }
+        }
+        Command::Id {
+            model,
+            motion,
+            states,
+            external_loads,
+            external_forces,
+            lowpass_hz,
+            start,
+            end,
+            gravity,
+            out,
+        } => {
+            let model = load(&model)?;
+            let g = gravity.map_or(model.gravity, nalgebra::Vector3::from);
+            if let Some(path) = motion {
+                let storage = sinew::io::read_storage(&path)?;
+                let st = sinew::pipeline::motion_states(&model, &storage, &path, lowpass_hz, start, end)?;
+                let loads = external_loads.map(|p| sinew::io::read_external_loads(&p)).transpose()?;
+                let tau = sinew::pipeline::inverse_dynamics(&model, &st, loads.as_ref(), &g)?;
+                sinew::io::write_storage(&sinew::pipeline::generalized_forces_storage(&model, &st.time, &tau), &out)?;
+                eprintln!(
+                    "{} frames, {:.3} .. {:.3} s -> {}",
+                    st.time.len(),
+                    st.time[0],
+                    st.time[st.time.len() - 1],
+                    out.display()
+                );
+            } else if let Some(path) = states {
+                let csv = sinew::report::id_states_csv(&model, &path, external_forces.as_deref(), &g)?;
+                std::fs::write(&out, csv).with_context(|| format!("writing {}", out.display()))?;
+            }
+        }
+        Command::Balance { motion, contact_height, contact_speed, out } => {
+            let model = load(&motion.model)?;
+            let g = motion.gravity.map_or(model.gravity, nalgebra::Vector3::from);
+            let storage = sinew::io::read_storage(&motion.motion)?;
+            let st = sinew::pipeline::motion_states(
+                &model,
+                &storage,
+                &motion.motion,
+                motion.lowpass_hz,
+                motion.start,
+                motion.end,
+            )?;
+            let thresholds =
+                sinew::dynamics::ContactThresholds { max_height: contact_height, max_speed: contact_speed };
+            anyhow::ensure!(model.contact_points().len() > 0, "model `{}` has no contact points", model.name());
+            let frames = sinew::pipeline::balance_over_motion(&model, &st, &g, &thresholds);
+            std::fs::write(&out, sinew::report::balance_csv(&model, &frames))
+                .with_context(|| format!("writing {}", out.display()))?;
+            let supported = frames.iter().filter(|f| f.balance.supported).count();
+            eprintln!("{} frames, {supported} supported by the feet -> {}", frames.len(), out.display());
         }
     }
     Ok(())

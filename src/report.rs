@@ -125,3 +125,114 @@ pub fn kinematics_csv(model: &Model, poses: &[(String, Vec<f64>)], with_bodies: 
     }
     (out, bodies)
 }
+
+/// Inverse dynamics of prescribed states: reads `state_id,coordinate,q,qdot,qddot` (SI;
+/// coordinates left out take their default value and zero speed and acceleration) and
+/// optional forces `state_id,body,Fx,Fy,Fz,px,py,pz,Tx,Ty,Tz` (ground frame, several rows per
+/// state allowed); returns CSV `state_id,coordinate,tau` in the model's coordinate order.
+///
+/// # Errors
+/// [`ImportError::Table`] naming file and line for unknown coordinates or bodies, bad numbers,
+/// or forces for a state that has no state rows.
+pub fn id_states_csv(
+    model: &Model,
+    states: &std::path::Path,
+    forces: Option<&std::path::Path>,
+    gravity: &nalgebra::Vector3<f64>,
+) -> Result<String, ImportError> {
+    use sinew_dynamics::{Data, Environment, PointLoad, rnea};
+    let t = sinew_io::table::read_csv(states)?;
+    let [sid, coord, qc, vc, ac] = [
+        t.require_column("state_id")?,
+        t.require_column("coordinate")?,
+        t.require_column("q")?,
+        t.require_column("qdot")?,
+        t.require_column("qddot")?,
+    ];
+    let mut order: Vec<String> = Vec::new();
+    let mut st: std::collections::HashMap<String, (Vec<f64>, Vec<f64>, Vec<f64>, Vec<PointLoad>)> =
+        std::collections::HashMap::new();
+    for (r, row) in t.rows.iter().enumerate() {
+        let c = model.coordinate_id(&row[coord]).ok_or_else(|| ImportError::Table {
+            path: t.path.clone(),
+            line: t.lines[r],
+            message: format!("unknown coordinate `{}` (model `{}`)", row[coord], model.name()),
+        })?;
+        let e = st.entry(row[sid].clone()).or_insert_with(|| {
+            order.push(row[sid].clone());
+            (model.default_q().iter().copied().collect(), vec![0.0; model.nv()], vec![0.0; model.nv()], Vec::new())
+        });
+        e.0[c.index()] = t.number(r, qc)?;
+        e.1[c.index()] = t.number(r, vc)?;
+        e.2[c.index()] = t.number(r, ac)?;
+    }
+    if let Some(fpath) = forces {
+        let f = sinew_io::table::read_csv(fpath)?;
+        let cols: Vec<usize> = ["state_id", "body", "Fx", "Fy", "Fz", "px", "py", "pz", "Tx", "Ty", "Tz"]
+            .iter()
+            .map(|c| f.require_column(c))
+            .collect::<Result<_, _>>()?;
+        for (r, row) in f.rows.iter().enumerate() {
+            let err = |message: String| ImportError::Table { path: f.path.clone(), line: f.lines[r], message };
+            let body = model.body_id(&row[cols[1]]).ok_or_else(|| err(format!("unknown body `{}`", row[cols[1]])))?;
+            let n = |k: usize| f.number(r, cols[k]);
+            let load = PointLoad {
+                body,
+                force: nalgebra::Vector3::new(n(2)?, n(3)?, n(4)?),
+                point: nalgebra::Vector3::new(n(5)?, n(6)?, n(7)?),
+                torque: nalgebra::Vector3::new(n(8)?, n(9)?, n(10)?),
+            };
+            st.get_mut(&row[cols[0]])
+                .ok_or_else(|| err(format!("state `{}` has no rows in the states file", row[cols[0]])))?
+                .3
+                .push(load);
+        }
+    }
+    let mut data = Data::new(model);
+    let mut out = String::from("state_id,coordinate,tau\n");
+    for id in &order {
+        let (q, v, a, loads) = &st[id];
+        let tau = rnea(model, &mut data, q, v, a, &Environment { gravity: *gravity, loads, bands: &[] });
+        for (c, coord) in model.coordinates().iter().enumerate() {
+            let _ = writeln!(out, "{id},{},{}", coord.name, tau[c]);
+        }
+    }
+    Ok(out)
+}
+
+/// Per-frame balance as CSV: `time,com_x,com_y,com_z,zmp_x,zmp_z,normal_force,supported,
+/// distance,tau_plus_x,tau_plus_y,tau_plus_z,touching` (metres, newtons, N·m; `zmp_*` empty
+/// when the ground would have to pull; `touching` lists contact point names separated by `;`).
+#[must_use]
+pub fn balance_csv(model: &Model, frames: &[crate::pipeline::FrameBalance]) -> String {
+    let mut s = String::from(
+        "time,com_x,com_y,com_z,zmp_x,zmp_z,normal_force,supported,distance,tau_plus_x,tau_plus_y,tau_plus_z,touching\n",
+    );
+    for f in frames {
+        let (zx, zz) = f.balance.zmp.map_or((String::new(), String::new()), |p| (p.x.to_string(), p.z.to_string()));
+        let touching: Vec<&str> = model
+            .contact_points()
+            .iter()
+            .zip(&f.contacts)
+            .filter(|(_, c)| c.touching)
+            .map(|(p, _)| p.name.as_str())
+            .collect();
+        let tp = f.balance.tau_plus;
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{zx},{zz},{},{},{},{},{},{},{}",
+            f.time,
+            f.com.x,
+            f.com.y,
+            f.com.z,
+            f.normal_force,
+            u8::from(f.balance.supported),
+            if f.balance.distance.is_finite() { f.balance.distance.to_string() } else { String::new() },
+            tp.x,
+            tp.y,
+            tp.z,
+            touching.join(";")
+        );
+    }
+    s
+}

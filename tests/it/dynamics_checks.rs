@@ -108,7 +108,12 @@ fn momentum_rate_equals_the_applied_wrench() {
     let mut d = Data::new(&model);
     let mut rng = Lcg(9);
     let (q, v, a) = rng.state(&model);
-    let load = PointLoad { body: model.body_id("calcn_r").unwrap(), point: Vector3::new(0.1, 0.0, 0.2), force: Vector3::new(30.0, 500.0, -20.0), torque: Vector3::new(0.0, 3.0, 0.0) };
+    let load = PointLoad {
+        body: model.body_id("calcn_r").unwrap(),
+        point: Vector3::new(0.1, 0.0, 0.2),
+        force: Vector3::new(30.0, 500.0, -20.0),
+        torque: Vector3::new(0.0, 3.0, 0.0),
+    };
     let env = Environment { gravity: G, loads: &[load], bands: &[] };
     rnea(&model, &mut d, &q, &v, &a, &env);
     let m = momentum(&model, &d, &G);
@@ -126,7 +131,13 @@ fn a_band_equals_a_point_load_of_its_force() {
     let mut rng = Lcg(13);
     let (q, v, a) = rng.state(&model);
     let body = model.body_id("calcn_r").unwrap();
-    let band = Band { body, attachment: Vector3::new(0.1, 0.02, 0.0), anchor: Vector3::new(1.0, 0.0, 0.5), stiffness: 300.0, rest_length: 0.2 };
+    let band = Band {
+        body,
+        attachment: Vector3::new(0.1, 0.02, 0.0),
+        anchor: Vector3::new(1.0, 0.0, 0.5),
+        stiffness: 300.0,
+        rest_length: 0.2,
+    };
     let with_band = rnea(&model, &mut d, &q, &v, &a, &Environment { gravity: G, loads: &[], bands: &[band] }).clone();
     let p = sinew::model::kinematics::body_point_in_world(&d.kin, body, &band.attachment);
     let f = band.force_at(&p);
@@ -152,7 +163,11 @@ fn contact_jacobian_and_its_force_derivative_match_finite_differences() {
         let mut jac = DMatrix::zeros(3, n);
         point_jacobian(&model, &d, cp.body, &p, &mut jac, 0);
         let vel = point_velocity(&model, &d, cp.body, &p, &v);
-        assert!((&jac * nalgebra::DVector::from_column_slice(&v) - nalgebra::DVector::from_column_slice(vel.as_slice())).amax() < 1e-12);
+        assert!(
+            (&jac * nalgebra::DVector::from_column_slice(&v) - nalgebra::DVector::from_column_slice(vel.as_slice()))
+                .amax()
+                < 1e-12
+        );
         let mut djtf = DMatrix::zeros(n, n);
         add_contact_force_derivative(&model, &d, cp.body, &p, &f, &mut djtf);
         let position_and_jtf = |qq: &[f64], data: &mut sinew::model::Data| {

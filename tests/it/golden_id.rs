@@ -120,3 +120,85 @@ fn subject01_walk_from_opensims_filtered_states_matches_the_id_tool() {
     add_forces(&model, &mut s, "golden_id_walk_forces.csv");
     check_tau(&model, &s, "golden_id_walk_tau.csv", 1e-6, 1e-8);
 }
+
+#[test]
+fn subject01_walk_end_to_end_from_the_ik_motion_matches_opensim_4_6() {
+    // The ID tool's setup (subject01_Setup_InverseDynamics.xml): model subject01_simbody.osim,
+    // coordinates subject01_walk1_ik.mot low-pass filtered at 6 Hz, measured ground reactions
+    // from subject01_walk1_grf.xml, muscles excluded, t = 0.4 … 1.6 s. The target is
+    // 1 N·m; our processing reproduces OpenSim's exactly, so we hold it to 1e-6 N·m (the
+    // fixture .sto prints 8 decimals).
+    let Some(dir) = shared("opensim/subject01_walk1", "subject01 walk end-to-end ID") else { return };
+    let model = sinew::io::read_osim(&dir.join("subject01_simbody.osim")).unwrap().spec.compile().unwrap();
+    let motion_path = dir.join("subject01_walk1_ik.mot");
+    let motion = sinew::io::read_storage(&motion_path).unwrap();
+    let loads = sinew::io::read_external_loads(&dir.join("subject01_walk1_grf.xml")).unwrap();
+    let states =
+        sinew::pipeline::motion_states(&model, &motion, &motion_path, Some(6.0), Some(0.4), Some(1.6)).unwrap();
+    let tau = sinew::pipeline::inverse_dynamics(&model, &states, Some(&loads), &model.gravity).unwrap();
+    let ours = sinew::pipeline::generalized_forces_storage(&model, &states.time, &tau);
+    let theirs = sinew::io::read_storage(&crate::common::golden("golden_id_subject01_walk.sto")).unwrap();
+    assert_eq!(ours.nrows(), theirs.nrows(), "same output frames as the ID tool");
+    let mut time = Residual::new("walk end-to-end: output times [s]", 1e-7);
+    for (a, b) in ours.time().iter().zip(theirs.time()) {
+        time.add(*a, *b, || format!("t = {b}"));
+    }
+    time.check();
+    let mut res = Residual::new("walk end-to-end from the .mot: generalized force [N·m or N]", 1e-6);
+    for label in theirs.labels() {
+        let (a, b) = (ours.column(label).unwrap_or_else(|| panic!("{label}")), theirs.column(label).unwrap());
+        for (k, (x, y)) in a.iter().zip(b).enumerate() {
+            res.add(*x, *y, || format!("{label} at t = {}", theirs.time()[k]));
+        }
+    }
+    res.check();
+}
+
+#[test]
+fn subject01_walk_zmp_from_kinematics_tracks_the_measured_centre_of_pressure() {
+    // The ZMP computed from the motion alone (inverse dynamics without the force plates) and the
+    // centre of pressure of the measured ground reactions are the same point in theory; they
+    // differ by marker, IK and body-segment-parameter errors. Compared where the measured
+    // vertical force exceeds 100 N (t = 0.5 … 2.0 s, where the plates have data).
+    let Some(dir) = shared("opensim/subject01_walk1", "subject01 ZMP vs CoP") else { return };
+    let model = sinew::io::read_osim(&dir.join("subject01_simbody.osim")).unwrap().spec.compile().unwrap();
+    let motion_path = dir.join("subject01_walk1_ik.mot");
+    let motion = sinew::io::read_storage(&motion_path).unwrap();
+    let loads = sinew::io::read_external_loads(&dir.join("subject01_walk1_grf.xml")).unwrap();
+    let states =
+        sinew::pipeline::motion_states(&model, &motion, &motion_path, Some(6.0), Some(0.5), Some(2.0)).unwrap();
+    let mut data = Data::new(&model);
+    let (mut sum2, mut n, mut worst) = (0.0, 0, 0.0_f64);
+    let (mut fy_err2, mut fy2) = (0.0, 0.0);
+    for (f, &t) in states.time.iter().enumerate() {
+        rnea(&model, &mut data, &states.q[f], &states.v[f], &states.a[f], &Environment::gravity(model.gravity));
+        let w = data.root_wrench(&model);
+        let measured = loads.loads_at(t).unwrap();
+        let (mut fy, mut mx, mut mz) = (0.0, 0.0, 0.0);
+        for l in &measured {
+            let m = l.moment_about([0.0; 3]);
+            fy += l.force[1];
+            mx += m[0];
+            mz += m[2];
+        }
+        if fy < 100.0 {
+            continue;
+        }
+        let cop = (mz / fy, -mx / fy);
+        let z = sinew::dynamics::zmp(&w).expect("the feet push");
+        let d = ((z.x - cop.0).powi(2) + (z.z - cop.1).powi(2)).sqrt();
+        sum2 += d * d;
+        worst = worst.max(d);
+        n += 1;
+        fy_err2 += (w.f.y - fy).powi(2);
+        fy2 += fy * fy;
+    }
+    let rms = (sum2 / f64::from(n)).sqrt();
+    let fy_rel = (fy_err2 / fy2).sqrt();
+    println!(
+        "ZMP vs measured CoP over {n} frames: RMS {rms:.4} m, max {worst:.4} m; vertical force RMS relative error {fy_rel:.4}"
+    );
+    assert!(n > 50);
+    assert!(rms < 0.05, "RMS {rms}");
+    assert!(fy_rel < 0.1, "{fy_rel}");
+}

@@ -1,0 +1,252 @@
+//! Motion-level pipelines: coordinates from a motion file into model states (filtered,
+//! differentiated), inverse dynamics over a motion with or without measured loads, contact
+//! phases and the balance term per frame.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use sinew_dynamics::contact::{ContactPointState, contact_states};
+use sinew_dynamics::{
+    Balance, ContactThresholds, Data, Environment, PointLoad, SupportPolygon, balance, momentum, rnea,
+};
+use sinew_io::{ExternalLoads, ImportError, Storage};
+use sinew_model::spec::MotionType;
+use sinew_model::{BodyId, Model};
+
+use crate::signal::{SignalError, filter_coordinates};
+
+/// Why a motion pipeline failed. Each variant names the file or argument to check.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// A file could not be read or parsed.
+    #[error(transparent)]
+    Import(#[from] ImportError),
+    /// Filtering or differentiation failed.
+    #[error("{path}: {source}")]
+    Signal {
+        /// The motion file.
+        path: PathBuf,
+        /// The cause.
+        source: SignalError,
+    },
+    /// The motion lacks columns for some of the model's coordinates.
+    #[error(
+        "the motion has no column for the model coordinate(s) {missing:?}; check that it was made for this model ({path})"
+    )]
+    MissingCoordinates {
+        /// The motion file.
+        path: PathBuf,
+        /// Coordinates without a column.
+        missing: Vec<String>,
+    },
+    /// An external load acts on a body the model does not have.
+    #[error("external force `{load}` is applied to body `{body}`, which the model does not have ({path})")]
+    UnknownLoadBody {
+        /// The loads file.
+        path: PathBuf,
+        /// The `<ExternalForce>` name.
+        load: String,
+        /// The body name.
+        body: String,
+    },
+    /// A bad argument (time window, gravity, ...).
+    #[error("{what}: {message}")]
+    InvalidArgument {
+        /// Which argument.
+        what: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Model states along a motion: per frame `q`, `v`, `a` in the model's coordinate order (SI).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionStates {
+    /// Frame times \[s\].
+    pub time: Vec<f64>,
+    /// Coordinates per frame \[rad, m\].
+    pub q: Vec<Vec<f64>>,
+    /// Speeds per frame \[rad/s, m/s\].
+    pub v: Vec<Vec<f64>>,
+    /// Accelerations per frame \[rad/s², m/s²\].
+    pub a: Vec<Vec<f64>>,
+}
+
+/// Coordinates of `motion` (a `.mot`/`.sto` with one column per coordinate, degrees or
+/// radians as its header says) mapped onto `model`, low-pass filtered at `lowpass_hz` (zero
+/// phase, OpenSim's ID-tool processing; `None` = no filter) and differentiated by splines,
+/// at the motion's frames in `[t0, t1]` (`None` = the whole motion).
+///
+/// # Errors
+/// [`PipelineError::MissingCoordinates`] naming the coordinates without a column;
+/// [`PipelineError::Signal`] for a too-short motion, a bad cutoff or window.
+pub fn motion_states(
+    model: &Model,
+    motion: &Storage,
+    path: &Path,
+    lowpass_hz: Option<f64>,
+    t0: Option<f64>,
+    t1: Option<f64>,
+) -> Result<MotionStates, PipelineError> {
+    let missing: Vec<String> =
+        model.coordinates().iter().filter(|c| motion.column(&c.name).is_none()).map(|c| c.name.clone()).collect();
+    if !missing.is_empty() {
+        return Err(PipelineError::MissingCoordinates { path: path.to_owned(), missing });
+    }
+    let rotational = |label: &str| {
+        model.coordinate_id(label).is_some_and(|c| model.coordinates()[c.index()].motion_type == MotionType::Rotational)
+    };
+    let time = motion.time();
+    let (start, end) = (t0.unwrap_or(time[0]), t1.unwrap_or(time[time.len() - 1]));
+    let filtered = filter_coordinates(motion, &rotational, lowpass_hz, start, end)
+        .map_err(|source| PipelineError::Signal { path: path.to_owned(), source })?;
+    let nf = filtered.time.len();
+    let columns: Vec<usize> =
+        model.coordinates().iter().map(|c| filtered.index(&c.name).expect("checked above")).collect();
+    let frame = |data: &Vec<Vec<f64>>, f: usize| columns.iter().map(|&k| data[k][f]).collect::<Vec<f64>>();
+    Ok(MotionStates {
+        time: filtered.time.clone(),
+        q: (0..nf).map(|f| frame(&filtered.q, f)).collect(),
+        v: (0..nf).map(|f| frame(&filtered.qdot, f)).collect(),
+        a: (0..nf).map(|f| frame(&filtered.qddot, f)).collect(),
+    })
+}
+
+/// Resolves the bodies of an ExternalLoads file against the model.
+///
+/// # Errors
+/// [`PipelineError::UnknownLoadBody`] for a load on a body the model lacks.
+pub fn load_bodies(model: &Model, loads: &ExternalLoads) -> Result<Vec<BodyId>, PipelineError> {
+    loads
+        .forces()
+        .iter()
+        .map(|f| {
+            model.body_id(&f.applied_to_body).ok_or_else(|| PipelineError::UnknownLoadBody {
+                path: loads.path().to_owned(),
+                load: f.name.clone(),
+                body: f.applied_to_body.clone(),
+            })
+        })
+        .collect()
+}
+
+/// Generalized forces per frame \[N·m, N\], `nv` each, in the model's coordinate order.
+///
+/// With `loads`, the measured loads (interpolated at each frame) enter as external forces, as
+/// OpenSim's ID tool applies them; without, the root coordinates carry the wrench the
+/// environment must supply.
+///
+/// # Errors
+/// Loads on unknown bodies, or frames outside the loads' time range (a typed error naming
+/// the data file and the time).
+pub fn inverse_dynamics(
+    model: &Model,
+    states: &MotionStates,
+    loads: Option<&ExternalLoads>,
+    gravity: &Vector3<f64>,
+) -> Result<Vec<Vec<f64>>, PipelineError> {
+    let bodies = match loads {
+        Some(l) => load_bodies(model, l)?,
+        None => Vec::new(),
+    };
+    let mut data = Data::new(model);
+    let mut applied = Vec::new();
+    let mut point_loads: Vec<PointLoad> = Vec::with_capacity(bodies.len());
+    let mut out = Vec::with_capacity(states.time.len());
+    for (f, &t) in states.time.iter().enumerate() {
+        point_loads.clear();
+        if let Some(l) = loads {
+            l.loads_at_into(t, &mut applied)?;
+            for (load, body) in applied.iter().zip(&bodies) {
+                point_loads.push(PointLoad {
+                    body: *body,
+                    point: Vector3::from(load.point),
+                    force: Vector3::from(load.force),
+                    torque: Vector3::from(load.torque),
+                });
+            }
+        }
+        let env = Environment { gravity: *gravity, loads: &point_loads, bands: &[] };
+        out.push(rnea(model, &mut data, &states.q[f], &states.v[f], &states.a[f], &env).iter().copied().collect());
+    }
+    Ok(out)
+}
+
+/// The generalized forces as an OpenSim-style storage: `<coordinate>_moment` for rotational,
+/// `<coordinate>_force` for translational coordinates (`InverseDynamicsOutput.sto`'s layout).
+#[must_use]
+pub fn generalized_forces_storage(model: &Model, time: &[f64], tau: &[Vec<f64>]) -> Storage {
+    let labels = model
+        .coordinates()
+        .iter()
+        .map(|c| match c.motion_type {
+            MotionType::Rotational => format!("{}_moment", c.name),
+            MotionType::Translational => format!("{}_force", c.name),
+        })
+        .collect();
+    let columns = (0..model.nv()).map(|c| tau.iter().map(|t| t[c]).collect()).collect();
+    Storage::new("Inverse Dynamics Generalized Forces", labels, time.to_vec(), columns, false)
+}
+
+/// Balance of one frame with the contact points it was computed from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameBalance {
+    /// Time \[s\].
+    pub time: f64,
+    /// Centre of mass in ground \[m\].
+    pub com: Vector3<f64>,
+    /// Contact point states (model order).
+    pub contacts: Vec<ContactPointState>,
+    /// ZMP, support and `τ₊`.
+    pub balance: Balance,
+    /// Vertical force the environment must supply \[N\].
+    pub normal_force: f64,
+}
+
+/// Per frame: the root wrench with no external loads, which contact points touch (height and
+/// speed thresholds), the support polygon, ZMP and `τ₊`.
+#[must_use]
+pub fn balance_over_motion(
+    model: &Model,
+    states: &MotionStates,
+    gravity: &Vector3<f64>,
+    thresholds: &ContactThresholds,
+) -> Vec<FrameBalance> {
+    let mut data = Data::new(model);
+    let mut polygon = SupportPolygon::default();
+    let mut out = Vec::with_capacity(states.time.len());
+    for (f, &t) in states.time.iter().enumerate() {
+        rnea(model, &mut data, &states.q[f], &states.v[f], &states.a[f], &Environment::gravity(*gravity));
+        let wrench = data.root_wrench(model);
+        let mut contacts = Vec::with_capacity(model.contact_points().len());
+        contact_states(model, &data.kin, &states.v[f], thresholds, &mut contacts);
+        polygon.hull_mut(contacts.iter().filter(|c| c.touching).map(|c| c.position));
+        out.push(FrameBalance {
+            time: t,
+            com: momentum(model, &data, gravity).com,
+            contacts,
+            balance: balance(&wrench, &polygon),
+            normal_force: wrench.f.y,
+        });
+    }
+    out
+}
+
+/// Contact phases: for every frame, which contact points touch (model order of
+/// `model.contact_points()`).
+#[must_use]
+pub fn contact_phases(model: &Model, states: &MotionStates, thresholds: &ContactThresholds) -> Vec<Vec<bool>> {
+    let mut kin = sinew_model::Data::new(model);
+    let mut contacts = Vec::new();
+    states
+        .q
+        .iter()
+        .zip(&states.v)
+        .map(|(q, v)| {
+            sinew_model::forward_kinematics(model, &mut kin, q);
+            contact_states(model, &kin, v, thresholds, &mut contacts);
+            contacts.iter().map(|c| c.touching).collect()
+        })
+        .collect()
+}
