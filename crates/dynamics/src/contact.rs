@@ -45,7 +45,13 @@ pub struct ContactPointState {
 
 /// Position and velocity of every contact point of the model (after kinematics in `kin`) and
 /// whether each touches. Writes into `out` (resized to the number of contact points).
-pub fn contact_states(model: &Model, kin: &sinew_model::Data, v: &[f64], thresholds: &ContactThresholds, out: &mut Vec<ContactPointState>) {
+pub fn contact_states(
+    model: &Model,
+    kin: &sinew_model::Data,
+    v: &[f64],
+    thresholds: &ContactThresholds,
+    out: &mut Vec<ContactPointState>,
+) {
     out.clear();
     for cp in model.contact_points() {
         let pose = &kin.world_from_body[cp.body.index()];
@@ -58,7 +64,13 @@ pub fn contact_states(model: &Model, kin: &sinew_model::Data, v: &[f64], thresho
 
 /// Velocity in ground \[m/s\] of the point `p` (ground) moving with `body`.
 #[must_use]
-pub fn point_velocity(model: &Model, kin: &sinew_model::Data, body: BodyId, p: &Vector3<f64>, v: &[f64]) -> Vector3<f64> {
+pub fn point_velocity(
+    model: &Model,
+    kin: &sinew_model::Data,
+    body: BodyId,
+    p: &Vector3<f64>,
+    v: &[f64],
+) -> Vector3<f64> {
     let mut vel = Vector3::zeros();
     for j in model.joints_between(BodyId::GROUND, body) {
         let joint = &model.joints()[j.index()];
@@ -71,7 +83,14 @@ pub fn point_velocity(model: &Model, kin: &sinew_model::Data, body: BodyId, p: &
 
 /// The translational Jacobian `J_c = ∂p/∂q` (3 × nv) of the point `p` (ground) moving with
 /// `body`, written into rows `row..row + 3` of `out` (other entries of those rows are zeroed).
-pub fn point_jacobian(model: &Model, kin: &sinew_model::Data, body: BodyId, p: &Vector3<f64>, out: &mut DMatrix<f64>, row: usize) {
+pub fn point_jacobian(
+    model: &Model,
+    kin: &sinew_model::Data,
+    body: BodyId,
+    p: &Vector3<f64>,
+    out: &mut DMatrix<f64>,
+    row: usize,
+) {
     for c in 0..model.nv() {
         for k in 0..3 {
             out[(row + k, c)] = 0.0;
@@ -171,7 +190,14 @@ fn same_joint_column_derivative(model: &Model, kin: &sinew_model::Data, jk: usiz
 /// `body` currently at `p` (ground): the configuration dependence of a contact's generalized
 /// force for fixed contact weights. Entry `(c, k)` is `f · ∂J_c(p)/∂q_k`; it is non-zero only
 /// where both coordinates move the body. Accumulates into `out`.
-pub fn add_contact_force_derivative(model: &Model, kin: &sinew_model::Data, body: BodyId, p: &Vector3<f64>, f: &Vector3<f64>, out: &mut DMatrix<f64>) {
+pub fn add_contact_force_derivative(
+    model: &Model,
+    kin: &sinew_model::Data,
+    body: BodyId,
+    p: &Vector3<f64>,
+    f: &Vector3<f64>,
+    out: &mut DMatrix<f64>,
+) {
     let chain = model.joints_between(BodyId::GROUND, body);
     for (ic, jc) in chain.iter().enumerate() {
         let joint_c = &model.joints()[jc.index()];

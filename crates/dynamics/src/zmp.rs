@@ -77,7 +77,9 @@ impl SupportPolygon {
         // Lower hull, then upper hull.
         for i in 0..n {
             let p = self.scratch[i];
-            while self.vertices.len() >= 2 && cross2(&self.vertices[self.vertices.len() - 2], &self.vertices[self.vertices.len() - 1], &p) <= 0.0 {
+            while self.vertices.len() >= 2
+                && cross2(&self.vertices[self.vertices.len() - 2], &self.vertices[self.vertices.len() - 1], &p) <= 0.0
+            {
                 self.vertices.pop();
             }
             self.vertices.push(p);
@@ -85,7 +87,9 @@ impl SupportPolygon {
         let lower = self.vertices.len() + 1;
         for i in (0..n - 1).rev() {
             let p = self.scratch[i];
-            while self.vertices.len() >= lower && cross2(&self.vertices[self.vertices.len() - 2], &self.vertices[self.vertices.len() - 1], &p) <= 0.0 {
+            while self.vertices.len() >= lower
+                && cross2(&self.vertices[self.vertices.len() - 2], &self.vertices[self.vertices.len() - 1], &p) <= 0.0
+            {
                 self.vertices.pop();
             }
             self.vertices.push(p);
@@ -219,7 +223,11 @@ mod tests {
 
     fn square() -> SupportPolygon {
         let mut s = SupportPolygon::default();
-        s.hull_mut([(0.0, 0.0), (0.2, 0.0), (0.2, 0.1), (0.0, 0.1), (0.1, 0.05)].into_iter().map(|(x, z)| Vector3::new(x, 0.0, z)));
+        s.hull_mut(
+            [(0.0, 0.0), (0.2, 0.0), (0.2, 0.1), (0.0, 0.1), (0.1, 0.05)]
+                .into_iter()
+                .map(|(x, z)| Vector3::new(x, 0.0, z)),
+        );
         s
     }
 
@@ -266,7 +274,11 @@ mod tests {
         for k in 0..6 {
             let bump = |s: f64| {
                 let mut x = w;
-                if k < 3 { x.n[k] += s } else { x.f[k - 3] += s }
+                if k < 3 {
+                    x.n[k] += s
+                } else {
+                    x.f[k - 3] += s
+                }
                 smooth_balance(&x, &poly).0
             };
             fd[k] = (bump(h) - bump(-h)) / (2.0 * h);
