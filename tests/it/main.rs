@@ -10,3 +10,4 @@ mod golden_id;
 mod golden_model;
 mod golden_scale;
 mod model_checks;
+mod pipeline_errors;
