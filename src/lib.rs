@@ -24,8 +24,10 @@
 pub mod pipeline;
 pub mod report;
 pub mod signal;
+pub mod static_opt;
 
 pub use sinew_dynamics as dynamics;
 pub use sinew_io as io;
 pub use sinew_io::{gait2392, load_model};
 pub use sinew_model as model;
+pub use sinew_solver as solver;

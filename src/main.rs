@@ -68,6 +68,44 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Static optimization: muscle forces, activations and residuals per frame.
+    So {
+        #[command(flatten)]
+        motion: MotionArgs,
+        /// OpenSim ExternalLoads .xml: measured ground reactions (otherwise the problem chooses them).
+        #[arg(long = "external-loads")]
+        external_loads: Option<PathBuf>,
+        /// Strength multiplier on the active part of a group or muscle, `GROUP=FACTOR` (repeatable).
+        #[arg(long = "strength", value_parser = parse_strength)]
+        strength: Vec<(String, f64)>,
+        /// Contact: largest height of a touching point [m].
+        #[arg(long = "contact-height", default_value_t = 0.03)]
+        contact_height: f64,
+        /// Contact: largest speed of a touching point [m/s] (raise it for treadmill walking).
+        #[arg(long = "contact-speed", default_value_t = 0.5)]
+        contact_speed: f64,
+        /// Effort weight on Σ (f/F0)².
+        #[arg(long = "effort-weight", default_value_t = 1.0)]
+        effort_weight: f64,
+        /// Solve every N-th frame of the motion (OpenSim's step_interval; the subject01 setup uses 10).
+        #[arg(long = "step-interval", default_value_t = 1)]
+        step_interval: usize,
+        /// Include passive fiber forces in the muscle bounds (the paper's rigid-tendon model).
+        #[arg(long = "passive-forces")]
+        passive_forces: bool,
+        /// Output muscle forces (.sto).
+        #[arg(long = "out-forces")]
+        out_forces: PathBuf,
+        /// Output activations (.sto).
+        #[arg(long = "out-activations")]
+        out_activations: PathBuf,
+        /// Output residuals per coordinate (.sto): tau_ext on joints, r_root on the root.
+        #[arg(long = "out-residuals")]
+        out_residuals: Option<PathBuf>,
+        /// Output the chosen ground reactions in OpenSim's GRF layout (.mot).
+        #[arg(long = "out-grf")]
+        out_grf: Option<PathBuf>,
+    },
     /// Balance per frame: zero moment point, centre of mass, touching contact points, tau_plus.
     Balance {
         #[command(flatten)]
@@ -105,6 +143,15 @@ struct MotionArgs {
     /// Gravity in ground, `gx,gy,gz` [m/s²] (default: the model's).
     #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     gravity: Option<[f64; 3]>,
+}
+
+fn parse_strength(s: &str) -> Result<(String, f64), String> {
+    let (name, factor) = s.split_once('=').ok_or_else(|| format!("expected GROUP=FACTOR, got `{s}`"))?;
+    let f: f64 = factor.trim().parse().map_err(|e| format!("`{factor}`: {e}"))?;
+    if !(f.is_finite() && f >= 0.0) {
+        return Err(format!("strength factor must be a finite number >= 0, got {f}"));
+    }
+    Ok((name.trim().to_owned(), f))
 }
 
 fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
@@ -198,6 +245,55 @@ fn main() -> Result<()> {
                 let csv = sinew::report::id_states_csv(&model, &path, external_forces.as_deref(), &g)?;
                 std::fs::write(&out, csv).with_context(|| format!("writing {}", out.display()))?;
             }
+        }
+        Command::So {
+            motion,
+            external_loads,
+            strength,
+            contact_height,
+            contact_speed,
+            effort_weight,
+            step_interval,
+            passive_forces,
+            out_forces,
+            out_activations,
+            out_residuals,
+            out_grf,
+        } => {
+            let model = load(&motion.model)?;
+            let storage = sinew::io::read_storage(&motion.motion)?;
+            let st = sinew::pipeline::motion_states(
+                &model,
+                &storage,
+                &motion.motion,
+                motion.lowpass_hz,
+                motion.start,
+                motion.end,
+            )?
+            .every(step_interval);
+            let loads = external_loads.map(|p| sinew::io::read_external_loads(&p)).transpose()?;
+            let mut factors = sinew::model::Strength::full(&model);
+            for (name, f) in &strength {
+                factors.scale_named(&model, name, *f)?;
+            }
+            let mut options = sinew::static_opt::SoOptions::new(&model);
+            options.gravity = motion.gravity.map_or(model.gravity, nalgebra::Vector3::from);
+            options.thresholds =
+                sinew::dynamics::ContactThresholds { max_height: contact_height, max_speed: contact_speed };
+            options.effort_weight = effort_weight;
+            options.passive_forces = passive_forces;
+            let run =
+                sinew::static_opt::static_optimization(&model, &st, loads.as_ref(), options, Some(factors.factors()))?;
+            let outputs = sinew::report::so_storages(&model, &run);
+            sinew::io::write_storage(&outputs.forces, &out_forces)?;
+            sinew::io::write_storage(&outputs.activations, &out_activations)?;
+            if let Some(p) = out_residuals {
+                sinew::io::write_storage(&outputs.residuals, &p)?;
+            }
+            if let Some(p) = out_grf {
+                sinew::io::write_storage(&outputs.grf, &p)?;
+            }
+            print!("{}", sinew::report::so_summary(&model, &run));
         }
         Command::Balance { motion, contact_height, contact_speed, out } => {
             let model = load(&motion.model)?;

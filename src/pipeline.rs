@@ -73,6 +73,18 @@ pub struct MotionStates {
     pub a: Vec<Vec<f64>>,
 }
 
+impl MotionStates {
+    /// Every `step`-th frame, starting with the first (`step` 0 or 1 keeps all).
+    #[must_use]
+    pub fn every(self, step: usize) -> Self {
+        if step <= 1 {
+            return self;
+        }
+        let pick = |v: Vec<Vec<f64>>| v.into_iter().step_by(step).collect();
+        Self { time: self.time.into_iter().step_by(step).collect(), q: pick(self.q), v: pick(self.v), a: pick(self.a) }
+    }
+}
+
 /// Coordinates of `motion` (a `.mot`/`.sto` with one column per coordinate, degrees or
 /// radians as its header says) mapped onto `model`, low-pass filtered at `lowpass_hz` (zero
 /// phase, OpenSim's ID-tool processing; `None` = no filter) and differentiated by splines,

@@ -236,3 +236,94 @@ pub fn balance_csv(model: &Model, frames: &[crate::pipeline::FrameBalance]) -> S
     }
     s
 }
+
+/// The storages `sinew so` writes.
+#[derive(Debug, Clone)]
+pub struct SoStorages {
+    /// Muscle forces \[N\].
+    pub forces: sinew_io::Storage,
+    /// Activations.
+    pub activations: sinew_io::Storage,
+    /// Residuals per coordinate (named like the coordinates) \[N·m or N\].
+    pub residuals: sinew_io::Storage,
+    /// Chosen ground reactions in OpenSim's GRF layout (right `ground_*`, left `1_ground_*`).
+    pub grf: sinew_io::Storage,
+}
+
+/// Builds the output storages of a static-optimization run.
+#[must_use]
+pub fn so_storages(model: &Model, run: &crate::static_opt::SoRun) -> SoStorages {
+    let muscles: Vec<String> = model.muscles().iter().map(|m| m.name.clone()).collect();
+    let per_muscle = |get: &dyn Fn(&crate::static_opt::FrameOutput, usize) -> f64| {
+        (0..model.nmuscles()).map(|m| run.frames.iter().map(|f| get(f, m)).collect()).collect::<Vec<Vec<f64>>>()
+    };
+    let forces = sinew_io::Storage::new(
+        "Static Optimization forces",
+        muscles.clone(),
+        run.time.clone(),
+        per_muscle(&|f, m| f.forces[m]),
+        false,
+    );
+    let activations = sinew_io::Storage::new(
+        "Static Optimization activations",
+        muscles,
+        run.time.clone(),
+        per_muscle(&|f, m| f.activations[m]),
+        false,
+    );
+    let coords: Vec<String> = model.coordinates().iter().map(|c| c.name.clone()).collect();
+    let residuals = sinew_io::Storage::new(
+        "Static Optimization residuals",
+        coords,
+        run.time.clone(),
+        (0..model.nv()).map(|c| run.frames.iter().map(|f| f.residuals[c]).collect()).collect(),
+        false,
+    );
+    let mut labels = Vec::new();
+    let mut columns: Vec<Vec<f64>> = Vec::new();
+    for (foot, prefix) in [(0, ""), (1, "1_")] {
+        for (kind, pick) in [("force_v", 0), ("force_p", 1)] {
+            for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                labels.push(format!("{prefix}ground_{kind}{axis}"));
+                columns.push(
+                    run.frames
+                        .iter()
+                        .map(|f| if pick == 0 { f.feet[foot].force[k] } else { f.feet[foot].cop[k] })
+                        .collect(),
+                );
+            }
+        }
+    }
+    for (foot, prefix) in [(0, ""), (1, "1_")] {
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            labels.push(format!("{prefix}ground_torque_{axis}"));
+            columns.push(run.frames.iter().map(|f| f.feet[foot].torque[k]).collect());
+        }
+    }
+    let grf = sinew_io::Storage::new("Sinew ground reactions", labels, run.time.clone(), columns, false);
+    SoStorages { forces, activations, residuals, grf }
+}
+
+/// Summary of a static-optimization run: frames, time, RMS and max residual per coordinate.
+#[must_use]
+pub fn so_summary(model: &Model, run: &crate::static_opt::SoRun) -> String {
+    let mut s = String::new();
+    let n = run.frames.len().max(1);
+    let optimal = run.frames.iter().filter(|f| f.optimal).count();
+    let iters: usize = run.frames.iter().map(|f| f.iterations).sum();
+    let _ = writeln!(
+        s,
+        "frames: {} ({optimal} optimal), QP iterations {iters}, time {:.2} ms ({:.1} µs per frame)",
+        run.frames.len(),
+        run.seconds * 1e3,
+        run.seconds * 1e6 / n as f64
+    );
+    let _ = writeln!(s, "{:<20} {:>12} {:>12}", "residual", "RMS", "max |.|");
+    for (c, coord) in model.coordinates().iter().enumerate() {
+        let rms = (run.frames.iter().map(|f| f.residuals[c] * f.residuals[c]).sum::<f64>() / n as f64).sqrt();
+        let max = run.frames.iter().map(|f| f.residuals[c].abs()).fold(0.0, f64::max);
+        let unit = if coord.motion_type == MotionType::Rotational { "N·m" } else { "N" };
+        let _ = writeln!(s, "{:<20} {rms:>12.4} {max:>12.4} {unit}", coord.name);
+    }
+    s
+}
