@@ -11,3 +11,4 @@ mod golden_model;
 mod golden_scale;
 mod model_checks;
 mod pipeline_errors;
+mod static_opt;

@@ -1,0 +1,97 @@
+//! The per-frame muscle-force problem on the subject01 walk: with the force plates (against
+//! OpenSim's Static Optimization) and without them (the ground reactions the problem chooses
+//! against the measured ones — what every BVH clip relies on).
+
+use sinew::pipeline::{MotionStates, motion_states};
+use sinew::static_opt::{SoOptions, SoRun, static_optimization};
+
+use crate::common::shared;
+
+fn corr(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    cov / (va * vb).sqrt()
+}
+
+fn rms(a: &[f64], b: &[f64]) -> f64 {
+    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+}
+
+/// The SO setup's inputs: the adjusted model and the RRA kinematics (degrees despite its
+/// header: the setup's known fix), every 10th frame of 0.5 … 2.0 s.
+fn subject01_so_inputs(test: &str) -> Option<(sinew::model::Model, MotionStates, sinew::io::ExternalLoads)> {
+    let dir = shared("opensim/subject01_walk1", test)?;
+    let model = sinew::io::read_osim(&dir.join("subject01_simbody_adjusted.osim")).unwrap().spec.compile().unwrap();
+    let path = dir.join("subject01_walk1_RRA_Kinematics_q.sto");
+    let mut motion = sinew::io::read_storage(&path).unwrap();
+    motion.set_in_degrees(true);
+    let states = motion_states(&model, &motion, &path, None, Some(0.5), Some(2.0)).unwrap().every(10);
+    let loads = sinew::io::read_external_loads(&dir.join("subject01_walk1_grf.xml")).unwrap();
+    Some((model, states, loads))
+}
+
+fn worst_joint_reserve(model: &sinew::model::Model, run: &SoRun) -> f64 {
+    let joints: Vec<usize> =
+        (0..model.nv()).filter(|&c| model.joints()[model.coordinates()[c].joint.index()].parent.index() != 0).collect();
+    run.frames.iter().flat_map(|f| joints.iter().map(|&c| f.residuals[c].abs())).fold(0.0, f64::max)
+}
+
+#[test]
+fn subject01_walk_with_force_plates_is_feasible_for_the_muscles() {
+    let Some((model, states, loads)) = subject01_so_inputs("static optimization with force plates") else { return };
+    let run = static_optimization(&model, &states, Some(&loads), SoOptions::new(&model), None).unwrap();
+    assert!(run.frames.iter().all(|f| f.optimal));
+    let worst = worst_joint_reserve(&model, &run);
+    println!("{} frames in {:.1} ms; worst joint reserve torque {worst:.4} N·m", run.frames.len(), run.seconds * 1e3);
+    // The muscles make every joint torque (the effort term leaves a few hundredths of N·m).
+    assert!(worst < 0.5, "{worst}");
+    // The root residual is the kinematics/force-plate inconsistency; OpenSim's SO with the
+    // same inputs reports an RMS pelvis MZ of about 27 N·m (shared/data/opensim/SOURCES.md).
+    let tilt = model.coordinate_id("pelvis_tilt").unwrap().index();
+    let r: Vec<f64> = run.frames.iter().map(|f| f.residuals[tilt]).collect();
+    let rms_tilt = rms(&r, &vec![0.0; r.len()]);
+    println!("pelvis_tilt residual RMS {rms_tilt:.2} N·m");
+    assert!((20.0..35.0).contains(&rms_tilt), "{rms_tilt}");
+}
+
+#[test]
+fn subject01_walk_without_force_plates_chooses_ground_reactions_like_the_measured_ones() {
+    let Some((model, states, loads)) = subject01_so_inputs("static optimization without force plates") else { return };
+    let mut options = SoOptions::new(&model);
+    // Treadmill walking: a planted foot moves backwards with the belt at ~1.1 m/s, and the IK
+    // puts the feet 2–4 cm above the plate surface.
+    options.thresholds = sinew::dynamics::ContactThresholds { max_height: 0.06, max_speed: 1.6 };
+    let run = static_optimization(&model, &states, None, options, None).unwrap();
+    let mut report = Vec::new();
+    for (foot, body) in [(0, "calcn_r"), (1, "calcn_l")] {
+        let measured: Vec<_> = states
+            .time
+            .iter()
+            .map(|&t| loads.loads_at(t).unwrap().into_iter().find(|l| l.body == body).unwrap())
+            .collect();
+        let ours_fy: Vec<f64> = run.frames.iter().map(|f| f.feet[foot].force.y).collect();
+        let meas_fy: Vec<f64> = measured.iter().map(|l| l.force[1]).collect();
+        // Centre of pressure where the foot carries weight.
+        let loaded: Vec<usize> = (0..meas_fy.len()).filter(|&k| meas_fy[k] > 100.0 && ours_fy[k] > 100.0).collect();
+        let ours_cop: Vec<f64> = loaded.iter().map(|&k| run.frames[k].feet[foot].cop.x).collect();
+        let meas_cop: Vec<f64> = loaded.iter().map(|&k| measured[k].point[0]).collect();
+        let (c, r, rc) = (corr(&ours_fy, &meas_fy), rms(&ours_fy, &meas_fy), rms(&ours_cop, &meas_cop));
+        println!(
+            "{body}: vertical force correlation {c:.3}, RMS difference {r:.1} N; CoP x RMS difference {rc:.3} m over {} loaded frames",
+            loaded.len()
+        );
+        report.push((c, r, rc));
+    }
+    for (c, r, rc) in report {
+        assert!(c > 0.97, "{c}");
+        assert!(r < 80.0, "{r}");
+        assert!(rc < 0.08, "{rc}");
+    }
+    // Without plates the root residual is far smaller: the ground supplies what the motion needs.
+    let worst_root =
+        run.frames.iter().map(|f| f.residuals[..6].iter().map(|r| r.abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    println!("largest root residual without plates {worst_root:.2}");
+}
