@@ -195,6 +195,13 @@ impl StaticOptimization {
         loads: &[PointLoad],
         out: &mut FrameOutput,
     ) -> Result<(), QpError> {
+        self.assemble_frame(model, q, v, a, loads);
+        self.solve_assembled(model, out)
+    }
+
+    /// Builds the frame's problem (inverse dynamics, muscle capacities, contact columns)
+    /// without solving it; [`StaticOptimization::solve_assembled`] solves it.
+    pub fn assemble_frame(&mut self, model: &Model, q: &[f64], v: &[f64], a: &[f64], loads: &[PointLoad]) {
         let nm = model.nmuscles();
         let nv = model.nv();
         // Inverse dynamics (and the kinematics the rest reuses).
@@ -241,6 +248,16 @@ impl StaticOptimization {
                 self.reg[col] = self.options.contact_weight;
             }
         }
+    }
+
+    /// Solves the problem last built by [`StaticOptimization::assemble_frame`] (warm-started
+    /// from the previous solve) and writes the results.
+    ///
+    /// # Errors
+    /// [`QpError`] for non-finite input (a NaN state).
+    pub fn solve_assembled(&mut self, model: &Model, out: &mut FrameOutput) -> Result<(), QpError> {
+        let nm = model.nmuscles();
+        let ne = self.options.cone.edges.len();
         // Solve.
         let problem = BoxLsq {
             c: &self.c,
@@ -284,10 +301,56 @@ impl StaticOptimization {
         Ok(())
     }
 
+    /// A copy of the problem last built by [`StaticOptimization::assemble_frame`] (for
+    /// benchmarks, tests and debugging).
+    #[must_use]
+    pub fn snapshot(&self) -> QpProblemData {
+        QpProblemData {
+            c: self.c.clone(),
+            target: self.target.clone(),
+            weight: self.weight.clone(),
+            regularization: self.reg.clone(),
+            lower: self.lower.clone(),
+            upper: self.upper.clone(),
+        }
+    }
+
     /// Whether coordinate `c` is a root coordinate (its residual is `r_root`).
     #[must_use]
     pub fn is_root(&self, c: usize) -> bool {
         self.root_rows[c]
+    }
+}
+
+/// An owned copy of one frame's QP (see [`BoxLsq`] for the meaning of the fields).
+#[derive(Debug, Clone, PartialEq)]
+pub struct QpProblemData {
+    /// `C = [A, J_cᵀ E]`, `nv × (nm + contact weights)`.
+    pub c: DMatrix<f64>,
+    /// Inverse-dynamics generalized forces.
+    pub target: Vec<f64>,
+    /// Row weights.
+    pub weight: Vec<f64>,
+    /// Effort and contact regularization.
+    pub regularization: Vec<f64>,
+    /// Lower bounds.
+    pub lower: Vec<f64>,
+    /// Upper bounds.
+    pub upper: Vec<f64>,
+}
+
+impl QpProblemData {
+    /// The problem as the solver takes it.
+    #[must_use]
+    pub fn view(&self) -> BoxLsq<'_> {
+        BoxLsq {
+            c: &self.c,
+            target: &self.target,
+            weight: &self.weight,
+            regularization: &self.regularization,
+            lower: &self.lower,
+            upper: &self.upper,
+        }
     }
 }
 

@@ -207,7 +207,11 @@ pub struct ActiveSetSolver {
     v: DVector<f64>,
     residual: DVector<f64>,
     weighted: DVector<f64>,
-    h: DMatrix<f64>,
+    /// `Cᵀ y`, length n.
+    z: DVector<f64>,
+    /// Column norms of C, length n.
+    cnorm: Vec<f64>,
+
     changes: usize,
     has_solution: bool,
 }
@@ -230,7 +234,9 @@ impl ActiveSetSolver {
             v: DVector::zeros(m),
             residual: DVector::zeros(m),
             weighted: DVector::zeros(m),
-            h: DMatrix::zeros(n, m),
+            z: DVector::zeros(n),
+            cnorm: vec![0.0; n],
+
             changes: 0,
             has_solution: false,
         }
@@ -285,10 +291,12 @@ impl ActiveSetSolver {
         let (m, n) = (self.m, self.n);
         // Effective regularization.
         let mut col_scale: f64 = 0.0;
+        let wmax = p.weight.iter().fold(0.0_f64, |a, &b| a.max(b));
         for j in 0..n {
-            let cj = p.c.column(j);
-            let s: f64 = (0..m).map(|i| p.weight[i] * cj[i] * cj[i]).sum();
-            col_scale = col_scale.max(s);
+            let cj = &p.c.as_slice()[j * m..(j + 1) * m];
+            let n2 = dot(cj, cj);
+            self.cnorm[j] = n2.sqrt();
+            col_scale = col_scale.max(wmax * n2);
         }
         let floor = opts.min_regularization * col_scale.max(f64::MIN_POSITIVE);
         for j in 0..n {
@@ -328,6 +336,7 @@ impl ActiveSetSolver {
             };
         }
         self.factor(p);
+        self.bound_rhs(p);
         let mut iterations = 0;
         let mut status = QpStatus::MaxIterations;
         while iterations < opts.max_iterations {
@@ -364,21 +373,27 @@ impl ActiveSetSolver {
             if let Some((j, s)) = blocking {
                 self.state[j] = s;
                 self.x[j] = if s == BoundState::Lower { p.lower[j] } else { p.upper[j] };
+                // The newly bound variable now pushes on the right-hand side.
+                if self.x[j] != 0.0 {
+                    self.rhs.axpy(-self.x[j], &p.c.column(j), 1.0);
+                }
                 self.change(p, j, false, opts);
                 continue;
             }
-            // Subproblem optimum is feasible: check the multipliers of the bound variables.
+            // Subproblem optimum is feasible: check the multipliers of the bound variables and
+            // free the one whose sign is wrong by the largest margin.
+            let ynorm = self.y.norm();
             let mut worst = None;
             let mut worst_violation = 0.0;
-            let ynorm = self.y.norm();
             for j in 0..n {
                 let s = self.state[j];
                 if s == BoundState::Free || s == BoundState::Fixed {
                     continue;
                 }
-                let cj = p.c.column(j);
-                let g = 2.0 * (self.d[j] * self.x[j] - cj.dot(&self.y));
-                let scale = 2.0 * (cj.norm() * ynorm + self.d[j] * self.x[j].abs()) + f64::MIN_POSITIVE;
+                let zj = dot(&p.c.as_slice()[j * m..(j + 1) * m], self.y.as_slice());
+                self.z[j] = zj;
+                let g = 2.0 * (self.d[j] * self.x[j] - zj);
+                let scale = 2.0 * (self.cnorm[j] * ynorm + self.d[j] * self.x[j].abs()) + f64::MIN_POSITIVE;
                 let violation = match s {
                     BoundState::Lower => -g / scale,
                     _ => g / scale,
@@ -391,6 +406,10 @@ impl ActiveSetSolver {
             match worst {
                 Some(j) => {
                     self.state[j] = BoundState::Free;
+                    // Its bound value leaves the right-hand side.
+                    if self.x[j] != 0.0 {
+                        self.rhs.axpy(self.x[j], &p.c.column(j), 1.0);
+                    }
                     self.change(p, j, true, opts);
                 }
                 None => {
@@ -400,6 +419,15 @@ impl ActiveSetSolver {
             }
         }
         if status == QpStatus::Optimal {
+            // A clean final solve: the right-hand side from scratch (no drift from the
+            // incremental updates), then one step of iterative refinement.
+            self.bound_rhs(p);
+            self.subproblem(p);
+            for j in 0..n {
+                if self.state[j] == BoundState::Free {
+                    self.x[j] = self.xhat[j].clamp(p.lower[j], p.upper[j]);
+                }
+            }
             self.refine(p);
         }
         self.finish(p);
@@ -423,23 +451,29 @@ impl ActiveSetSolver {
     /// Builds K for the current free set and factors it.
     fn factor(&mut self, p: &BoxLsq) {
         let m = self.m;
-        let mut nf = 0;
-        for j in 0..self.n {
-            if self.state[j] == BoundState::Free {
-                let s = 1.0 / self.d[j].sqrt();
-                for i in 0..m {
-                    self.h[(nf, i)] = p.c[(i, j)] * s;
-                }
-                nf += 1;
-            }
-        }
+        // Lower triangle of K = W⁻¹ + Σ_F cⱼ cⱼᵀ / dⱼ, column by column of C (contiguous).
         self.l.fill(0.0);
         for i in 0..m {
             self.l[(i, i)] = 1.0 / p.weight[i];
         }
-        if nf > 0 {
-            let h = self.h.rows(0, nf);
-            self.l.gemm_tr(1.0, &h, &h, 1.0);
+        let c = p.c.as_slice();
+        let k = self.l.as_mut_slice();
+        for j in 0..self.n {
+            if self.state[j] != BoundState::Free {
+                continue;
+            }
+            let cj = &c[j * m..(j + 1) * m];
+            let inv = 1.0 / self.d[j];
+            for b in 0..m {
+                let cb = cj[b] * inv;
+                if cb == 0.0 {
+                    continue;
+                }
+                let col = &mut k[b * m..(b + 1) * m];
+                for a in b..m {
+                    col[a] += cj[a] * cb;
+                }
+            }
         }
         cholesky_in_place(&mut self.l);
         self.changes = 0;
@@ -462,19 +496,27 @@ impl ActiveSetSolver {
         }
     }
 
-    /// Solves the equality subproblem for the current free set: y, then x̂ of free variables.
-    fn subproblem(&mut self, p: &BoxLsq) {
+    /// `rhs = τ − C_B x_B` from scratch.
+    fn bound_rhs(&mut self, p: &BoxLsq) {
         self.rhs.copy_from_slice(p.target);
         for j in 0..self.n {
             if self.state[j] != BoundState::Free && self.x[j] != 0.0 {
                 self.rhs.axpy(-self.x[j], &p.c.column(j), 1.0);
             }
         }
+    }
+
+    /// Solves the equality subproblem for the current free set: `K y = τ − C_B x_B`, then
+    /// `z = Cᵀ y` and `x̂_F = z_F / d_F`.
+    fn subproblem(&mut self, p: &BoxLsq) {
         self.y.copy_from(&self.rhs);
         cholesky_solve(&self.l, &mut self.y);
+        // Only the free columns need z now; bound ones are computed when multipliers are checked.
         for j in 0..self.n {
             if self.state[j] == BoundState::Free {
-                self.xhat[j] = p.c.column(j).dot(&self.y) / self.d[j];
+                let m = self.m;
+                self.z[j] = dot(&p.c.as_slice()[j * m..(j + 1) * m], self.y.as_slice());
+                self.xhat[j] = self.z[j] / self.d[j];
             }
         }
     }
@@ -519,7 +561,8 @@ impl ActiveSetSolver {
     }
 
     fn kkt_residual(&self, p: &BoxLsq) -> f64 {
-        let scale = 2.0 * self.weighted.norm() * p.c.norm() + 1.0;
+        let cmax = self.cnorm.iter().fold(0.0_f64, |a, &b| a.max(b));
+        let scale = 2.0 * self.weighted.norm() * cmax + 1.0;
         let mut worst: f64 = 0.0;
         for j in 0..self.n {
             let g = self.gradient[j] / scale;
@@ -542,6 +585,23 @@ impl ActiveSetSolver {
         }
         worst
     }
+}
+
+/// `a · b` over equal-length slices (written to vectorize).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let chunks = a.len() / 4;
+    for k in 0..chunks {
+        for l in 0..4 {
+            acc[l] += a[4 * k + l] * b[4 * k + l];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for k in 4 * chunks..a.len() {
+        s += a[k] * b[k];
+    }
+    s
 }
 
 /// In-place lower Cholesky factorization of an SPD matrix (upper triangle ignored and zeroed).
@@ -567,22 +627,25 @@ fn cholesky_in_place(a: &mut DMatrix<f64>) {
     }
 }
 
-/// Solves `L Lᵀ x = b` in place.
+/// Solves `L Lᵀ x = b` in place (column-oriented, contiguous access of the column-major L).
 fn cholesky_solve(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
+    let ls = l.as_slice();
+    let bs = b.as_mut_slice();
+    // L y = b.
+    for k in 0..n {
+        let col = &ls[k * n..(k + 1) * n];
+        let yk = bs[k] / col[k];
+        bs[k] = yk;
+        for i in k + 1..n {
+            bs[i] -= col[i] * yk;
         }
-        b[i] = s / l[(i, i)];
     }
+    // Lᵀ x = y.
     for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
+        let col = &ls[i * n..(i + 1) * n];
+        let s = dot(&col[i + 1..], &bs[i + 1..]);
+        bs[i] = (bs[i] - s) / col[i];
     }
 }
 
@@ -591,7 +654,7 @@ fn rank1_update(l: &mut DMatrix<f64>, v: &mut DVector<f64>) -> bool {
     let n = l.nrows();
     for k in 0..n {
         let lkk = l[(k, k)];
-        let r = lkk.hypot(v[k]);
+        let r = (lkk * lkk + v[k] * v[k]).sqrt();
         let c = r / lkk;
         let s = v[k] / lkk;
         l[(k, k)] = r;

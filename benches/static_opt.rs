@@ -1,0 +1,96 @@
+//! The per-frame muscle-force problem (issue 4's targets: one warm-started frame of gait2392 in
+//! at most 10 µs; the whole subject01 static optimization, 151 frames including muscle
+//! kinematics and inverse dynamics, in at most 10 ms).
+//!
+//! `cargo bench --bench static_opt` (uses `../shared` for the subject01 run when present;
+//! otherwise the generic gait2392 on the committed SO kinematics fixture, with the ground
+//! reactions chosen by the problem).
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use sinew::pipeline::MotionStates;
+use sinew::static_opt::{FrameOutput, SoOptions, StaticOptimization, static_optimization};
+
+/// States of the committed fixture `golden_so_kinematics.csv` (OpenSim's SO frames).
+fn fixture_states(model: &sinew::model::Model) -> MotionStates {
+    let t = sinew::io::table::read_csv(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/golden_so_kinematics.csv"),
+    )
+    .unwrap();
+    let [fc, tc, cc, qc, vc, ac] =
+        ["frame", "time", "coordinate", "q", "qdot", "qddot"].map(|c| t.require_column(c).unwrap());
+    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
+    let mut current = String::new();
+    for (r, row) in t.rows.iter().enumerate() {
+        if row[fc] != current {
+            current = row[fc].clone();
+            st.time.push(t.number(r, tc).unwrap());
+            st.q.push(model.default_q().iter().copied().collect());
+            st.v.push(vec![0.0; model.nv()]);
+            st.a.push(vec![0.0; model.nv()]);
+        }
+        let c = model.coordinate_id(&row[cc]).unwrap().index();
+        let f = st.time.len() - 1;
+        st.q[f][c] = t.number(r, qc).unwrap();
+        st.v[f][c] = t.number(r, vc).unwrap();
+        st.a[f][c] = t.number(r, ac).unwrap();
+    }
+    st
+}
+
+fn bench(c: &mut Criterion) {
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/opensim/subject01_walk1");
+    let (model, loads) = if shared.exists() {
+        let model =
+            sinew::io::read_osim(&shared.join("subject01_simbody_adjusted.osim")).unwrap().spec.compile().unwrap();
+        (model, Some(sinew::io::read_external_loads(&shared.join("subject01_walk1_grf.xml")).unwrap()))
+    } else {
+        eprintln!("../shared absent: benchmarking the generic gait2392 without force plates");
+        (sinew::gait2392().compile().unwrap(), None)
+    };
+    let states = fixture_states(&model);
+    let mut options = SoOptions::new(&model);
+    options.thresholds = sinew::dynamics::ContactThresholds { max_height: 0.06, max_speed: 1.6 };
+    let mut g = c.benchmark_group("static_opt");
+    // One frame: the QP alone, warm-started from the previous frame (alternating two frames).
+    let mut so = StaticOptimization::new(&model, options.clone(), None);
+    let mut out = FrameOutput::new(&model);
+    let no_loads = [];
+    for (name, k) in [("qp_warm_frame_stance", 40), ("qp_warm_frame_swing", 75)] {
+        // Two consecutive frames' problems; the solver alternates between them, so each solve
+        // is warm-started from the other frame's active set, as in a run.
+        let problems: Vec<_> = [k, k + 1]
+            .iter()
+            .map(|&f| {
+                so.assemble_frame(&model, &states.q[f], &states.v[f], &states.a[f], &no_loads);
+                so.snapshot()
+            })
+            .collect();
+        let mut solver = sinew::solver::qp::ActiveSetSolver::new(problems[0].c.nrows(), problems[0].c.ncols());
+        let qp = options.qp;
+        let mut flip = 0;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                flip ^= 1;
+                black_box(solver.solve(&problems[flip].view(), &qp).unwrap().value)
+            });
+        });
+    }
+    g.bench_function("frame_id_capacity_qp", |b| {
+        let mut f = 0;
+        b.iter(|| {
+            f = (f + 1) % states.time.len();
+            so.solve_frame(&model, &states.q[f], &states.v[f], &states.a[f], &no_loads, black_box(&mut out)).unwrap();
+        });
+    });
+    g.sample_size(30);
+    g.bench_function("subject01_151_frames", |b| {
+        b.iter(|| static_optimization(&model, black_box(&states), loads.as_ref(), options.clone(), None).unwrap());
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
