@@ -95,3 +95,76 @@ fn subject01_walk_without_force_plates_chooses_ground_reactions_like_the_measure
         run.frames.iter().map(|f| f.residuals[..6].iter().map(|r| r.abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
     println!("largest root residual without plates {worst_root:.2}");
 }
+
+/// OpenSim's SO kinematics (its exact q, q̇, q̈ per frame) from the committed fixture.
+fn fixture_states(model: &sinew::model::Model) -> MotionStates {
+    let t = crate::common::table("golden_so_kinematics.csv");
+    let [fc, tc, cc, qc, vc, ac] =
+        ["frame", "time", "coordinate", "q", "qdot", "qddot"].map(|c| t.require_column(c).unwrap());
+    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
+    let mut current = String::new();
+    for (r, row) in t.rows.iter().enumerate() {
+        if row[fc] != current {
+            current = row[fc].clone();
+            st.time.push(t.number(r, tc).unwrap());
+            st.q.push(model.default_q().iter().copied().collect());
+            st.v.push(vec![0.0; model.nv()]);
+            st.a.push(vec![0.0; model.nv()]);
+        }
+        let c = model.coordinate_id(&row[cc]).unwrap().index();
+        let f = st.time.len() - 1;
+        st.q[f][c] = t.number(r, qc).unwrap();
+        st.v[f][c] = t.number(r, vc).unwrap();
+        st.a[f][c] = t.number(r, ac).unwrap();
+    }
+    st
+}
+
+#[test]
+fn subject01_walk_activations_agree_with_opensim_static_optimization() {
+    // Same model, kinematics and ground reactions as OpenSim 4.6's SO (fixture). The
+    // formulations differ — OpenSim minimizes Σ aᵢ² with aᵢ = fᵢ / (F0ᵢ f_L f_V) and weak pelvis
+    // residual actuators; Sinew minimizes reserve torques plus ε Σ (fᵢ/F0ᵢ)² — so we compare
+    // patterns: per-muscle correlation over time, and which muscles are on in stance and swing.
+    let Some(dir) = shared("opensim/subject01_walk1", "activations vs OpenSim SO") else { return };
+    let model = sinew::io::read_osim(&dir.join("subject01_simbody_adjusted.osim")).unwrap().spec.compile().unwrap();
+    let loads = sinew::io::read_external_loads(&dir.join("subject01_walk1_grf.xml")).unwrap();
+    let states = fixture_states(&model);
+    let run = static_optimization(&model, &states, Some(&loads), SoOptions::new(&model), None).unwrap();
+    let theirs = sinew::io::read_storage(&crate::common::golden("golden_so_activations.sto")).unwrap();
+    assert_eq!(theirs.nrows(), run.frames.len());
+    let mut correlations = Vec::new();
+    let (mut pooled_a, mut pooled_b) = (Vec::new(), Vec::new());
+    let (mut agree, mut total) = (0usize, 0usize);
+    for (m, muscle) in model.muscles().iter().enumerate() {
+        let b = theirs.column(&muscle.name).unwrap();
+        let a: Vec<f64> = run.frames.iter().map(|f| f.activations[m]).collect();
+        pooled_a.extend_from_slice(&a);
+        pooled_b.extend_from_slice(b);
+        // On/off agreement per frame (on: activation above 0.05).
+        for (x, y) in a.iter().zip(b) {
+            total += 1;
+            if (*x > 0.05) == (*y > 0.05) {
+                agree += 1;
+            }
+        }
+        if b.iter().fold(0.0_f64, |s, v| s.max(*v)) > 0.1 {
+            correlations.push((corr(&a, b), muscle.name.clone()));
+        }
+    }
+    correlations.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let median = correlations[correlations.len() / 2].0;
+    let above = correlations.iter().filter(|c| c.0 > 0.5).count();
+    let pooled = corr(&pooled_a, &pooled_b);
+    let agreement = agree as f64 / total as f64;
+    println!(
+        "activations vs OpenSim SO: {} muscles with peak > 0.1; per-muscle correlation median {median:.2}, {above} above 0.5; pooled correlation {pooled:.2}; on/off agreement {:.1} %",
+        correlations.len(),
+        100.0 * agreement
+    );
+    println!("lowest: {:?}", &correlations[..5]);
+    println!("highest: {:?}", &correlations[correlations.len() - 5..]);
+    assert!(median > 0.9, "{median}");
+    assert!(pooled > 0.8, "{pooled}");
+    assert!(agreement > 0.88, "{agreement}");
+}
