@@ -19,4 +19,5 @@
 //! assert!((sol.residual[0] - 20.0).abs() < 1e-9);
 //! ```
 
+pub mod motion;
 pub mod qp;

@@ -74,7 +74,7 @@ impl Problem {
 fn clarabel(p: &Problem) -> (Vec<f64>, f64) {
     // Solve in scaled variables x = s x̃ (s = the finite upper bound), which an interior-point
     // method needs for forces of thousands of newtons with 1e-9 weights.
-    let (m, n) = (p.c.nrows(), p.c.ncols());
+    let n = p.c.ncols();
     let sc: Vec<f64> =
         (0..n).map(|j| if p.upper[j].is_finite() { p.upper[j].abs().max(1.0) } else { 1000.0 }).collect();
     let mut c = p.c.clone();
@@ -386,14 +386,13 @@ fn envelope_sensitivities_match_finite_differences() {
     let (m, n) = (8, 24);
     let mut s = ActiveSetSolver::new(m, n);
     let sol = s.solve(&p.view(), &QpOptions::default()).unwrap();
-    let (dtau, dc, dl, du): (Vec<f64>, Vec<(usize, usize, f64)>, Vec<f64>, Vec<f64>) = (
-        (0..m).map(|i| sol.dvalue_dtarget(i)).collect(),
-        [(0, 0), (3, 5), (7, 21), (2, 10)].iter().map(|&(i, j)| (i, j, sol.dvalue_dc(i, j))).collect(),
-        (0..n).map(|j| sol.dvalue_dlower(j)).collect(),
-        (0..n).map(|j| sol.dvalue_dupper(j)).collect(),
-    );
+    let dtau: Vec<f64> = (0..m).map(|i| sol.dvalue_dtarget(i)).collect();
+    let dc: Vec<(usize, usize, f64)> =
+        [(0, 0), (3, 5), (7, 21), (2, 10)].iter().map(|&(i, j)| (i, j, sol.dvalue_dc(i, j))).collect();
+    let dl: Vec<f64> = (0..n).map(|j| sol.dvalue_dlower(j)).collect();
+    let du: Vec<f64> = (0..n).map(|j| sol.dvalue_dupper(j)).collect();
     let bounds = sol.bounds.to_vec();
-    assert!(bounds.iter().any(|b| *b == BoundState::Upper) || bounds.iter().any(|b| *b == BoundState::Lower));
+    assert!(bounds.contains(&BoundState::Upper) || bounds.contains(&BoundState::Lower));
     let value = |q: &Problem| ActiveSetSolver::new(m, n).solve(&q.view(), &QpOptions::default()).unwrap().value;
     let clone = || Problem {
         c: p.c.clone(),

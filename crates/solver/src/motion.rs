@@ -1,0 +1,395 @@
+//! Motions as uniform cubic B-splines: one spline per coordinate over `[0, T]`, the duration
+//! `T` a variable too (the spacetime optimizer's unknowns are the control points and `T`).
+//!
+//! With `n ≥ 4` control points `P₀ … Pₙ₋₁` a coordinate has `n − 3` uniform spans. At the
+//! normalized phase `σ = t/T ∈ [0, 1]`, `u = σ (n − 3)`, span `k = ⌊u⌋` (the last span includes
+//! `u = n − 3`), `s = u − k`:
+//!
+//! ```text
+//! q(σ) = Σᵢ₌₀³ P_{k+i} Bᵢ(s),   B₀ = (1−s)³/6, B₁ = (3s³ − 6s² + 4)/6, B₂ = (−3s³ + 3s² + 3s + 1)/6, B₃ = s³/6
+//! q̇ = (n − 3)/T · Σ P Bᵢ'(s),   q̈ = ((n − 3)/T)² · Σ P Bᵢ''(s)
+//! ```
+//!
+//! so each sample depends on four control points (the sparsity the optimizer's gradient
+//! uses), and at fixed phase `∂q/∂T = 0`, `∂q̇/∂T = −q̇/T`, `∂q̈/∂T = −2q̈/T`. The spline is C²
+//! and does not interpolate its end control points.
+//!
+//! Coordinates are the model's generalized coordinates (OpenSim custom joints use angles, no
+//! quaternions), so each is splined on its own; no manifold integration is needed.
+//!
+//! Fitting sampled data is penalized least squares ("P-splines", Eilers & Marx 1996): minimize
+//! `Σₖ (q(tₖ) − yₖ)² + λ Σⱼ (Δ²Pⱼ)²` with the second difference of the control points. The
+//! smoothing is set by the control-point spacing (`spacing` seconds between knots) and `λ`
+//! (scaled by the number of samples per span, so the same λ smooths alike at any sampling rate).
+
+use nalgebra::{DMatrix, DVector};
+
+/// Why a spline could not be built.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum SplineError {
+    /// Fewer samples or control points than a cubic B-spline needs.
+    #[error("{what}: {found}, at least {needed} needed")]
+    TooShort {
+        /// What is short.
+        what: &'static str,
+        /// How many there are.
+        found: usize,
+        /// How many are needed.
+        needed: usize,
+    },
+    /// A duration, spacing, penalty or sample that is not finite and positive where needed.
+    #[error("{what} = {value} is invalid: {expected}")]
+    Invalid {
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+}
+
+/// Uniform cubic B-spline basis at local parameter `s ∈ [0, 1]`: values, first and second
+/// derivatives with respect to `s`.
+#[inline]
+#[must_use]
+pub fn basis(s: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
+    let s2 = s * s;
+    let s3 = s2 * s;
+    let t = 1.0 - s;
+    (
+        [t * t * t / 6.0, (3.0 * s3 - 6.0 * s2 + 4.0) / 6.0, (-3.0 * s3 + 3.0 * s2 + 3.0 * s + 1.0) / 6.0, s3 / 6.0],
+        [-t * t / 2.0, (3.0 * s2 - 4.0 * s) / 2.0, (-3.0 * s2 + 2.0 * s + 1.0) / 2.0, s2 / 2.0],
+        [t, 3.0 * s - 2.0, -3.0 * s + 1.0, s],
+    )
+}
+
+/// Where a phase falls: first control point of its span and the local parameter.
+#[inline]
+fn locate(n_control: usize, phase: f64) -> (usize, f64) {
+    let spans = n_control - 3;
+    #[allow(clippy::cast_precision_loss)]
+    let u = phase.clamp(0.0, 1.0) * spans as f64;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let k = (u.floor() as usize).min(spans - 1);
+    #[allow(clippy::cast_precision_loss)]
+    let s = u - k as f64;
+    (k, s)
+}
+
+/// The weights of one sample: the first control point `k` and, for `q`, `q̇`, `q̈`, the
+/// weights of `P_k … P_{k+3}` (already scaled by `(n−3)/T` and its square).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleWeights {
+    /// First of the four control points.
+    pub first: usize,
+    /// Weights for `q`.
+    pub value: [f64; 4],
+    /// Weights for `q̇` \[1/s\].
+    pub velocity: [f64; 4],
+    /// Weights for `q̈` \[1/s²\].
+    pub acceleration: [f64; 4],
+}
+
+/// A motion: `n_control × n_coordinates` control points and the duration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Motion {
+    /// Duration `T` \[s\], > 0.
+    pub duration: f64,
+    /// Control points, one column per coordinate (units of the coordinate: rad or m).
+    pub control: DMatrix<f64>,
+}
+
+impl Motion {
+    /// A motion from control points (`n_control ≥ 4` rows) and a duration.
+    ///
+    /// # Errors
+    /// [`SplineError`] for fewer than 4 control points or a non-positive duration.
+    pub fn new(duration: f64, control: DMatrix<f64>) -> Result<Self, SplineError> {
+        if control.nrows() < 4 {
+            return Err(SplineError::TooShort { what: "control points", found: control.nrows(), needed: 4 });
+        }
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(SplineError::Invalid {
+                what: "duration",
+                value: duration,
+                expected: "a finite duration > 0 s",
+            });
+        }
+        if let Some(v) = control.iter().find(|v| !v.is_finite()) {
+            return Err(SplineError::Invalid { what: "control point", value: *v, expected: "finite" });
+        }
+        Ok(Self { duration, control })
+    }
+
+    /// Number of control points per coordinate.
+    #[must_use]
+    pub fn n_control(&self) -> usize {
+        self.control.nrows()
+    }
+
+    /// Number of coordinates.
+    #[must_use]
+    pub fn n_coordinates(&self) -> usize {
+        self.control.ncols()
+    }
+
+    /// The weights of the sample at phase `σ = t/T ∈ [0, 1]`.
+    #[must_use]
+    pub fn weights(&self, phase: f64) -> SampleWeights {
+        let (first, s) = locate(self.n_control(), phase);
+        let (b, db, ddb) = basis(s);
+        #[allow(clippy::cast_precision_loss)]
+        let rate = (self.n_control() - 3) as f64 / self.duration;
+        SampleWeights { first, value: b, velocity: db.map(|x| x * rate), acceleration: ddb.map(|x| x * rate * rate) }
+    }
+
+    /// `q`, `q̇`, `q̈` of every coordinate at time `t` \[s\] (clamped to `[0, T]`), written into the
+    /// slices (length `n_coordinates`). Allocation-free.
+    ///
+    /// # Panics
+    /// If a slice has the wrong length (a programming error).
+    pub fn eval(&self, t: f64, q: &mut [f64], v: &mut [f64], a: &mut [f64]) {
+        let nc = self.n_coordinates();
+        assert!(q.len() == nc && v.len() == nc && a.len() == nc, "output slices must have n_coordinates entries");
+        let w = self.weights(t / self.duration);
+        let n = self.n_control();
+        let data = self.control.as_slice();
+        for c in 0..nc {
+            let col = &data[c * n + w.first..c * n + w.first + 4];
+            let (mut x, mut xd, mut xdd) = (0.0, 0.0, 0.0);
+            for i in 0..4 {
+                x += col[i] * w.value[i];
+                xd += col[i] * w.velocity[i];
+                xdd += col[i] * w.acceleration[i];
+            }
+            q[c] = x;
+            v[c] = xd;
+            a[c] = xdd;
+        }
+    }
+
+    /// Samples of all coordinates at `rate` Hz from 0 to T inclusive (the last sample at T):
+    /// `(times, q per sample)`.
+    ///
+    /// # Errors
+    /// [`SplineError::Invalid`] for a non-positive rate.
+    pub fn resample(&self, rate: f64) -> Result<(Vec<f64>, Vec<Vec<f64>>), SplineError> {
+        if !(rate.is_finite() && rate > 0.0) {
+            return Err(SplineError::Invalid { what: "rate", value: rate, expected: "a finite rate > 0 Hz" });
+        }
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let steps = (self.duration * rate).round().max(1.0) as usize;
+        let nc = self.n_coordinates();
+        let (mut q, mut v, mut a) = (vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]);
+        let mut times = Vec::with_capacity(steps + 1);
+        let mut out = Vec::with_capacity(steps + 1);
+        for k in 0..=steps {
+            #[allow(clippy::cast_precision_loss)]
+            let t = self.duration * k as f64 / steps as f64;
+            self.eval(t, &mut q, &mut v, &mut a);
+            times.push(t);
+            out.push(q.clone());
+        }
+        Ok((times, out))
+    }
+}
+
+/// How to fit a spline to samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitOptions {
+    /// Time between knots \[s\] (the number of control points follows). Default 0.04 s (25 Hz
+    /// knots: human motion has little content above ~6–10 Hz).
+    pub spacing: f64,
+    /// Second-difference penalty λ (dimensionless, per sample per span). Default 1e-3.
+    pub smoothing: f64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self { spacing: 0.04, smoothing: 1e-3 }
+    }
+}
+
+/// The fit's error per coordinate: RMS and max |q(tₖ) − yₖ| (units of the coordinate).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitReport {
+    /// RMS error per coordinate.
+    pub rms: Vec<f64>,
+    /// Largest error per coordinate.
+    pub max: Vec<f64>,
+}
+
+/// Fits a motion to samples `y[k][c]` (sample `k`, coordinate `c`) at times `times` (strictly
+/// increasing, starting anywhere: the motion's time 0 is `times[0]`).
+///
+/// # Errors
+/// [`SplineError`] for fewer than 4 samples, non-increasing or non-finite times, non-finite
+/// values, or a non-positive spacing or negative smoothing.
+pub fn fit(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> Result<(Motion, FitReport), SplineError> {
+    let ns = times.len();
+    if ns < 4 || y.len() != ns {
+        return Err(SplineError::TooShort { what: "samples", found: ns.min(y.len()), needed: 4 });
+    }
+    if !(options.spacing.is_finite() && options.spacing > 0.0) {
+        return Err(SplineError::Invalid {
+            what: "spacing",
+            value: options.spacing,
+            expected: "a finite spacing > 0 s",
+        });
+    }
+    if !(options.smoothing.is_finite() && options.smoothing >= 0.0) {
+        return Err(SplineError::Invalid {
+            what: "smoothing",
+            value: options.smoothing,
+            expected: "a finite penalty >= 0",
+        });
+    }
+    for w in times.windows(2) {
+        if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) || !w[1].is_finite() {
+            return Err(SplineError::Invalid { what: "time", value: w[1], expected: "finite and strictly increasing" });
+        }
+    }
+    let nc = y[0].len();
+    if let Some(v) = y.iter().flatten().find(|v| !v.is_finite()) {
+        return Err(SplineError::Invalid { what: "sample value", value: *v, expected: "finite" });
+    }
+    let duration = times[ns - 1] - times[0];
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let spans = ((duration / options.spacing).round() as usize).clamp(1, ns.saturating_sub(3).max(1));
+    let n = spans + 3;
+    // Normal equations BᵀB + λ' DᵀD (banded, solved densely: n is at most a few hundred).
+    let mut normal = DMatrix::zeros(n, n);
+    let mut rhs = DMatrix::zeros(n, nc);
+    let mut rows = Vec::with_capacity(ns);
+    for (k, &t) in times.iter().enumerate() {
+        #[allow(clippy::cast_precision_loss)]
+        let (first, s) = locate(n, (t - times[0]) / duration);
+        let (b, _, _) = basis(s);
+        for i in 0..4 {
+            for j in 0..4 {
+                normal[(first + i, first + j)] += b[i] * b[j];
+            }
+            for c in 0..nc {
+                rhs[(first + i, c)] += b[i] * y[k][c];
+            }
+        }
+        rows.push((first, b));
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let lambda = options.smoothing * ns as f64 / spans as f64;
+    for j in 0..n - 2 {
+        let d = [1.0, -2.0, 1.0];
+        for a in 0..3 {
+            for b in 0..3 {
+                normal[(j + a, j + b)] += lambda * d[a] * d[b];
+            }
+        }
+    }
+    let chol = normal.cholesky().ok_or(SplineError::Invalid {
+        what: "fit",
+        value: f64::NAN,
+        expected: "a solvable fit (too few samples per span?)",
+    })?;
+    let control = chol.solve(&rhs);
+    // Fit error.
+    let mut rms = vec![0.0; nc];
+    let mut max = vec![0.0_f64; nc];
+    for (k, (first, b)) in rows.iter().enumerate() {
+        for c in 0..nc {
+            let q: f64 = (0..4).map(|i| control[(first + i, c)] * b[i]).sum();
+            let e = (q - y[k][c]).abs();
+            rms[c] += e * e;
+            max[c] = max[c].max(e);
+        }
+    }
+    #[allow(clippy::cast_precision_loss)]
+    rms.iter_mut().for_each(|r| *r = (*r / ns as f64).sqrt());
+    Ok((Motion::new(duration, control)?, FitReport { rms, max }))
+}
+
+/// A column vector of one coordinate's samples (helper for callers holding columns).
+#[must_use]
+pub fn column(y: &[Vec<f64>], c: usize) -> DVector<f64> {
+    DVector::from_iterator(y.len(), y.iter().map(|row| row[c]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_is_a_partition_of_unity_and_c2() {
+        for k in 0..=10 {
+            let s = f64::from(k) / 10.0;
+            let (b, db, ddb) = basis(s);
+            assert!((b.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+            assert!(db.iter().sum::<f64>().abs() < 1e-15);
+            assert!(ddb.iter().sum::<f64>().abs() < 1e-15);
+        }
+        // Continuity across a knot: the end of one span equals the start of the next (shifted).
+        let (b1, d1, dd1) = basis(1.0);
+        let (b0, d0, dd0) = basis(0.0);
+        for i in 0..3 {
+            assert!((b1[i + 1] - b0[i]).abs() < 1e-15);
+            assert!((d1[i + 1] - d0[i]).abs() < 1e-15);
+            assert!((dd1[i + 1] - dd0[i]).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences_and_duration_scaling() {
+        let control = DMatrix::from_fn(9, 2, |i, c| ((i as f64) * 0.7 + c as f64).sin());
+        let m = Motion::new(1.3, control).unwrap();
+        let (mut q, mut v, mut a) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let (mut qp, mut vp, mut ap) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let (mut qm, mut vm, mut am) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let h = 1e-6;
+        for k in 1..30 {
+            let t = 1.3 * f64::from(k) / 30.0;
+            m.eval(t, &mut q, &mut v, &mut a);
+            m.eval(t + h, &mut qp, &mut vp, &mut ap);
+            m.eval(t - h, &mut qm, &mut vm, &mut am);
+            for c in 0..2 {
+                assert!((v[c] - (qp[c] - qm[c]) / (2.0 * h)).abs() < 1e-6);
+                assert!((a[c] - (vp[c] - vm[c]) / (2.0 * h)).abs() < 1e-5);
+            }
+        }
+        // At a fixed phase, doubling T halves q̇ and quarters q̈.
+        let m2 = Motion::new(2.6, m.control.clone()).unwrap();
+        let (mut q2, mut v2, mut a2) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        m.eval(0.4, &mut q, &mut v, &mut a);
+        m2.eval(0.8, &mut q2, &mut v2, &mut a2);
+        for c in 0..2 {
+            assert!((q2[c] - q[c]).abs() < 1e-14);
+            assert!((v2[c] - v[c] / 2.0).abs() < 1e-14);
+            assert!((a2[c] - a[c] / 4.0).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn fitting_recovers_a_smooth_signal_and_reports_its_error() {
+        let times: Vec<f64> = (0..241).map(|k| f64::from(k) / 120.0).collect();
+        let y: Vec<Vec<f64>> = times.iter().map(|t| vec![(2.0 * t).sin(), 0.3 * t * t]).collect();
+        let (m, report) = fit(&times, &y, &FitOptions::default()).unwrap();
+        assert_eq!(m.n_control(), 50 + 3);
+        assert!(report.max[0] < 1e-4 && report.max[1] < 1e-4, "{report:?}");
+        let (mut q, mut v, mut a) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        m.eval(1.0, &mut q, &mut v, &mut a);
+        assert!((v[0] - 2.0 * 2.0_f64.cos()).abs() < 1e-2);
+        assert!((a[1] - 0.6).abs() < 1e-2);
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        assert!(Motion::new(0.0, DMatrix::zeros(5, 1)).is_err());
+        assert!(Motion::new(1.0, DMatrix::zeros(3, 1)).is_err());
+        let t = [0.0, 0.1, 0.2, 0.2, 0.4];
+        let y = vec![vec![0.0]; 5];
+        assert!(fit(&t, &y, &FitOptions::default()).is_err());
+        assert!(fit(&t[..3], &y[..3], &FitOptions::default()).is_err());
+        let y_nan = vec![vec![f64::NAN]; 5];
+        assert!(fit(&[0.0, 0.1, 0.2, 0.3, 0.4], &y_nan, &FitOptions::default()).is_err());
+    }
+}
