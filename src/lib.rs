@@ -22,6 +22,7 @@
 #![allow(clippy::result_large_err)] // ImportError carries file, line and element context.
 
 pub mod ik;
+pub mod mocap;
 pub mod pipeline;
 pub mod report;
 pub mod signal;

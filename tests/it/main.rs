@@ -9,6 +9,7 @@ mod dynamics_checks;
 mod golden_id;
 mod golden_model;
 mod golden_scale;
+mod mocap;
 mod model_checks;
 mod pipeline_errors;
 mod static_opt;

@@ -1,0 +1,342 @@
+//! Motion capture onto the musculoskeletal model: a BVH skeleton's joint centres and segment
+//! rotations become targets of a per-frame inverse-kinematics fit of the (scaled) model, not
+//! copied angles.
+//!
+//! Steps: convert the file's units and axes to Sinew's ground (X forward, Y up, Z right, as
+//! OpenSim); measure the BVH segments in the calibration frame (frame 0, the CMU T-pose) and
+//! scale the model's pelvis, thighs, shanks, feet and trunk to them; then, frame by frame,
+//! fit the model's hip, knee, ankle, MTP and toe-tip centres to the BVH joints and the
+//! pelvis and torso orientations to the BVH root and spine (relative to the calibration
+//! frame), warm-started from the previous frame. The RMS joint-centre error is reported.
+
+use nalgebra::{Matrix3, Vector3};
+use sinew_io::bvh::Bvh;
+use sinew_model::{Model, ModelSpec, ScaleSet};
+
+use crate::ik::{IkSolver, OrientationTarget, PointTarget};
+
+/// Names of the BVH joints Sinew maps (defaults: the CMU / cgspeed skeleton).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BvhJointNames {
+    /// Root (pelvis) joint.
+    pub hips: String,
+    /// Spine joint whose rotation the torso follows.
+    pub spine: String,
+    /// Right hip, knee, ankle, ball-of-foot joints (their End Site is the toe tip).
+    pub right: [String; 4],
+    /// Left hip, knee, ankle, ball-of-foot joints.
+    pub left: [String; 4],
+}
+
+impl Default for BvhJointNames {
+    fn default() -> Self {
+        let side = |s: &str| [format!("{s}UpLeg"), format!("{s}Leg"), format!("{s}Foot"), format!("{s}ToeBase")];
+        Self { hips: "Hips".into(), spine: "Spine1".into(), right: side("Right"), left: side("Left") }
+    }
+}
+
+/// How to read a BVH clip.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BvhImportOptions {
+    /// Metres per file unit (CMU: 0.0254/0.45 = 0.056444).
+    pub scale: f64,
+    /// The file's up axis as a unit vector in file coordinates (CMU: +Y).
+    pub up: [f64; 3],
+    /// The file's forward axis (the direction the subject faces in the calibration frame;
+    /// CMU: +Z).
+    pub forward: [f64; 3],
+    /// The calibration frame (a neutral standing pose; CMU: frame 0, the T-pose).
+    pub calibration_frame: usize,
+    /// The first frame of the motion (CMU: 1, skipping the synthetic T-pose).
+    pub first_frame: usize,
+    /// Joint names.
+    pub joints: BvhJointNames,
+}
+
+impl BvhImportOptions {
+    /// The CMU clips in cgspeed's BVH conversion (`shared/data/mocap/SOURCES.md`).
+    #[must_use]
+    pub fn cmu() -> Self {
+        Self {
+            scale: 0.0254 / 0.45,
+            up: [0.0, 1.0, 0.0],
+            forward: [0.0, 0.0, 1.0],
+            calibration_frame: 0,
+            first_frame: 1,
+            joints: BvhJointNames::default(),
+        }
+    }
+}
+
+/// A clip mapped onto the model.
+#[derive(Debug, Clone)]
+pub struct BvhImport {
+    /// The scale set applied to the base model (factors per body).
+    pub scale: ScaleSet,
+    /// The scaled model the motion was fitted to.
+    pub model: ModelSpec,
+    /// Frame times \[s\], the first motion frame at 0.
+    pub time: Vec<f64>,
+    /// Fitted coordinates per frame (model order, SI).
+    pub q: Vec<Vec<f64>>,
+    /// The fit.
+    pub report: ImportReport,
+}
+
+/// How well the model follows the clip.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ImportReport {
+    /// Frames fitted.
+    pub frames: usize,
+    /// RMS joint-centre error over all frames and joints \[m\].
+    pub rms_joint_error: f64,
+    /// Largest joint-centre error \[m\].
+    pub max_joint_error: f64,
+    /// RMS error per joint target (names like `knee_r`) \[m\].
+    pub per_joint_rms: Vec<(String, f64)>,
+    /// Segment scale factors applied (body, factor).
+    pub scale_factors: Vec<(String, f64)>,
+}
+
+/// Why an import failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MocapError {
+    /// A joint the mapping needs is missing from the BVH skeleton.
+    #[error("the BVH skeleton has no joint `{joint}` (needed for the {role}); set the joint names for this skeleton")]
+    MissingJoint {
+        /// The missing name.
+        joint: String,
+        /// What it is used for.
+        role: &'static str,
+    },
+    /// The model lacks a body the mapping needs (not a gait2392-like model).
+    #[error("the model has no body `{0}`: BVH import maps onto gait2392's pelvis, femur, tibia, talus, toes and torso")]
+    MissingBody(String),
+    /// Bad options or too few frames.
+    #[error("{0}")]
+    Invalid(String),
+    /// Scaling the model failed.
+    #[error(transparent)]
+    Model(#[from] sinew_model::ModelError),
+}
+
+/// Rows are Sinew's ground axes (forward, up, right) in file coordinates.
+fn axes(options: &BvhImportOptions) -> Result<Matrix3<f64>, MocapError> {
+    let f = Vector3::from(options.forward);
+    let u = Vector3::from(options.up);
+    if (f.norm() - 1.0).abs() > 1e-9 || (u.norm() - 1.0).abs() > 1e-9 || f.dot(&u).abs() > 1e-9 {
+        return Err(MocapError::Invalid("up and forward must be orthogonal unit vectors".into()));
+    }
+    let r = f.cross(&u);
+    Ok(Matrix3::from_rows(&[f.transpose(), u.transpose(), r.transpose()]))
+}
+
+/// Per frame: joint origins in metres and ground axes (all joints), and rotations.
+struct Converted {
+    positions: Vec<Vector3<f64>>,
+    rotations: Vec<Matrix3<f64>>,
+    end_sites: Vec<Option<Vector3<f64>>>,
+}
+
+fn convert(
+    bvh: &Bvh,
+    frame: usize,
+    m: &Matrix3<f64>,
+    scale: f64,
+    poses: &mut Vec<sinew_io::bvh::BvhPose>,
+) -> Converted {
+    bvh.joint_transforms(frame, poses);
+    let positions = poses.iter().map(|p| m * Vector3::from(p.origin) * scale).collect();
+    let rotations = poses
+        .iter()
+        .map(|p| {
+            let r = &p.rotation;
+            m * Matrix3::new(r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2])
+                * m.transpose()
+        })
+        .collect();
+    let end_sites =
+        (0..bvh.joints.len()).map(|j| bvh.end_site_position(frame, j).map(|p| m * Vector3::from(p) * scale)).collect();
+    Converted { positions, rotations, end_sites }
+}
+
+/// Maps a BVH clip onto `base` (a gait2392-like model): scales it to the skeleton, then fits
+/// every motion frame by inverse kinematics.
+///
+/// # Errors
+/// [`MocapError`] for a skeleton without the needed joints (a skeleton with no legs), a model
+/// without gait2392's bodies, bad options, or too few frames.
+#[allow(clippy::too_many_lines)]
+pub fn import_bvh(bvh: &Bvh, base: &ModelSpec, options: &BvhImportOptions) -> Result<BvhImport, MocapError> {
+    let m = axes(options)?;
+    if !(options.scale.is_finite() && options.scale > 0.0) {
+        return Err(MocapError::Invalid(format!(
+            "scale {} must be a positive number of metres per unit",
+            options.scale
+        )));
+    }
+    if bvh.frames.len() <= options.first_frame.max(options.calibration_frame) {
+        return Err(MocapError::Invalid(format!(
+            "the clip has {} frames; it needs more than {}",
+            bvh.frames.len(),
+            options.first_frame.max(options.calibration_frame)
+        )));
+    }
+    let joint = |name: &str, role: &'static str| {
+        bvh.joint_index(name).ok_or_else(|| MocapError::MissingJoint { joint: name.to_owned(), role })
+    };
+    let names = &options.joints;
+    let hips = joint(&names.hips, "pelvis")?;
+    let spine = joint(&names.spine, "trunk")?;
+    let roles = ["hip", "knee", "ankle", "ball of the foot"];
+    let mut legs = [[0; 4]; 2];
+    for (side, list) in [(0, &names.right), (1, &names.left)] {
+        for k in 0..4 {
+            legs[side][k] = joint(&list[k], roles[k])?;
+        }
+    }
+    // Calibration frame: segment lengths.
+    let mut poses = Vec::with_capacity(bvh.joints.len());
+    let cal = convert(bvh, options.calibration_frame, &m, options.scale, &mut poses);
+    let dist = |a: usize, b: usize| (cal.positions[a] - cal.positions[b]).norm();
+    let base_model = base.compile()?;
+    let body = |n: &str| base_model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
+    let bodies = [["femur_r", "tibia_r", "talus_r", "toes_r"], ["femur_l", "tibia_l", "talus_l", "toes_l"]];
+    let mut kin = sinew_model::Data::new(&base_model);
+    sinew_model::forward_kinematics(&base_model, &mut kin, base_model.default_q().as_slice());
+    let origin =
+        |n: &str| -> Result<Vector3<f64>, MocapError> { Ok(kin.world_from_body[body(n)?.index()].translation.vector) };
+    let mut factors: Vec<(String, f64)> = Vec::new();
+    let hip_width = dist(legs[0][0], legs[1][0]) / (origin("femur_r")? - origin("femur_l")?).norm();
+    factors.push(("pelvis".into(), hip_width));
+    let mut leg_factors = Vec::new();
+    for side in 0..2 {
+        let [femur, tibia, talus, toes] = bodies[side];
+        let thigh = dist(legs[side][0], legs[side][1]) / (origin(femur)? - origin(tibia)?).norm();
+        let shank = dist(legs[side][1], legs[side][2]) / (origin(tibia)? - origin(talus)?).norm();
+        let foot = dist(legs[side][2], legs[side][3]) / (origin(talus)? - origin(toes)?).norm();
+        factors.push((femur.into(), thigh));
+        factors.push((tibia.into(), shank));
+        for b in [talus, toes, if side == 0 { "calcn_r" } else { "calcn_l" }] {
+            factors.push((b.into(), foot));
+        }
+        leg_factors.extend([thigh, shank]);
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let trunk = leg_factors.iter().sum::<f64>() / leg_factors.len() as f64;
+    factors.push(("torso".into(), trunk));
+    let scale = ScaleSet {
+        body_factors: factors.iter().map(|(b, f)| (b.clone(), [*f; 3])).collect(),
+        default_factors: [1.0; 3],
+        final_mass: None,
+        preserve_mass_distribution: true,
+    };
+    let spec = base.scaled(&scale)?;
+    let model = spec.compile()?;
+
+    // Targets: joint centres (body origins), toe tips, pelvis and torso orientations.
+    let bid = |n: &str| model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
+    let mut points = Vec::new();
+    let mut sources = Vec::new();
+    let labels = ["hip", "knee", "ankle", "mtp"];
+    for side in 0..2 {
+        for k in 0..4 {
+            points.push(PointTarget { body: bid(bodies[side][k])?, local: Vector3::zeros(), weight: 1.0 });
+            sources.push((legs[side][k], false, format!("{}_{}", labels[k], if side == 0 { "r" } else { "l" })));
+        }
+        if let Some(tip) = cal.end_sites[legs[side][3]] {
+            let toe_length = (tip - cal.positions[legs[side][3]]).norm();
+            points.push(PointTarget {
+                body: bid(bodies[side][3])?,
+                local: Vector3::new(toe_length, 0.0, 0.0),
+                weight: 0.25,
+            });
+            sources.push((legs[side][3], true, format!("toe_tip_{}", if side == 0 { "r" } else { "l" })));
+        }
+    }
+    let pelvis = bid("pelvis")?;
+    let torso = bid("torso")?;
+    let orientations =
+        vec![OrientationTarget { body: pelvis, weight: 0.01 }, OrientationTarget { body: torso, weight: 0.01 }];
+    // Calibration: the model's default-pose orientations correspond to the calibration frame.
+    let mut kin = sinew_model::Data::new(&model);
+    let q0 = model.default_q();
+    sinew_model::forward_kinematics(&model, &mut kin, q0.as_slice());
+    let default_rot = |b: sinew_model::BodyId| *kin.world_from_body[b.index()].rotation.matrix();
+    let offsets =
+        [cal.rotations[hips].transpose() * default_rot(pelvis), cal.rotations[spine].transpose() * default_rot(torso)];
+    let mut solver = IkSolver::new(&model, points, orientations);
+    for name in ["subtalar_angle_r", "subtalar_angle_l", "mtp_angle_r", "mtp_angle_l"] {
+        if let Some(c) = model.coordinate_id(name) {
+            solver.regularization[c.index()] = 1e-4;
+        }
+    }
+
+    // First motion frame's start: the pelvis over the hip centres, facing the BVH root's yaw.
+    let mut q: Vec<f64> = q0.iter().copied().collect();
+    let first = convert(bvh, options.first_frame, &m, options.scale, &mut poses);
+    let mid = (first.positions[legs[0][0]] + first.positions[legs[1][0]]) / 2.0;
+    for (name, value) in [("pelvis_tx", mid.x), ("pelvis_ty", mid.y + 0.07), ("pelvis_tz", mid.z)] {
+        if let Some(c) = model.coordinate_id(name) {
+            q[c.index()] = value;
+        }
+    }
+    let r = first.rotations[hips] * offsets[0];
+    if let Some(c) = model.coordinate_id("pelvis_rotation") {
+        q[c.index()] = (-r[(2, 0)]).atan2(r[(0, 0)]);
+    }
+
+    let nframes = bvh.frames.len() - options.first_frame;
+    let mut time = Vec::with_capacity(nframes);
+    let mut qs = Vec::with_capacity(nframes);
+    let mut sum2 = vec![0.0; sources.len()];
+    let mut max_err = 0.0_f64;
+    let mut positions = vec![Vector3::zeros(); sources.len()];
+    let mut kin_err = sinew_model::Data::new(&model);
+    for f in options.first_frame..bvh.frames.len() {
+        let c = convert(bvh, f, &m, options.scale, &mut poses);
+        for (k, (j, tip, _)) in sources.iter().enumerate() {
+            positions[k] = if *tip { c.end_sites[*j].unwrap_or(c.positions[*j]) } else { c.positions[*j] };
+        }
+        let rotations = [c.rotations[hips] * offsets[0], c.rotations[spine] * offsets[1]];
+        solver.solve(&model, &mut q, &positions, &rotations);
+        // Per-target errors.
+        sinew_model::forward_kinematics(&model, &mut kin_err, &q);
+        for (k, t) in solver.points.iter().enumerate() {
+            let p = sinew_model::kinematics::body_point_in_world(&kin_err, t.body, &t.local);
+            let e = (p - positions[k]).norm();
+            sum2[k] += e * e;
+            max_err = max_err.max(e);
+        }
+        #[allow(clippy::cast_precision_loss)]
+        time.push((f - options.first_frame) as f64 * bvh.frame_time);
+        qs.push(q.clone());
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let n = nframes as f64;
+    // The RMS joint-centre error counts the joint centres (not the toe tips).
+    let joints: Vec<usize> = (0..sources.len()).filter(|&k| !sources[k].1).collect();
+    #[allow(clippy::cast_precision_loss)]
+    let rms = (joints.iter().map(|&k| sum2[k]).sum::<f64>() / (n * joints.len() as f64)).sqrt();
+    let per_joint_rms = sources.iter().zip(&sum2).map(|((_, _, name), s)| (name.clone(), (s / n).sqrt())).collect();
+    Ok(BvhImport {
+        scale,
+        model: spec,
+        time,
+        q: qs,
+        report: ImportReport {
+            frames: nframes,
+            rms_joint_error: rms,
+            max_joint_error: max_err,
+            per_joint_rms,
+            scale_factors: factors,
+        },
+    })
+}
+
+/// The imported coordinates as model states (q only; derivatives by fitting a spline).
+#[must_use]
+pub fn model_for(import: &BvhImport) -> Option<Model> {
+    import.model.compile().ok()
+}
