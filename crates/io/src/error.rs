@@ -130,6 +130,16 @@ pub enum ImportError {
         /// What is wrong and what to check.
         message: String,
     },
+    /// A BVH motion-capture file is malformed (hierarchy or motion section).
+    #[error("line {line}: {message} ({path})")]
+    Bvh {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong and what to check.
+        message: String,
+    },
     /// A time outside the range that a data file covers (no extrapolation is done).
     #[error("time {time} s lies outside the data's time range [{first}, {last}] s ({path})")]
     OutOfRange {

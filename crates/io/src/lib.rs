@@ -14,6 +14,7 @@
 // Errors are cold and carry file, line and element context; boxing them buys nothing.
 #![allow(clippy::result_large_err)]
 
+pub mod bvh;
 mod error;
 pub mod external_loads;
 pub mod json;
@@ -21,6 +22,7 @@ pub mod osim;
 pub mod storage;
 pub mod table;
 
+pub use bvh::{Bvh, BvhJoint, BvhPose, Channel, bvh_to_string, parse_bvh, read_bvh, write_bvh};
 pub use error::ImportError;
 pub use external_loads::{AppliedLoad, ExternalLoads, read_external_loads};
 pub use json::{model_from_json, model_to_json, read_model_json, write_model_json};
