@@ -23,6 +23,7 @@
 
 pub mod ik;
 pub mod mocap;
+pub mod motion_file;
 pub mod pipeline;
 pub mod report;
 pub mod signal;

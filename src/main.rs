@@ -79,7 +79,7 @@ enum Command {
         #[arg(long = "strength", value_parser = parse_strength)]
         strength: Vec<(String, f64)>,
         /// Contact: largest height of a touching point [m].
-        #[arg(long = "contact-height", default_value_t = 0.03)]
+        #[arg(long = "contact-height", default_value_t = 0.06)]
         contact_height: f64,
         /// Contact: largest speed of a touching point [m/s] (raise it for treadmill walking).
         #[arg(long = "contact-speed", default_value_t = 0.5)]
@@ -106,12 +106,46 @@ enum Command {
         #[arg(long = "out-grf")]
         out_grf: Option<PathBuf>,
     },
+    /// Import a BVH clip onto the model (scaled to the skeleton, fitted by inverse kinematics).
+    Import {
+        /// The BVH file (CMU/cgspeed layout by default).
+        bvh: PathBuf,
+        /// A .osim file, a Sinew .json model, or `gait2392`.
+        #[arg(long, default_value = "gait2392")]
+        model: String,
+        /// Output: `.mot` (OpenSim, degrees) or `.json` (Sinew's motion format, B-spline).
+        #[arg(long)]
+        out: PathBuf,
+        /// Optional JSON report of the fit (RMS joint-centre errors, scale factors).
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Metres per BVH unit (CMU: 0.056444).
+        #[arg(long = "unit-scale", default_value_t = 0.0254 / 0.45)]
+        unit_scale: f64,
+        /// First motion frame (CMU: 1, skipping the T-pose of frame 0, which calibrates).
+        #[arg(long = "first-frame", default_value_t = 1)]
+        first_frame: usize,
+        /// Knot spacing of the spline fit for `.json` output [s].
+        #[arg(long, default_value_t = 0.02)]
+        spacing: f64,
+    },
+    /// Export a Sinew motion (`.json`, or an embedded one: walk, kick_front, kick_side) as `.mot`.
+    Export {
+        /// The motion.
+        motion: String,
+        /// Output `.mot` (coordinates in degrees).
+        #[arg(long)]
+        out: PathBuf,
+        /// Sampling rate [Hz] (default: the source's).
+        #[arg(long)]
+        rate: Option<f64>,
+    },
     /// Balance per frame: zero moment point, centre of mass, touching contact points, tau_plus.
     Balance {
         #[command(flatten)]
         motion: MotionArgs,
         /// Contact: largest height of a touching point [m].
-        #[arg(long = "contact-height", default_value_t = 0.03)]
+        #[arg(long = "contact-height", default_value_t = 0.06)]
         contact_height: f64,
         /// Contact: largest speed of a touching point [m/s] (raise it for treadmill walking).
         #[arg(long = "contact-speed", default_value_t = 0.5)]
@@ -294,6 +328,57 @@ fn main() -> Result<()> {
                 sinew::io::write_storage(&outputs.grf, &p)?;
             }
             print!("{}", sinew::report::so_summary(&model, &run));
+        }
+        Command::Import { bvh, model, out, report, unit_scale, first_frame, spacing } => {
+            let base = sinew::load_model(&model)?;
+            let clip = sinew::io::bvh::read_bvh(&bvh)?;
+            let mut options = sinew::mocap::BvhImportOptions::cmu();
+            options.scale = unit_scale;
+            options.first_frame = first_frame;
+            let start = std::time::Instant::now();
+            let imp = sinew::mocap::import_bvh(&clip, &base, &options)?;
+            let scaled = imp.model.compile()?;
+            let name = bvh.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            if out.extension().is_some_and(|e| e == "json") {
+                let fit = sinew::solver::motion::FitOptions { spacing, smoothing: 1e-4 };
+                let (mut file, _) = sinew::motion_file::MotionFile::from_samples(&scaled, &imp.time, &imp.q, &fit)?;
+                file.name.clone_from(&name);
+                file.credits = sinew::motion_file::CMU_CREDIT.into();
+                file.source = format!(
+                    "{} via `sinew import` (IK RMS joint-centre error {:.4} m)",
+                    bvh.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+                    imp.report.rms_joint_error
+                );
+                file.model = model.clone();
+                file.scale = imp.scale.clone();
+                file.write(&out)?;
+            } else {
+                sinew::io::write_storage(&sinew::motion_file::mot_storage(&scaled, &name, &imp.time, &imp.q), &out)?;
+            }
+            if let Some(p) = report {
+                std::fs::write(&p, serde_json::to_string_pretty(&imp.report)? + "\n")
+                    .with_context(|| format!("writing {}", p.display()))?;
+            }
+            eprintln!(
+                "{} frames in {:.0} ms; RMS joint-centre error {:.4} m (max {:.4} m) -> {}",
+                imp.report.frames,
+                start.elapsed().as_secs_f64() * 1e3,
+                imp.report.rms_joint_error,
+                imp.report.max_joint_error,
+                out.display()
+            );
+        }
+        Command::Export { motion, out, rate } => {
+            let file = match sinew::motion_file::embedded(&motion) {
+                Some(f) => f,
+                None => sinew::motion_file::MotionFile::read(std::path::Path::new(&motion))?,
+            };
+            let base = sinew::load_model(if file.model.is_empty() { "gait2392" } else { &file.model })?;
+            let model = file.scaled_model(&base)?.compile()?;
+            let m = file.motion_for(&model, std::path::Path::new(&motion))?;
+            let (time, q) = m.resample(rate.unwrap_or(file.sample_rate))?;
+            sinew::io::write_storage(&sinew::motion_file::mot_storage(&model, &file.name, &time, &q), &out)?;
+            eprintln!("{} frames -> {}", time.len(), out.display());
         }
         Command::Balance { motion, contact_height, contact_speed, out } => {
             let model = load(&motion.model)?;

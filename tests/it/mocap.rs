@@ -42,3 +42,78 @@ fn the_cmu_kicks_map_onto_gait2392() {
         assert!(r.rms_joint_error < 0.03, "{file}: {}", r.rms_joint_error);
     }
 }
+
+/// The embedded walk as model states at 120 Hz (from its spline).
+fn embedded_walk() -> (sinew::model::Model, sinew::pipeline::MotionStates) {
+    let file = sinew::motion_file::embedded("walk").expect("embedded walk");
+    let model = file.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap();
+    let motion = file.motion_for(&model, std::path::Path::new("walk")).unwrap();
+    let nc = model.nq();
+    let mut st = sinew::pipeline::MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
+    let n = (motion.duration * 120.0).round() as usize;
+    for k in 0..=n {
+        let t = motion.duration * k as f64 / n as f64;
+        let (mut q, mut v, mut a) = (vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]);
+        motion.eval(t, &mut q, &mut v, &mut a);
+        st.time.push(t);
+        st.q.push(q);
+        st.v.push(v);
+        st.a.push(a);
+    }
+    (model, st)
+}
+
+#[test]
+fn the_embedded_walk_loads_without_shared_data_and_has_alternating_stance_phases() {
+    let file = sinew::motion_file::embedded("walk").unwrap();
+    assert!(file.credits.contains("mocap.cs.cmu.edu"));
+    for name in ["kick_front", "kick_side"] {
+        assert!(sinew::motion_file::embedded(name).is_some());
+    }
+    let (model, st) = embedded_walk();
+    let phases = sinew::pipeline::contact_phases(&model, &st, &Default::default());
+    // A foot is in stance when any of its points touches.
+    let foot = |side: &str| -> Vec<bool> {
+        let idx: Vec<usize> =
+            model.contact_points().iter().enumerate().filter(|(_, p)| p.name.ends_with(side)).map(|(k, _)| k).collect();
+        phases.iter().map(|f| idx.iter().any(|&k| f[k])).collect()
+    };
+    let (right, left) = (foot("_r"), foot("_l"));
+    let count_stances = |s: &[bool]| s.windows(2).filter(|w| !w[0] && w[1]).count() + usize::from(s[0]);
+    let duty = |s: &[bool]| s.iter().filter(|x| **x).count() as f64 / s.len() as f64;
+    println!(
+        "stance phases: right {} (duty {:.2}), left {} (duty {:.2})",
+        count_stances(&right),
+        duty(&right),
+        count_stances(&left),
+        duty(&left)
+    );
+    // About 2.5 gait cycles: two or three stances per foot, each foot down 50–75 % of the time.
+    for s in [&right, &left] {
+        assert!((2..=4).contains(&count_stances(s)), "{}", count_stances(s));
+        assert!((0.45..0.8).contains(&duty(s)), "{}", duty(s));
+    }
+    // Walking: at every frame at least one foot is down.
+    let airborne = right.iter().zip(&left).filter(|(r, l)| !**r && !**l).count();
+    assert!(airborne < right.len() / 20, "{airborne} frames with no foot down");
+}
+
+#[test]
+fn export_writes_an_opensim_motion_in_degrees() {
+    let dir = std::env::temp_dir().join(format!("sinew-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (model, st) = embedded_walk();
+    let storage = sinew::motion_file::mot_storage(&model, "walk", &st.time, &st.q);
+    let path = dir.join("walk.mot");
+    sinew::io::write_storage(&storage, &path).unwrap();
+    let back = sinew::io::read_storage(&path).unwrap();
+    assert!(back.in_degrees());
+    let knee = back.column("knee_angle_r").unwrap();
+    let k = model.coordinate_id("knee_angle_r").unwrap().index();
+    assert!((knee[10] - st.q[10][k].to_degrees()).abs() < 1e-12);
+    // Knee flexion during the walk reaches 50–75° (negative in gait2392's convention).
+    let min = knee.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+    println!("right knee flexion peak {min:.1}°");
+    assert!((-80.0..-45.0).contains(&min), "{min}");
+    let _ = std::fs::remove_dir_all(dir);
+}

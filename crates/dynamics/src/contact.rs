@@ -14,10 +14,11 @@ use crate::spatial::Motion;
 ///
 /// A point touches when its height is at most `max_height` and its speed at most `max_speed`
 /// (both must hold): a foot resting on the floor is low and nearly still, a swinging foot
-/// passing close to the floor is fast. Defaults: 3 cm and 0.5 m/s (the contact points sit
-/// about 1 cm below the foot frames; marker-based mocap puts a planted foot within a couple of
-/// centimetres of the floor; a planted heel or forefoot moves well under 0.5 m/s while the
-/// swing foot moves at 2–5 m/s).
+/// passing close to the floor is fast. Defaults: 6 cm and 0.5 m/s. Speed is the sharper test:
+/// in the CMU walk mapped onto gait2392 the planted foot's points move at 0.02–0.25 m/s and the
+/// swing foot's at 1.5–4 m/s, while the planted points sit 0–5.7 cm above `y = 0` (the capture
+/// floor, marker placement and the foot model do not agree to the centimetre). Raise the speed
+/// for treadmill walking (the belt carries the planted foot at walking speed).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactThresholds {
     /// Largest height above the ground \[m\].
@@ -28,7 +29,7 @@ pub struct ContactThresholds {
 
 impl Default for ContactThresholds {
     fn default() -> Self {
-        Self { max_height: 0.03, max_speed: 0.5 }
+        Self { max_height: 0.06, max_speed: 0.5 }
     }
 }
 
