@@ -1,0 +1,38 @@
+//! Motions (issue 5's targets: evaluating the spline and its derivatives for a frame of all
+//! coordinates in under 1 µs; importing the CMU walk with the IK fit well under a second).
+//!
+//! `cargo bench --bench motion` (the import bench needs `../shared`).
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn bench(c: &mut Criterion) {
+    let file = sinew::motion_file::embedded("walk").unwrap();
+    let model = file.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap();
+    let motion = file.motion_for(&model, Path::new("walk")).unwrap();
+    let n = model.nq();
+    let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut g = c.benchmark_group("motion");
+    g.bench_function("spline_eval_23_coordinates", |b| {
+        let mut t = 0.0;
+        b.iter(|| {
+            t = (t + 0.0137) % motion.duration;
+            motion.eval(black_box(t), &mut q, &mut v, &mut a);
+        });
+    });
+    let clip = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mocap/walk_cmu_02_01.bvh");
+    if clip.exists() {
+        let bvh = sinew::io::bvh::read_bvh(&clip).unwrap();
+        let base = sinew::gait2392();
+        g.sample_size(10);
+        g.bench_function("import_cmu_walk_343_frames", |b| {
+            b.iter(|| sinew::mocap::import_bvh(black_box(&bvh), &base, &sinew::mocap::BvhImportOptions::cmu()).unwrap());
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
