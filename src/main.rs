@@ -129,13 +129,17 @@ enum Command {
         #[arg(long, default_value_t = 0.02)]
         spacing: f64,
     },
-    /// Export a Sinew motion (`.json`, or an embedded one: walk, kick_front, kick_side) as `.mot`.
+    /// Export a Sinew motion (`.json`, or an embedded one: walk, kick_front, kick_side) as `.mot`,
+    /// or as `.bvh` on the original clip's skeleton (`--bvh`).
     Export {
         /// The motion.
         motion: String,
-        /// Output `.mot` (coordinates in degrees).
+        /// Output `.mot` (coordinates in degrees) or `.bvh`.
         #[arg(long)]
         out: PathBuf,
+        /// For `.bvh` output: the clip the motion was imported from (its rig carries the edit).
+        #[arg(long)]
+        bvh: Option<PathBuf>,
         /// Sampling rate [Hz] (default: the source's).
         #[arg(long)]
         rate: Option<f64>,
@@ -368,7 +372,7 @@ fn main() -> Result<()> {
                 out.display()
             );
         }
-        Command::Export { motion, out, rate } => {
+        Command::Export { motion, out, bvh, rate } => {
             let file = match sinew::motion_file::embedded(&motion) {
                 Some(f) => f,
                 None => sinew::motion_file::MotionFile::read(std::path::Path::new(&motion))?,
@@ -376,9 +380,31 @@ fn main() -> Result<()> {
             let base = sinew::load_model(if file.model.is_empty() { "gait2392" } else { &file.model })?;
             let model = file.scaled_model(&base)?.compile()?;
             let m = file.motion_for(&model, std::path::Path::new(&motion))?;
-            let (time, q) = m.resample(rate.unwrap_or(file.sample_rate))?;
-            sinew::io::write_storage(&sinew::motion_file::mot_storage(&model, &file.name, &time, &q), &out)?;
-            eprintln!("{} frames -> {}", time.len(), out.display());
+            if out.extension().is_some_and(|e| e == "bvh") {
+                let clip_path =
+                    bvh.context("`.bvh` output needs --bvh ORIGINAL.bvh (the clip the motion came from)")?;
+                let clip = sinew::io::bvh::read_bvh(&clip_path)?;
+                let options = sinew::mocap::BvhImportOptions::cmu();
+                let imp = sinew::mocap::import_bvh(&clip, &base, &options)?;
+                // The edited motion at the clip's frame times.
+                let nc = model.nq();
+                let edited: Vec<Vec<f64>> = imp
+                    .time
+                    .iter()
+                    .map(|&t| {
+                        let (mut q, mut v, mut a) = (vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]);
+                        m.eval(t, &mut q, &mut v, &mut a);
+                        q
+                    })
+                    .collect();
+                let out_clip = sinew::mocap::transfer_edit(&clip, &options, &imp.model.compile()?, &imp.q, &edited)?;
+                sinew::io::bvh::write_bvh(&out_clip, &out)?;
+                eprintln!("{} frames on the rig of {} -> {}", edited.len(), clip_path.display(), out.display());
+            } else {
+                let (time, q) = m.resample(rate.unwrap_or(file.sample_rate))?;
+                sinew::io::write_storage(&sinew::motion_file::mot_storage(&model, &file.name, &time, &q), &out)?;
+                eprintln!("{} frames -> {}", time.len(), out.display());
+            }
         }
         Command::Balance { motion, contact_height, contact_speed, out } => {
             let model = load(&motion.model)?;

@@ -340,3 +340,128 @@ pub fn import_bvh(bvh: &Bvh, base: &ModelSpec, options: &BvhImportOptions) -> Re
 pub fn model_for(import: &BvhImport) -> Option<Model> {
     import.model.compile().ok()
 }
+
+/// `R = R_i(α) R_j(β) R_k(γ)` for distinct axes `(i, j, k)`: the angles \[rad\].
+fn euler_angles(r: &Matrix3<f64>, order: [usize; 3]) -> [f64; 3] {
+    let [i, j, k] = order;
+    let cyclic = (j + 3 - i) % 3 == 1;
+    let s = if cyclic { 1.0 } else { -1.0 };
+    let beta = (s * r[(i, k)]).clamp(-1.0, 1.0).asin();
+    let alpha = (-s * r[(j, k)]).atan2(r[(k, k)]);
+    let gamma = (-s * r[(i, j)]).atan2(r[(i, i)]);
+    [alpha, beta, gamma]
+}
+
+fn to_matrix(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
+    Matrix3::new(r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2])
+}
+
+/// Carries an edit of a motion back to the animator's rig: the BVH clip `bvh` was imported
+/// with `options` onto `model` giving `original` (per motion frame, model order); `edited` is
+/// the changed motion (same frames). Each mapped BVH segment (hips ← pelvis, up-legs ← femurs,
+/// legs ← tibias, feet ← calcanei, toes ← toes, spine ← torso) is turned by the rotation that
+/// turns its model segment from the original to the edited pose; the root moves with the
+/// pelvis; unmapped joints (arms, head) keep their local rotations. Returns the new clip
+/// (calibration frames before `first_frame` unchanged).
+///
+/// # Errors
+/// [`MocapError`] if the frames do not match, a needed joint is missing, or a mapped joint's
+/// rotation channels are not three distinct axes.
+#[allow(clippy::too_many_lines)]
+pub fn transfer_edit(
+    bvh: &Bvh,
+    options: &BvhImportOptions,
+    model: &Model,
+    original: &[Vec<f64>],
+    edited: &[Vec<f64>],
+) -> Result<Bvh, MocapError> {
+    let m = axes(options)?;
+    if original.len() != edited.len() || original.len() + options.first_frame != bvh.frames.len() {
+        return Err(MocapError::Invalid(format!(
+            "{} original and {} edited frames, but the clip has {} motion frames",
+            original.len(),
+            edited.len(),
+            bvh.frames.len().saturating_sub(options.first_frame)
+        )));
+    }
+    let names = &options.joints;
+    let joint = |name: &str, role: &'static str| {
+        bvh.joint_index(name).ok_or_else(|| MocapError::MissingJoint { joint: name.to_owned(), role })
+    };
+    let body = |n: &str| model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
+    let mut map: Vec<(usize, sinew_model::BodyId)> =
+        vec![(joint(&names.hips, "pelvis")?, body("pelvis")?), (joint(&names.spine, "trunk")?, body("torso")?)];
+    for (list, side) in [(&names.right, "r"), (&names.left, "l")] {
+        for (k, b) in ["femur", "tibia", "calcn", "toes"].iter().enumerate() {
+            map.push((joint(&list[k], "leg")?, body(&format!("{b}_{side}"))?));
+        }
+    }
+    // Rotation channel orders of the mapped joints.
+    let mut orders = Vec::with_capacity(map.len());
+    for &(j, _) in &map {
+        let rots: Vec<usize> = bvh.joints[j].channels.iter().filter(|c| c.is_rotation()).map(|c| c.axis()).collect();
+        if rots.len() != 3 || rots[0] == rots[1] || rots[1] == rots[2] || rots[0] == rots[2] {
+            return Err(MocapError::Invalid(format!(
+                "joint `{}` needs three distinct rotation channels to carry an edit",
+                bvh.joints[j].name
+            )));
+        }
+        orders.push([rots[0], rots[1], rots[2]]);
+    }
+    let pelvis = body("pelvis")?;
+    let mut out = bvh.clone();
+    let (mut ko, mut ke) = (sinew_model::Data::new(model), sinew_model::Data::new(model));
+    let mut poses = Vec::with_capacity(bvh.joints.len());
+    let mut new_world: Vec<Matrix3<f64>> = vec![Matrix3::identity(); bvh.joints.len()];
+    for (k, (qo, qe)) in original.iter().zip(edited).enumerate() {
+        let f = k + options.first_frame;
+        sinew_model::forward_kinematics(model, &mut ko, qo);
+        sinew_model::forward_kinematics(model, &mut ke, qe);
+        bvh.joint_transforms(f, &mut poses);
+        // New world rotations (file axes), parents first.
+        for (i, jt) in bvh.joints.iter().enumerate() {
+            let g = to_matrix(&poses[i].rotation);
+            let mapped = map.iter().position(|&(j, _)| j == i);
+            new_world[i] = match (mapped, jt.parent) {
+                (Some(mi), _) => {
+                    let b = map[mi].1.index();
+                    let delta =
+                        ke.world_from_body[b].rotation.matrix() * ko.world_from_body[b].rotation.matrix().transpose();
+                    m.transpose() * delta * m * g
+                }
+                (None, Some(p)) => new_world[p] * (to_matrix(&poses[p].rotation).transpose() * g),
+                (None, None) => g,
+            };
+        }
+        // Local rotations into the mapped joints' channels, unwrapped toward the old values.
+        let row = &mut out.frames[f];
+        for (mi, &(j, _)) in map.iter().enumerate() {
+            let jt = &bvh.joints[j];
+            let parent = jt.parent.map_or(Matrix3::identity(), |p| new_world[p]);
+            let local = parent.transpose() * new_world[j];
+            let angles = euler_angles(&local, orders[mi]);
+            let mut r = 0;
+            for (c, ch) in jt.channels.iter().enumerate() {
+                if ch.is_rotation() {
+                    let old = bvh.frames[f][jt.first_channel + c];
+                    let mut v = angles[r].to_degrees();
+                    v += 360.0 * ((old - v) / 360.0).round();
+                    row[jt.first_channel + c] = v;
+                    r += 1;
+                }
+            }
+        }
+        // The root follows the pelvis origin.
+        let shift = m.transpose()
+            * (ke.world_from_body[pelvis.index()].translation.vector
+                - ko.world_from_body[pelvis.index()].translation.vector)
+            / options.scale;
+        let root = &bvh.joints[0];
+        for (c, ch) in root.channels.iter().enumerate() {
+            if !ch.is_rotation() {
+                row[root.first_channel + c] += shift[ch.axis()];
+            }
+        }
+    }
+    Ok(out)
+}

@@ -117,3 +117,42 @@ fn export_writes_an_opensim_motion_in_degrees() {
     assert!((-80.0..-45.0).contains(&min), "{min}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn an_edit_carries_back_to_the_bvh_rig() {
+    let Some(path) = shared("mocap/walk_cmu_02_01.bvh", "BVH edit transfer") else { return };
+    let bvh = sinew::io::bvh::read_bvh(&path).unwrap();
+    let options = BvhImportOptions::cmu();
+    let imp = import_bvh(&bvh, &sinew::gait2392(), &options).unwrap();
+    let model = imp.model.compile().unwrap();
+    // No edit: the clip comes back unchanged.
+    let same = sinew::mocap::transfer_edit(&bvh, &options, &model, &imp.q, &imp.q).unwrap();
+    let worst =
+        bvh.frames.iter().flatten().zip(same.frames.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    println!("identity edit: largest channel change {worst:.2e}");
+    assert!(worst < 1e-9, "{worst}");
+    // Bend the right knee 15° more and lift the pelvis 5 cm.
+    let knee = model.coordinate_id("knee_angle_r").unwrap().index();
+    let ty = model.coordinate_id("pelvis_ty").unwrap().index();
+    let edited: Vec<Vec<f64>> = imp
+        .q
+        .iter()
+        .map(|q| {
+            let mut e = q.clone();
+            e[knee] -= 15f64.to_radians();
+            e[ty] += 0.05;
+            e
+        })
+        .collect();
+    let out = sinew::mocap::transfer_edit(&bvh, &options, &model, &imp.q, &edited).unwrap();
+    // The re-imported edited clip reproduces the edit.
+    let back = import_bvh(&out, &sinew::gait2392(), &options).unwrap();
+    let mut dk: f64 = 0.0;
+    let mut dy: f64 = 0.0;
+    for (a, b) in back.q.iter().zip(&edited) {
+        dk = dk.max((a[knee] - b[knee]).abs());
+        dy = dy.max((a[ty] - b[ty]).abs());
+    }
+    println!("edited clip re-imported: knee within {:.2}°, pelvis height within {:.4} m", dk.to_degrees(), dy);
+    assert!(dk.to_degrees() < 1.0 && dy < 0.005, "{dk} {dy}");
+}
