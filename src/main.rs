@@ -130,11 +130,12 @@ enum Command {
         spacing: f64,
     },
     /// Export a Sinew motion (`.json`, or an embedded one: walk, kick_front, kick_side) as `.mot`,
-    /// or as `.bvh` on the original clip's skeleton (`--bvh`).
+    /// `.glb` (glTF binary with the bodies as animated boxes), or `.bvh` on the original clip's
+    /// skeleton (`--bvh`).
     Export {
         /// The motion.
         motion: String,
-        /// Output `.mot` (coordinates in degrees) or `.bvh`.
+        /// Output `.mot` (coordinates in degrees), `.glb` or `.bvh`.
         #[arg(long)]
         out: PathBuf,
         /// For `.bvh` output: the clip the motion was imported from (its rig carries the edit).
@@ -400,6 +401,11 @@ fn main() -> Result<()> {
                 let out_clip = sinew::mocap::transfer_edit(&clip, &options, &imp.model.compile()?, &imp.q, &edited)?;
                 sinew::io::bvh::write_bvh(&out_clip, &out)?;
                 eprintln!("{} frames on the rig of {} -> {}", edited.len(), clip_path.display(), out.display());
+            } else if out.extension().is_some_and(|e| e == "glb") {
+                let (time, q) = m.resample(rate.unwrap_or(file.sample_rate))?;
+                let bytes = sinew::io::glb::glb_bytes(&model, &file.name, &time, &q);
+                std::fs::write(&out, bytes).with_context(|| format!("writing {}", out.display()))?;
+                eprintln!("{} frames -> {}", time.len(), out.display());
             } else {
                 let (time, q) = m.resample(rate.unwrap_or(file.sample_rate))?;
                 sinew::io::write_storage(&sinew::motion_file::mot_storage(&model, &file.name, &time, &q), &out)?;

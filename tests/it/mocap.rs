@@ -156,3 +156,61 @@ fn an_edit_carries_back_to_the_bvh_rig() {
     println!("edited clip re-imported: knee within {:.2}°, pelvis height within {:.4} m", dk.to_degrees(), dy);
     assert!(dk.to_degrees() < 1.0 && dy < 0.005, "{dk} {dy}");
 }
+
+#[test]
+fn the_glb_export_reproduces_forward_kinematics() {
+    let (model, st) = embedded_walk();
+    let bytes = sinew::io::glb::glb_bytes(&model, "walk", &st.time, &st.q);
+    let g = gltf::Gltf::from_slice(&bytes).expect("a valid glTF");
+    let blob = g.blob.as_deref().expect("a BIN chunk");
+    let doc = &g.document;
+    assert_eq!(doc.nodes().count(), model.nbodies() - 1);
+    assert_eq!(doc.meshes().count(), model.nbodies() - 1);
+    let anim = doc.animations().next().expect("an animation");
+    // Keyframe k of every node: local translation and rotation.
+    let k = 150;
+    let n_nodes = doc.nodes().count();
+    let mut local_t = vec![[0.0f32; 3]; n_nodes];
+    let mut local_r = vec![[0.0f32, 0.0, 0.0, 1.0]; n_nodes];
+    for ch in anim.channels() {
+        let reader = ch.reader(|_| Some(blob));
+        let times: Vec<f32> = reader.read_inputs().unwrap().collect();
+        assert_eq!(times.len(), st.time.len());
+        let node = ch.target().node().index();
+        match reader.read_outputs().unwrap() {
+            gltf::animation::util::ReadOutputs::Translations(mut it) => local_t[node] = it.nth(k).unwrap(),
+            gltf::animation::util::ReadOutputs::Rotations(r) => local_r[node] = r.into_f32().nth(k).unwrap(),
+            _ => panic!("unexpected channel"),
+        }
+    }
+    // Compose the hierarchy and compare with Sinew's forward kinematics at that frame.
+    let mut parent = vec![None; n_nodes];
+    for n in doc.nodes() {
+        for c in n.children() {
+            parent[c.index()] = Some(n.index());
+        }
+    }
+    let iso = |i: usize| {
+        let [x, y, z, w] = local_r[i].map(f64::from);
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(f64::from(local_t[i][0]), f64::from(local_t[i][1]), f64::from(local_t[i][2])),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+        )
+    };
+    let mut kin = sinew::model::Data::new(&model);
+    sinew::model::forward_kinematics(&model, &mut kin, &st.q[k]);
+    let mut worst: f64 = 0.0;
+    for n in doc.nodes() {
+        let mut world = iso(n.index());
+        let mut p = parent[n.index()];
+        while let Some(i) = p {
+            world = iso(i) * world;
+            p = parent[i];
+        }
+        let b = model.body_id(n.name().unwrap()).unwrap();
+        let fk = &kin.world_from_body[b.index()];
+        worst = worst.max((world.translation.vector - fk.translation.vector).norm());
+    }
+    println!("glb: {} bytes; node origins vs forward kinematics: {worst:.2e} m", bytes.len());
+    assert!(worst < 1e-5, "{worst}");
+}

@@ -17,6 +17,7 @@
 pub mod bvh;
 mod error;
 pub mod external_loads;
+pub mod glb;
 pub mod json;
 pub mod osim;
 pub mod storage;
