@@ -28,7 +28,9 @@ fn bench(c: &mut Criterion) {
         let base = sinew::gait2392();
         g.sample_size(10);
         g.bench_function("import_cmu_walk_343_frames", |b| {
-            b.iter(|| sinew::mocap::import_bvh(black_box(&bvh), &base, &sinew::mocap::BvhImportOptions::cmu()).unwrap());
+            b.iter(|| {
+                sinew::mocap::import_bvh(black_box(&bvh), &base, &sinew::mocap::BvhImportOptions::cmu()).unwrap()
+            });
         });
     }
     g.finish();

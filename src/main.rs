@@ -1,5 +1,8 @@
 //! The `sinew` command-line program.
 
+// ImportError carries file, line and element context; errors are cold.
+#![allow(clippy::result_large_err)]
+
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
@@ -341,7 +344,17 @@ fn main() -> Result<()> {
             options.scale = unit_scale;
             options.first_frame = first_frame;
             let start = std::time::Instant::now();
-            let imp = sinew::mocap::import_bvh(&clip, &base, &options)?;
+            // A progress bar on a terminal; indicatif draws nothing when stderr is not one.
+            let bar = indicatif::ProgressBar::new(0);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{msg} {bar:40} {pos}/{len} frames").expect("valid template"),
+            );
+            bar.set_message("fitting");
+            let imp = sinew::mocap::import_bvh_with_progress(&clip, &base, &options, &mut |done, total| {
+                bar.set_length(total as u64);
+                bar.set_position(done as u64);
+            })?;
+            bar.finish_and_clear();
             let scaled = imp.model.compile()?;
             let name = bvh.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
             if out.extension().is_some_and(|e| e == "json") {
@@ -426,7 +439,7 @@ fn main() -> Result<()> {
             )?;
             let thresholds =
                 sinew::dynamics::ContactThresholds { max_height: contact_height, max_speed: contact_speed };
-            anyhow::ensure!(model.contact_points().len() > 0, "model `{}` has no contact points", model.name());
+            anyhow::ensure!(!model.contact_points().is_empty(), "model `{}` has no contact points", model.name());
             let frames = sinew::pipeline::balance_over_motion(&model, &st, &g, &thresholds);
             std::fs::write(&out, sinew::report::balance_csv(&model, &frames))
                 .with_context(|| format!("writing {}", out.display()))?;

@@ -167,8 +167,21 @@ fn convert(
 /// # Errors
 /// [`MocapError`] for a skeleton without the needed joints (a skeleton with no legs), a model
 /// without gait2392's bodies, bad options, or too few frames.
-#[allow(clippy::too_many_lines)]
 pub fn import_bvh(bvh: &Bvh, base: &ModelSpec, options: &BvhImportOptions) -> Result<BvhImport, MocapError> {
+    import_bvh_with_progress(bvh, base, options, &mut |_, _| {})
+}
+
+/// [`import_bvh`], calling `progress(frames done, frames total)` after each fitted frame.
+///
+/// # Errors
+/// As [`import_bvh`].
+#[allow(clippy::too_many_lines)]
+pub fn import_bvh_with_progress(
+    bvh: &Bvh,
+    base: &ModelSpec,
+    options: &BvhImportOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<BvhImport, MocapError> {
     let m = axes(options)?;
     if !(options.scale.is_finite() && options.scale > 0.0) {
         return Err(MocapError::Invalid(format!(
@@ -312,6 +325,7 @@ pub fn import_bvh(bvh: &Bvh, base: &ModelSpec, options: &BvhImportOptions) -> Re
         #[allow(clippy::cast_precision_loss)]
         time.push((f - options.first_frame) as f64 * bvh.frame_time);
         qs.push(q.clone());
+        progress(qs.len(), nframes);
     }
     #[allow(clippy::cast_precision_loss)]
     let n = nframes as f64;

@@ -150,8 +150,8 @@ pub fn id_states_csv(
         t.require_column("qddot")?,
     ];
     let mut order: Vec<String> = Vec::new();
-    let mut st: std::collections::HashMap<String, (Vec<f64>, Vec<f64>, Vec<f64>, Vec<PointLoad>)> =
-        std::collections::HashMap::new();
+    type StateRow = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<PointLoad>);
+    let mut st: std::collections::HashMap<String, StateRow> = std::collections::HashMap::new();
     for (r, row) in t.rows.iter().enumerate() {
         let c = model.coordinate_id(&row[coord]).ok_or_else(|| ImportError::Table {
             path: t.path.clone(),

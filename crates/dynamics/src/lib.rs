@@ -19,13 +19,15 @@
 //! ```
 
 pub mod contact;
+pub mod derivatives;
 pub mod loads;
 pub mod rnea;
 pub mod spatial;
 pub mod zmp;
 
+pub use contact::{ContactPointState, ContactThresholds, FrictionCone};
+pub use derivatives::{DerivativeData, rnea_derivatives};
 pub use loads::{Band, ElasticBand, Environment, PointLoad};
 pub use rnea::{Data, Momentum, momentum, rnea};
-pub use contact::{ContactPointState, ContactThresholds, FrictionCone};
 pub use spatial::{Force, Inertia, Motion};
 pub use zmp::{Balance, SupportPolygon, balance, zmp};

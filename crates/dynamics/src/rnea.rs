@@ -61,32 +61,41 @@ impl Data {
     }
 }
 
-/// Joint-internal velocity-product acceleration of `M` relative to `F`, in `F` at `F`'s origin.
-fn joint_bias(model: &Model, data: &sinew_model::Data, k: usize, v: &[f64]) -> Motion {
+/// Velocity and acceleration of `M` relative to `F` (in `F`, Plücker at `F`'s origin): the
+/// joint's motion-subspace terms `S q̇`, `S q̈` plus its velocity-product ("bias") term, which
+/// has the splines' `f'' q̇²` and the turning of axes 2 and 3 with the rotations before them.
+/// Only the driven axes contribute.
+#[inline]
+fn joint_motion(model: &Model, data: &sinew_model::Data, k: usize, v: &[f64], a: &[f64]) -> (Motion, Motion) {
     let joint = &model.joints()[k];
     let vals = &data.axis_values[k];
     let u = &data.joint_rotation_axes[k];
-    let mut rate = [0.0; 6]; // θ̇ or ġ of each axis
-    let mut bias = [0.0; 6]; // f'' q̇²
+    let mut omega = Vector3::zeros();
+    let mut alpha = Vector3::zeros();
+    let mut pdot = Vector3::zeros();
+    let mut pddot = Vector3::zeros();
     for (i, axis) in joint.axes.iter().enumerate() {
         if let AxisDriver::Coordinate { coordinate, .. } = axis.driver {
-            let qd = v[coordinate.index()];
-            rate[i] = vals[i].d1 * qd;
-            bias[i] = vals[i].d2 * qd * qd;
+            let c = coordinate.index();
+            let qd = v[c];
+            // θ̇ (or ṗ) = f' q̇ and θ̈ (or p̈) = f' q̈ + f'' q̇² of this axis.
+            let rate = vals[i].d1 * qd;
+            let accel = vals[i].d1 * a[c] + vals[i].d2 * qd * qd;
+            if i < 3 {
+                // Axis i turns with the rotations before it: α += ω_before × u_i θ̇_i.
+                alpha += u[i] * accel + omega.cross(&u[i]) * rate;
+                omega += u[i] * rate;
+            } else {
+                pdot += axis.direction * rate;
+                pddot += axis.direction * accel;
+            }
         }
     }
-    let omega = u[0] * rate[0] + u[1] * rate[1] + u[2] * rate[2];
-    // Axes 2 and 3 turn with the rotations before them.
-    let alpha = u[0] * bias[0]
-        + u[1] * bias[1]
-        + u[2] * bias[2]
-        + u[0].cross(&u[1]) * (rate[0] * rate[1])
-        + (u[0].cross(&u[2]) * rate[0] + u[1].cross(&u[2]) * rate[1]) * rate[2];
-    let t = [joint.axes[3].direction, joint.axes[4].direction, joint.axes[5].direction];
-    let pdot = t[0] * rate[3] + t[1] * rate[4] + t[2] * rate[5];
-    let pddot = t[0] * bias[3] + t[1] * bias[4] + t[2] * bias[5];
     let p = data.joint_translation[k];
-    Motion { w: alpha, v: pddot - alpha.cross(&p) - omega.cross(&pdot) }
+    (
+        Motion { w: omega, v: pdot - omega.cross(&p) },
+        Motion { w: alpha, v: pddot - alpha.cross(&p) - omega.cross(&pdot) },
+    )
 }
 
 /// Transforms a motion given in frame `F` (Plücker at `F`'s origin) to ground.
@@ -123,17 +132,13 @@ pub fn rnea<'d>(
     for (k, joint) in model.joints().iter().enumerate() {
         let (p, b) = (joint.parent.index(), joint.child.index());
         let kin = &data.kin;
-        let mut dv = Motion::ZERO;
-        let mut da = Motion::ZERO;
-        for c in joint.q_start..joint.q_start + joint.nq {
-            let s = Motion { w: kin.coord_angular[c], v: kin.coord_linear0[c] };
-            dv += s * v[c];
-            da += s * a[c];
-        }
+        // Relative motion of the joint, to ground; the parent's velocity turns it (v_p × S q̇).
+        let (dv_f, da_f) = joint_motion(model, kin, k, v, a);
+        let world_from_f = &kin.world_from_parent_frame[k];
+        let dv = motion_to_world(world_from_f, &dv_f);
         let vp = data.velocity[p];
-        let bias = motion_to_world(&kin.world_from_parent_frame[k], &joint_bias(model, kin, k, v));
         let vb = vp + dv;
-        let ab = data.acceleration[p] + da + bias + vp.cross_motion(&dv);
+        let ab = data.acceleration[p] + motion_to_world(world_from_f, &da_f) + vp.cross_motion(&dv);
         data.velocity[b] = vb;
         data.acceleration[b] = ab;
         // Body inertia in ground.

@@ -41,7 +41,8 @@ fn body_box(model: &Model, kin: &sinew_model::Data, b: usize) -> (Vec<[f32; 3]>,
     let half = (0.12 * len).max(0.02);
     // 8 corners; 6 faces × 4 vertices with flat normals.
     let corner = |a: f64, s: f64, t: f64| end * a + u * s * half + w * t * half;
-    let faces: [([f64; 3], [(f64, f64, f64); 4]); 6] = [
+    type Face = ([f64; 3], [(f64, f64, f64); 4]);
+    let faces: [Face; 6] = [
         ([0.0, 1.0, 0.0], [(0.0, 1.0, -1.0), (1.0, 1.0, -1.0), (1.0, 1.0, 1.0), (0.0, 1.0, 1.0)]),
         ([0.0, -1.0, 0.0], [(0.0, -1.0, 1.0), (1.0, -1.0, 1.0), (1.0, -1.0, -1.0), (0.0, -1.0, -1.0)]),
         ([0.0, 0.0, 1.0], [(0.0, 1.0, 1.0), (1.0, 1.0, 1.0), (1.0, -1.0, 1.0), (0.0, -1.0, 1.0)]),
@@ -74,7 +75,7 @@ struct Bin {
 
 impl Bin {
     fn align(&mut self) {
-        while self.data.len() % 4 != 0 {
+        while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
     }
@@ -311,7 +312,7 @@ pub fn glb_bytes(model: &Model, name: &str, time: &[f64], q: &[Vec<f64>]) -> Vec
     });
     // GLB container: header, JSON chunk (space-padded), BIN chunk (zero-padded).
     let mut json_bytes = json::serialize::to_vec(&root).expect("glTF JSON serializes");
-    while json_bytes.len() % 4 != 0 {
+    while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
     let total = 12 + 8 + json_bytes.len() + 8 + bin.data.len();

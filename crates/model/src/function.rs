@@ -148,6 +148,18 @@ impl Function {
         }
     }
 
+    /// Value and first three derivatives at `x` (the third is what the derivatives of inverse
+    /// dynamics need for `∂(f'' q̇²)/∂q`).
+    #[inline]
+    #[must_use]
+    pub fn eval3(&self, x: f64) -> (f64, f64, f64, f64) {
+        match self {
+            Function::Constant(c) => (*c, 0.0, 0.0, 0.0),
+            Function::Linear { slope, intercept } => (slope * x + intercept, *slope, 0.0, 0.0),
+            Function::Spline(s) => s.eval3(x),
+        }
+    }
+
     /// Value at `x`.
     #[inline]
     #[must_use]
@@ -235,6 +247,24 @@ impl SimmSpline {
         let d1 = b + dx * (2.0 * c + 3.0 * d * dx);
         let d2 = 2.0 * c + 6.0 * d * dx;
         (value, d1, d2)
+    }
+
+    /// Value and first three derivatives at `t`: [`SimmSpline::eval`] plus the third
+    /// derivative, `6 d_k` on interval `k` and zero outside the knots (piecewise constant, so
+    /// it jumps at the knots; at a knot it takes the value of the interval `eval` uses).
+    #[inline]
+    #[must_use]
+    pub fn eval3(&self, t: f64) -> (f64, f64, f64, f64) {
+        let n = self.x.len();
+        let (value, d1, d2) = self.eval(t);
+        if t < self.x[0] || t > self.x[n - 1] {
+            return (value, d1, d2, 0.0);
+        }
+        let k = match self.x.partition_point(|&xi| xi <= t) {
+            0 => 0,
+            p => (p - 1).min(n - 2),
+        };
+        (value, d1, d2, 6.0 * self.d[k])
     }
 }
 
@@ -346,6 +376,22 @@ mod tests {
             assert!((d1 - fd1).abs() < 1e-7, "t = {t}");
             assert!((d2 - fd2).abs() < 1e-5, "t = {t}");
         }
+    }
+
+    #[test]
+    fn third_derivative_matches_finite_differences() {
+        let s = SimmSpline::new(vec![-2.0, -1.2, 0.0, 0.7, 2.0], vec![0.1, 0.4, -0.2, 0.0, 0.3]).unwrap();
+        let f = Function::Spline(s.clone());
+        let h = 1e-6;
+        for i in 0..40 {
+            // Midpoints of a uniform grid stay off the knots, where d3 jumps.
+            let t = -2.4 + 4.8 * (f64::from(i) + 0.5) / 40.0;
+            let (v, d1, d2, d3) = f.eval3(t);
+            assert_eq!((v, d1, d2), s.eval(t));
+            let fd3 = (s.eval(t + h).2 - s.eval(t - h).2) / (2.0 * h);
+            assert!((d3 - fd3).abs() < 1e-5, "t = {t}: {d3} vs {fd3}");
+        }
+        assert_eq!(Function::Linear { slope: 2.0, intercept: 1.0 }.eval3(3.0), (7.0, 2.0, 0.0, 0.0));
     }
 
     #[test]

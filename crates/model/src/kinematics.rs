@@ -127,10 +127,15 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
             };
         }
         data.axis_values[k] = vals;
-        // Rotations in turn about axes in the rotating frame: R = R1 R2 R3.
-        let r1 = axis_angle(&joint.axes[0].direction, vals[0].value);
-        let r12 = r1 * axis_angle(&joint.axes[1].direction, vals[1].value);
-        let r = r12 * axis_angle(&joint.axes[2].direction, vals[2].value);
+        // Rotations in turn about axes in the rotating frame: R = R1 R2 R3 (a zero angle is
+        // exactly the identity, so skipping it changes no bit).
+        let r1 = if vals[0].value == 0.0 {
+            Matrix3::identity()
+        } else {
+            axis_angle(&joint.axes[0].direction, vals[0].value)
+        };
+        let r12 = if vals[1].value == 0.0 { r1 } else { r1 * axis_angle(&joint.axes[1].direction, vals[1].value) };
+        let r = if vals[2].value == 0.0 { r12 } else { r12 * axis_angle(&joint.axes[2].direction, vals[2].value) };
         // Translations along the parent offset frame's axes.
         let p = joint.axes[3].direction * vals[3].value
             + joint.axes[4].direction * vals[4].value
@@ -148,22 +153,23 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
         let rot_axes_in_f = [joint.axes[0].direction, r1 * joint.axes[1].direction, r12 * joint.axes[2].direction];
         data.joint_rotation_axes[k] = rot_axes_in_f;
         let origin_m = world_from_m.translation.vector;
-        for c in joint.q_start..joint.q_start + joint.nq {
-            let mut w = Vector3::zeros();
-            let mut v = Vector3::zeros();
-            for (i, axis) in joint.axes.iter().enumerate() {
-                if let AxisDriver::Coordinate { coordinate, .. } = axis.driver
-                    && coordinate.0 == c
-                {
-                    if i < 3 {
-                        w += rot_axes_in_f[i] * vals[i].d1;
-                    } else {
-                        v += axis.direction * vals[i].d1;
-                    }
+        // One pass over the axes, summing each coordinate's column in F (in axis order), then
+        // one transform to ground per coordinate.
+        let coords = joint.q_start..joint.q_start + joint.nq;
+        data.coord_angular[coords.clone()].fill(Vector3::zeros());
+        data.coord_linear0[coords.clone()].fill(Vector3::zeros());
+        for (i, axis) in joint.axes.iter().enumerate() {
+            if let AxisDriver::Coordinate { coordinate, .. } = axis.driver {
+                if i < 3 {
+                    data.coord_angular[coordinate.0] += rot_axes_in_f[i] * vals[i].d1;
+                } else {
+                    data.coord_linear0[coordinate.0] += axis.direction * vals[i].d1;
                 }
             }
-            let w_world = world_r_f * w;
-            let v_world = world_r_f * v;
+        }
+        for c in coords {
+            let w_world = world_r_f * data.coord_angular[c];
+            let v_world = world_r_f * data.coord_linear0[c];
             data.coord_angular[c] = w_world;
             data.coord_linear0[c] = v_world - w_world.cross(&origin_m);
         }
