@@ -15,6 +15,10 @@
 //! takes that channel's value instead (a root with three position channels is at
 //! `T(position) · R`, whatever its OFFSET). Roots have `G_parent = I`.
 //!
+//! The CMU clips in `shared/data/mocap/` (see its `SOURCES.md`) use Z Y X rotation channels
+//! everywhere, Y up, 1 unit = [`CMU_METRES_PER_UNIT`] m, and a synthetic T-pose as frame 0 that
+//! motion processing should skip.
+//!
 //! ```
 //! use std::path::Path;
 //! use sinew_io::bvh::{Channel, bvh_to_string, parse_bvh};
@@ -26,9 +30,9 @@
 //! let bvh = parse_bvh(text, Path::new("leg.bvh")).unwrap();
 //! assert_eq!(bvh.joints[1].channels, [Channel::Xrotation]);
 //! assert_eq!(bvh.joints[1].first_channel, 6);
-//! // Knee flexed by 90° about +X: the foot points along +Z.
+//! // Frame 1 turns the knee by +90° about X (right-handed): the shank swings from −Y to −Z.
 //! let foot = bvh.end_site_position(1, 1).unwrap();
-//! assert!((foot[1] - 10.0).abs() < 1e-12 && (foot[2] - 10.0).abs() < 1e-12);
+//! assert!((foot[1] - 10.0).abs() < 1e-12 && (foot[2] + 10.0).abs() < 1e-12);
 //! assert_eq!(parse_bvh(&bvh_to_string(&bvh), Path::new("copy.bvh")).unwrap(), bvh);
 //! ```
 
@@ -475,8 +479,8 @@ fn write_joint_head(s: &mut String, joint: &BvhJoint, depth: usize) {
     s.push('\n');
 }
 
-/// Whitespace-separated tokens of the text, each with its 1-based line, plus access to the rest
-/// of the current line (names, OFFSET and CHANNELS arguments are line-delimited).
+/// Whitespace-separated tokens of the text, each with its 1-based line, plus look-ahead within
+/// the current line (names, OFFSET and CHANNELS arguments end with their line).
 struct Lexer<'a> {
     lines: std::iter::Enumerate<std::str::Lines<'a>>,
     line: usize,
@@ -498,6 +502,11 @@ impl<'a> Lexer<'a> {
             self.line = i + 1;
             self.tokens = l.split_whitespace();
         }
+    }
+
+    /// The next token if it is on the current line, without consuming it.
+    fn peek_on_line(&self) -> Option<&'a str> {
+        self.tokens.clone().next()
     }
 
     /// The next token if it is on the current line and is not `stop` (then it stays).
@@ -661,7 +670,7 @@ pub fn parse_bvh(text: &str, path: &Path) -> Result<Bvh, ImportError> {
                 stack.pop();
             }
             ("MOTION", None) if !joints.is_empty() => {
-                if let Some(t) = lex.next_on_line_unless("\n") {
+                if let Some(t) = lex.peek_on_line() {
                     return Err(err(line, format!("unexpected `{t}` after MOTION")));
                 }
                 break line;
@@ -681,7 +690,7 @@ pub fn parse_bvh(text: &str, path: &Path) -> Result<Bvh, ImportError> {
                     ),
                 };
                 let hint = match keyword.as_str() {
-                    "MOTION" | "}" if !stack.is_empty() => " (a `}` is missing)",
+                    "MOTION" if !stack.is_empty() => " (a `}` is missing)",
                     "{" => " (a `{` belongs right after ROOT/JOINT/End Site)",
                     "}" => " (unmatched `}`)",
                     _ => "",
