@@ -125,6 +125,12 @@ enum Command {
         /// Metres per BVH unit (CMU: 0.056444).
         #[arg(long = "unit-scale", default_value_t = 0.0254 / 0.45)]
         unit_scale: f64,
+        /// The file's up axis `x,y,z` (CMU: 0,1,0).
+        #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, default_value = "0,1,0")]
+        up: [f64; 3],
+        /// The file's forward axis `x,y,z`, the way the subject faces in the calibration frame (CMU: 0,0,1).
+        #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, default_value = "0,0,1")]
+        forward: [f64; 3],
         /// First motion frame (CMU: 1, skipping the T-pose of frame 0, which calibrates).
         #[arg(long = "first-frame", default_value_t = 1)]
         first_frame: usize,
@@ -337,12 +343,14 @@ fn main() -> Result<()> {
             }
             print!("{}", sinew::report::so_summary(&model, &run));
         }
-        Command::Import { bvh, model, out, report, unit_scale, first_frame, spacing } => {
+        Command::Import { bvh, model, out, report, unit_scale, up, forward, first_frame, spacing } => {
             let base = sinew::load_model(&model)?;
             let clip = sinew::io::bvh::read_bvh(&bvh)?;
             let mut options = sinew::mocap::BvhImportOptions::cmu();
             options.scale = unit_scale;
             options.first_frame = first_frame;
+            options.up = up;
+            options.forward = forward;
             let start = std::time::Instant::now();
             // A progress bar on a terminal; indicatif draws nothing when stderr is not one.
             let bar = indicatif::ProgressBar::new(0);

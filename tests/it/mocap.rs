@@ -214,3 +214,17 @@ fn the_glb_export_reproduces_forward_kinematics() {
     println!("glb: {} bytes; node origins vs forward kinematics: {worst:.2e} m", bytes.len());
     assert!(worst < 1e-5, "{worst}");
 }
+
+#[test]
+fn a_skeleton_without_legs_is_a_clear_error() {
+    // A BVH with a spine and arms only.
+    let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n JOINT Spine1\n {\n  OFFSET 0 5 0\n  CHANNELS 3 Zrotation Yrotation Xrotation\n  End Site\n  {\n   OFFSET 0 3 0\n  }\n }\n}\nMOTION\nFrames: 3\nFrame Time: 0.0083333\n0 17 0 0 0 0 0 0 0\n0 17 0 0 0 0 0 0 0\n0 17 1 0 0 0 0 0 0\n";
+    let bvh = sinew::io::bvh::parse_bvh(text, std::path::Path::new("torso_only.bvh")).unwrap();
+    match import_bvh(&bvh, &sinew::gait2392(), &BvhImportOptions::cmu()) {
+        Err(sinew::mocap::MocapError::MissingJoint { joint, role }) => {
+            assert_eq!(joint, "RightUpLeg");
+            assert_eq!(role, "hip");
+        }
+        other => panic!("{:?}", other.map(|i| i.report)),
+    }
+}

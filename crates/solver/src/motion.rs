@@ -145,6 +145,15 @@ impl Motion {
         SampleWeights { first, value: b, velocity: db.map(|x| x * rate), acceleration: ddb.map(|x| x * rate * rate) }
     }
 
+    /// Sensitivity to the duration at a fixed phase: `(∂q̇/∂T, ∂q̈/∂T) = (−q̇/T, −2 q̈/T)` for
+    /// the velocity and acceleration of a sample (`∂q/∂T = 0`). Together with
+    /// [`Motion::weights`] (which are `∂q/∂P`, `∂q̇/∂P`, `∂q̈/∂P` for the four control points a
+    /// sample touches) this is the spline's full Jacobian.
+    #[must_use]
+    pub fn duration_sensitivity(&self, velocity: f64, acceleration: f64) -> (f64, f64) {
+        (-velocity / self.duration, -2.0 * acceleration / self.duration)
+    }
+
     /// `q`, `q̇`, `q̈` of every coordinate at time `t` \[s\] (clamped to `[0, T]`), written into the
     /// slices (length `n_coordinates`). Allocation-free.
     ///
@@ -366,6 +375,36 @@ mod tests {
             assert!((v2[c] - v[c] / 2.0).abs() < 1e-14);
             assert!((a2[c] - a[c] / 4.0).abs() < 1e-13);
         }
+    }
+
+    #[test]
+    fn jacobian_with_respect_to_control_points_and_duration() {
+        let control = DMatrix::from_fn(8, 1, |i, _| (i as f64 * 0.9).cos());
+        let m = Motion::new(1.7, control.clone()).unwrap();
+        let phase = 0.43;
+        let eval = |m: &Motion| {
+            let (mut q, mut v, mut a) = ([0.0], [0.0], [0.0]);
+            m.eval(phase * m.duration, &mut q, &mut v, &mut a);
+            (q[0], v[0], a[0])
+        };
+        let (_, v0, a0) = eval(&m);
+        let w = m.weights(phase);
+        let h = 1e-6;
+        for (i, p) in (w.first..w.first + 4).enumerate() {
+            let (mut cp, mut cm) = (control.clone(), control.clone());
+            cp[(p, 0)] += h;
+            cm[(p, 0)] -= h;
+            let (qp, vp, ap) = eval(&Motion::new(1.7, cp).unwrap());
+            let (qm, vm, am) = eval(&Motion::new(1.7, cm).unwrap());
+            assert!(((qp - qm) / (2.0 * h) - w.value[i]).abs() < 1e-8);
+            assert!(((vp - vm) / (2.0 * h) - w.velocity[i]).abs() < 1e-7);
+            assert!(((ap - am) / (2.0 * h) - w.acceleration[i]).abs() < 1e-5);
+        }
+        let (dv, da) = m.duration_sensitivity(v0, a0);
+        let (_, vp, ap) = eval(&Motion::new(1.7 + h, control.clone()).unwrap());
+        let (_, vm, am) = eval(&Motion::new(1.7 - h, control).unwrap());
+        assert!(((vp - vm) / (2.0 * h) - dv).abs() < 1e-6);
+        assert!(((ap - am) / (2.0 * h) - da).abs() < 1e-5);
     }
 
     #[test]

@@ -436,3 +436,59 @@ fn envelope_sensitivities_match_finite_differences() {
         }
     }
 }
+
+/// Real gait2392 frames (the generic model on OpenSim's SO kinematics of the subject01 walk,
+/// ground reactions chosen by the problem): `benches/data/gait2392_frames_38_45.txt`, written
+/// by `examples/export_qp_frames.rs`.
+fn real_frames() -> Vec<Problem> {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/data/gait2392_frames_38_45.txt"),
+    )
+    .unwrap();
+    let mut lines = text.lines();
+    let mut out = Vec::new();
+    let nums = |l: &str| l.split_whitespace().map(|x| x.parse::<f64>().unwrap()).collect::<Vec<f64>>();
+    while let Some(header) = lines.next() {
+        let parts: Vec<usize> = header.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
+        let (m, n) = (parts[0], parts[1]);
+        let mut c = DMatrix::zeros(m, n);
+        for i in 0..m {
+            for (j, v) in nums(lines.next().unwrap()).into_iter().enumerate() {
+                c[(i, j)] = v;
+            }
+        }
+        let mut v: Vec<Vec<f64>> = (0..5).map(|_| nums(lines.next().unwrap())).collect();
+        let upper = v.pop().unwrap();
+        let lower = v.pop().unwrap();
+        let reg = v.pop().unwrap();
+        let weight = v.pop().unwrap();
+        let target = v.pop().unwrap();
+        out.push(Problem { c, target, weight, reg, lower, upper });
+    }
+    out
+}
+
+#[test]
+fn real_gait2392_frames_match_clarabel() {
+    let frames = real_frames();
+    assert_eq!(frames.len(), 8);
+    let mut solver = ActiveSetSolver::new(frames[0].c.nrows(), frames[0].c.ncols());
+    let (mut worst_value, mut worst_x, mut worst_kkt) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for p in &frames {
+        // Warm-started from the previous frame, as in a run.
+        let sol = solver.solve(&p.view(), &QpOptions::default()).unwrap();
+        assert_eq!(sol.status, QpStatus::Optimal);
+        let (x, value) = clarabel(p);
+        worst_value = worst_value.max((sol.value - value).abs() / value.abs().max(1e-12));
+        for j in 0..x.len() {
+            worst_x = worst_x.max((sol.x[j] - x[j]).abs());
+        }
+        worst_kkt = worst_kkt.max(sol.kkt_residual);
+    }
+    println!(
+        "real gait2392 frames (23 x 124) vs Clarabel + crossover: value rel {worst_value:.2e}, forces {worst_x:.2e} N, KKT {worst_kkt:.2e}"
+    );
+    assert!(worst_value < 1e-9);
+    assert!(worst_x < 1e-6);
+    assert!(worst_kkt < 1e-9);
+}
