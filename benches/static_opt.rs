@@ -15,29 +15,9 @@ use sinew::static_opt::{FrameOutput, SoOptions, StaticOptimization, static_optim
 
 /// States of the committed fixture `golden_so_kinematics.csv` (OpenSim's SO frames).
 fn fixture_states(model: &sinew::model::Model) -> MotionStates {
-    let t = sinew::io::table::read_csv(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/golden_so_kinematics.csv"),
-    )
-    .unwrap();
-    let [fc, tc, cc, qc, vc, ac] =
-        ["frame", "time", "coordinate", "q", "qdot", "qddot"].map(|c| t.require_column(c).unwrap());
-    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
-    let mut current = String::new();
-    for (r, row) in t.rows.iter().enumerate() {
-        if row[fc] != current {
-            current = row[fc].clone();
-            st.time.push(t.number(r, tc).unwrap());
-            st.q.push(model.default_q().iter().copied().collect());
-            st.v.push(vec![0.0; model.nv()]);
-            st.a.push(vec![0.0; model.nv()]);
-        }
-        let c = model.coordinate_id(&row[cc]).unwrap().index();
-        let f = st.time.len() - 1;
-        st.q[f][c] = t.number(r, qc).unwrap();
-        st.v[f][c] = t.number(r, vc).unwrap();
-        st.a[f][c] = t.number(r, ac).unwrap();
-    }
-    st
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/golden_so_kinematics.csv");
+    let t = sinew::io::table::read_csv(&path).unwrap();
+    sinew::pipeline::states_from_long_table(model, &t, "frame", "time").unwrap()
 }
 
 fn bench(c: &mut Criterion) {

@@ -143,6 +143,73 @@ pub fn load_bodies(model: &Model, loads: &ExternalLoads) -> Result<Vec<BodyId>, 
         .collect()
 }
 
+/// The measured loads at time `t` as point loads on `bodies` (from [`load_bodies`]), written
+/// into `out` (`applied` is scratch); clears `out` when there are no loads.
+///
+/// # Errors
+/// A time outside the loads' data.
+pub fn loads_at(
+    loads: Option<&ExternalLoads>,
+    bodies: &[BodyId],
+    t: f64,
+    applied: &mut Vec<sinew_io::AppliedLoad>,
+    out: &mut Vec<PointLoad>,
+) -> Result<(), PipelineError> {
+    out.clear();
+    if let Some(l) = loads {
+        l.loads_at_into(t, applied)?;
+        for (load, body) in applied.iter().zip(bodies) {
+            out.push(PointLoad {
+                body: *body,
+                point: Vector3::from(load.point),
+                force: Vector3::from(load.force),
+                torque: Vector3::from(load.torque),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Model states from a long-format table `<frame column>,<time column>,coordinate,q,qdot,qddot`
+/// (SI; e.g. `golden_so_kinematics.csv` with `frame` and `time`); coordinates left out keep
+/// their defaults and zero speed and acceleration.
+///
+/// # Errors
+/// Missing columns, unknown coordinates or bad numbers, naming the line.
+pub fn states_from_long_table(
+    model: &Model,
+    t: &sinew_io::table::Table,
+    frame: &str,
+    time: &str,
+) -> Result<MotionStates, ImportError> {
+    let [fc, tc, cc, qc, vc, ac] = [frame, time, "coordinate", "q", "qdot", "qddot"].map(|c| t.require_column(c));
+    let (fc, tc, cc, qc, vc, ac) = (fc?, tc?, cc?, qc?, vc?, ac?);
+    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
+    let mut current: Option<&str> = None;
+    for (r, row) in t.rows.iter().enumerate() {
+        if current != Some(row[fc].as_str()) {
+            current = Some(row[fc].as_str());
+            st.time.push(t.number(r, tc)?);
+            st.q.push(model.default_q().iter().copied().collect());
+            st.v.push(vec![0.0; model.nv()]);
+            st.a.push(vec![0.0; model.nv()]);
+        }
+        let c = model
+            .coordinate_id(&row[cc])
+            .ok_or_else(|| ImportError::Table {
+                path: t.path.clone(),
+                line: t.lines[r],
+                message: format!("unknown coordinate `{}`", row[cc]),
+            })?
+            .index();
+        let f = st.time.len() - 1;
+        st.q[f][c] = t.number(r, qc)?;
+        st.v[f][c] = t.number(r, vc)?;
+        st.a[f][c] = t.number(r, ac)?;
+    }
+    Ok(st)
+}
+
 /// Generalized forces per frame \[N·m, N\], `nv` each, in the model's coordinate order.
 ///
 /// With `loads`, the measured loads (interpolated at each frame) enter as external forces, as
@@ -167,18 +234,7 @@ pub fn inverse_dynamics(
     let mut point_loads: Vec<PointLoad> = Vec::with_capacity(bodies.len());
     let mut out = Vec::with_capacity(states.time.len());
     for (f, &t) in states.time.iter().enumerate() {
-        point_loads.clear();
-        if let Some(l) = loads {
-            l.loads_at_into(t, &mut applied)?;
-            for (load, body) in applied.iter().zip(&bodies) {
-                point_loads.push(PointLoad {
-                    body: *body,
-                    point: Vector3::from(load.point),
-                    force: Vector3::from(load.force),
-                    torque: Vector3::from(load.torque),
-                });
-            }
-        }
+        loads_at(loads, &bodies, t, &mut applied, &mut point_loads)?;
         let env = Environment { gravity: *gravity, loads: &point_loads, bands: &[] };
         out.push(rnea(model, &mut data, &states.q[f], &states.v[f], &states.a[f], &env).iter().copied().collect());
     }

@@ -386,18 +386,7 @@ pub fn static_optimization(
     let mut point_loads = Vec::with_capacity(bodies.len());
     let start = std::time::Instant::now();
     for (f, &t) in states.time.iter().enumerate() {
-        point_loads.clear();
-        if let Some(l) = loads {
-            l.loads_at_into(t, &mut applied)?;
-            for (load, body) in applied.iter().zip(&bodies) {
-                point_loads.push(PointLoad {
-                    body: *body,
-                    point: Vector3::from(load.point),
-                    force: Vector3::from(load.force),
-                    torque: Vector3::from(load.torque),
-                });
-            }
-        }
+        crate::pipeline::loads_at(loads, &bodies, t, &mut applied, &mut point_loads)?;
         so.solve_frame(model, &states.q[f], &states.v[f], &states.a[f], &point_loads, &mut frames[f]).map_err(|e| {
             crate::pipeline::PipelineError::InvalidArgument { what: "frame state", message: format!("t = {t} s: {e}") }
         })?;

@@ -98,26 +98,9 @@ fn subject01_walk_without_force_plates_chooses_ground_reactions_like_the_measure
 
 /// OpenSim's SO kinematics (its exact q, q̇, q̈ per frame) from the committed fixture.
 fn fixture_states(model: &sinew::model::Model) -> MotionStates {
-    let t = crate::common::table("golden_so_kinematics.csv");
-    let [fc, tc, cc, qc, vc, ac] =
-        ["frame", "time", "coordinate", "q", "qdot", "qddot"].map(|c| t.require_column(c).unwrap());
-    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
-    let mut current = String::new();
-    for (r, row) in t.rows.iter().enumerate() {
-        if row[fc] != current {
-            current = row[fc].clone();
-            st.time.push(t.number(r, tc).unwrap());
-            st.q.push(model.default_q().iter().copied().collect());
-            st.v.push(vec![0.0; model.nv()]);
-            st.a.push(vec![0.0; model.nv()]);
-        }
-        let c = model.coordinate_id(&row[cc]).unwrap().index();
-        let f = st.time.len() - 1;
-        st.q[f][c] = t.number(r, qc).unwrap();
-        st.v[f][c] = t.number(r, vc).unwrap();
-        st.a[f][c] = t.number(r, ac).unwrap();
-    }
-    st
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/golden_so_kinematics.csv");
+    let t = sinew::io::table::read_csv(&path).unwrap();
+    sinew::pipeline::states_from_long_table(model, &t, "frame", "time").unwrap()
 }
 
 #[test]
