@@ -24,6 +24,7 @@
 
 pub mod contact;
 mod error;
+pub mod fatigue;
 pub mod function;
 pub mod hill;
 pub mod kinematics;
