@@ -21,6 +21,7 @@
 
 #![allow(clippy::result_large_err)] // ImportError carries file, line and element context.
 
+pub mod conditions;
 pub mod ik;
 pub mod mocap;
 pub mod motion_file;

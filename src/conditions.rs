@@ -1,0 +1,278 @@
+//! The conditions a user changes — the body and the world the transformed motion must fit:
+//! one serde value, saved with results.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use sinew_dynamics::{Band, ElasticBand};
+use sinew_model::fatigue::FatigueModel;
+use sinew_model::{Model, ModelSpec, ScaleSet, Strength};
+
+/// Gravity: a vector, or the standard gravity tilted about a horizontal axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Gravity {
+    /// The model's own gravity.
+    Model,
+    /// An explicit vector in ground \[m/s²\].
+    Vector([f64; 3]),
+    /// The model's gravity rotated by `degrees` about ground's z axis (the lateral axis of a
+    /// subject walking along +x): positive tilts gravity backwards (a −x component), which
+    /// makes level ground an uphill slope of that angle (the paper's 30° experiment), negative
+    /// downhill. Within ±90°.
+    Tilt {
+        /// The tilt \[deg\].
+        degrees: f64,
+    },
+}
+
+/// Fatigue over repetitions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Repetitions {
+    /// Number of repetitions (≥ 1).
+    pub count: usize,
+    /// Rest between repetitions \[s\] (≥ 0; default 1 s).
+    pub rest: f64,
+    /// Which fatigue model.
+    pub model: FatigueModel,
+    /// The fatigability factor (multiplies F or 1/τ_f; 1 = calibrated; > 0).
+    pub fatigability: f64,
+}
+
+/// Everything a user can change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Conditions {
+    /// Strength multipliers `(group or muscle, factor ≥ 0)`, applied in order.
+    #[serde(default)]
+    pub strength: Vec<(String, f64)>,
+    /// Gravity.
+    pub gravity: Gravity,
+    /// Elastic bands.
+    #[serde(default)]
+    pub bands: Vec<ElasticBand>,
+    /// Body size: a uniform height factor (1 = unchanged; > 0).
+    pub height_factor: f64,
+    /// Total mass \[kg\] (`None` keeps the model's).
+    pub mass: Option<f64>,
+    /// Fatigue over repetitions (`None`: one fresh repetition).
+    pub repetitions: Option<Repetitions>,
+}
+
+impl Default for Conditions {
+    fn default() -> Self {
+        Self {
+            strength: Vec::new(),
+            gravity: Gravity::Model,
+            bands: Vec::new(),
+            height_factor: 1.0,
+            mass: None,
+            repetitions: None,
+        }
+    }
+}
+
+/// Conditions out of range: names the field and what it must be.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ConditionsError {
+    /// A value outside its bounds.
+    #[error("conditions: `{field}` = {value}: {expected}")]
+    OutOfRange {
+        /// The field.
+        field: String,
+        /// The value.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// A name the model does not have (group, muscle, body).
+    #[error("conditions: {0}")]
+    Model(#[from] sinew_model::ModelError),
+}
+
+/// The conditions resolved against a model.
+#[derive(Debug, Clone)]
+pub struct Resolved {
+    /// The (scaled) model.
+    pub model: Model,
+    /// Gravity in ground \[m/s²\].
+    pub gravity: Vector3<f64>,
+    /// Per-muscle strength factors.
+    pub strength: Strength,
+    /// Bands with body ids.
+    pub bands: Vec<Band>,
+}
+
+impl Conditions {
+    /// Checks every value's range.
+    ///
+    /// # Errors
+    /// [`ConditionsError::OutOfRange`] naming the field.
+    pub fn validate(&self) -> Result<(), ConditionsError> {
+        let bad = |field: String, value: f64, expected: &'static str| {
+            Err(ConditionsError::OutOfRange { field, value, expected })
+        };
+        for (name, f) in &self.strength {
+            if !(f.is_finite() && *f >= 0.0) {
+                return bad(format!("strength.{name}"), *f, "a finite factor >= 0");
+            }
+        }
+        match &self.gravity {
+            Gravity::Tilt { degrees } if !(degrees.is_finite() && degrees.abs() <= 90.0) => {
+                return bad("gravity.tilt".into(), *degrees, "a tilt within ±90°");
+            }
+            Gravity::Vector(v) if v.iter().any(|x| !x.is_finite()) => {
+                return bad("gravity".into(), v[0], "finite components");
+            }
+            _ => {}
+        }
+        for (k, b) in self.bands.iter().enumerate() {
+            if !(b.stiffness.is_finite() && b.stiffness >= 0.0) {
+                return bad(format!("bands[{k}].stiffness"), b.stiffness, "a finite stiffness >= 0 N/m");
+            }
+            if !(b.rest_length.is_finite() && b.rest_length >= 0.0) {
+                return bad(format!("bands[{k}].rest_length"), b.rest_length, "a finite length >= 0 m");
+            }
+            if b.stiffness == 0.0 && b.rest_length > 0.0 {
+                return bad(
+                    format!("bands[{k}].stiffness"),
+                    0.0,
+                    "a band with a rest length needs a stiffness > 0 (or remove it)",
+                );
+            }
+        }
+        if !(self.height_factor.is_finite() && self.height_factor > 0.0) {
+            return bad("height_factor".into(), self.height_factor, "a finite factor > 0");
+        }
+        if let Some(m) = self.mass
+            && !(m.is_finite() && m > 0.0)
+        {
+            return bad("mass".into(), m, "a mass > 0 kg");
+        }
+        if let Some(r) = &self.repetitions {
+            #[allow(clippy::cast_precision_loss)]
+            if r.count == 0 {
+                return bad("repetitions.count".into(), r.count as f64, "at least 1");
+            }
+            if !(r.rest.is_finite() && r.rest >= 0.0) {
+                return bad("repetitions.rest".into(), r.rest, "a rest >= 0 s");
+            }
+            if !(r.fatigability.is_finite() && r.fatigability > 0.0) {
+                return bad("repetitions.fatigability".into(), r.fatigability, "a factor > 0");
+            }
+        }
+        Ok(())
+    }
+
+    /// Applies the conditions to `base`: scales it, resolves strength names, gravity and bands.
+    ///
+    /// # Errors
+    /// Out-of-range values or names the model does not have.
+    pub fn resolve(&self, base: &ModelSpec) -> Result<Resolved, ConditionsError> {
+        self.validate()?;
+        let spec = if self.height_factor == 1.0 && self.mass.is_none() {
+            base.clone()
+        } else {
+            base.scaled(&ScaleSet::uniform(self.height_factor, self.mass))?
+        };
+        let model = spec.compile()?;
+        let mut strength = Strength::full(&model);
+        for (name, f) in &self.strength {
+            strength.scale_named(&model, name, *f)?;
+        }
+        let gravity = match &self.gravity {
+            Gravity::Model => model.gravity,
+            Gravity::Vector(v) => Vector3::from(*v),
+            // Positive tilt: gravity gains a backward (−x) component, as on an uphill slope.
+            Gravity::Tilt { degrees } => {
+                nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -degrees.to_radians()) * model.gravity
+            }
+        };
+        let mut bands = Vec::with_capacity(self.bands.len());
+        for b in &self.bands {
+            let body = model.body_id(&b.body).ok_or_else(|| sinew_model::ModelError::UnknownReference {
+                referrer: "band".into(),
+                kind: "body",
+                name: b.body.clone(),
+            })?;
+            bands.push(Band {
+                body,
+                attachment: Vector3::from(b.attachment),
+                anchor: Vector3::from(b.anchor),
+                stiffness: b.stiffness,
+                rest_length: b.rest_length,
+            });
+        }
+        Ok(Resolved { model, gravity, strength, bands })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolves_the_papers_conditions() {
+        let c = Conditions {
+            strength: vec![("right_leg".into(), 0.2)],
+            gravity: Gravity::Tilt { degrees: 30.0 },
+            bands: vec![ElasticBand {
+                body: "calcn_r".into(),
+                attachment: [0.1, 0.0, 0.0],
+                anchor: [0.5, 0.0, 0.3],
+                stiffness: 200.0,
+                rest_length: 0.1,
+            }],
+            height_factor: 1.2,
+            mass: None,
+            repetitions: Some(Repetitions {
+                count: 20,
+                rest: 1.0,
+                model: FatigueModel::ThreeCompartment,
+                fatigability: 10.0,
+            }),
+        };
+        let r = c.resolve(&crate::gait2392()).unwrap();
+        let soleus_r = r.model.muscle_id("soleus_r").unwrap().index();
+        assert_eq!(r.strength.factors()[soleus_r], 0.2);
+        // Tilted 30° backwards: the uphill component points along −x.
+        assert!((r.gravity.norm() - 9.80665).abs() < 1e-12);
+        assert!((r.gravity.x + 9.80665 * 30f64.to_radians().sin()).abs() < 1e-12);
+        assert!(r.model.total_mass() > 0.0 && r.bands.len() == 1);
+        // Round trip through JSON.
+        let json = serde_json::to_string(&c).unwrap();
+        assert_eq!(serde_json::from_str::<Conditions>(&json).unwrap(), c);
+    }
+
+    #[test]
+    fn out_of_range_conditions_name_the_field() {
+        let base = Conditions::default();
+        let cases = [
+            Conditions { strength: vec![("left_leg".into(), -1.0)], ..base.clone() },
+            Conditions { gravity: Gravity::Tilt { degrees: 95.0 }, ..base.clone() },
+            Conditions {
+                bands: vec![ElasticBand {
+                    body: "calcn_r".into(),
+                    attachment: [0.0; 3],
+                    anchor: [0.0; 3],
+                    stiffness: 0.0,
+                    rest_length: 0.2,
+                }],
+                ..base.clone()
+            },
+            Conditions { height_factor: 0.0, ..base.clone() },
+            Conditions {
+                repetitions: Some(Repetitions { count: 0, rest: 1.0, model: FatigueModel::Ph, fatigability: 1.0 }),
+                ..base.clone()
+            },
+        ];
+        let fields = ["strength.left_leg", "gravity.tilt", "bands[0].stiffness", "height_factor", "repetitions.count"];
+        for (c, field) in cases.iter().zip(fields) {
+            match c.validate() {
+                Err(ConditionsError::OutOfRange { field: f, .. }) => assert_eq!(f, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
+        let unknown = Conditions { strength: vec![("third_leg".into(), 0.5)], ..base };
+        assert!(matches!(unknown.resolve(&crate::gait2392()), Err(ConditionsError::Model(_))));
+    }
+}
