@@ -24,6 +24,7 @@ use roxmltree::{Document, Node};
 
 use crate::ImportError;
 use crate::storage::{Storage, read_storage};
+use crate::xml::{child, children, last_component, line_of, name_of, text_of};
 
 /// One `<ExternalForce>` of an ExternalLoads file, as written there (names trimmed; component
 /// paths such as `/bodyset/calcn_r` reduced to their last part).
@@ -307,35 +308,14 @@ struct Cx<'a, 'input> {
     path: &'a Path,
 }
 
-fn name_of(n: Node) -> String {
-    n.attribute("name").unwrap_or("").to_owned()
-}
-
-fn children<'a, 'i>(n: Node<'a, 'i>) -> impl Iterator<Item = Node<'a, 'i>> {
-    n.children().filter(Node::is_element)
-}
-
-fn child<'a, 'i>(n: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {
-    children(n).find(|c| c.has_tag_name(tag))
-}
-
-fn text_of<'a>(n: Node<'a, '_>) -> &'a str {
-    n.text().unwrap_or("").trim()
-}
-
 /// Child `tag` of `n`, or its OpenSim 4 socket spelling `socket_<tag>`.
 fn field<'a, 'i>(n: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {
     child(n, tag).or_else(|| child(n, &format!("socket_{tag}")))
 }
 
-/// The last component of an OpenSim component path (`/bodyset/calcn_r` → `calcn_r`).
-fn last_component(path: &str) -> &str {
-    path.trim().trim_end_matches('/').rsplit('/').next().unwrap_or("")
-}
-
 impl<'a, 'input> Cx<'a, 'input> {
     fn line(&self, n: Node) -> u32 {
-        self.doc.text_pos_at(n.range().start).row
+        line_of(self.doc, n)
     }
 
     fn missing(&self, n: Node, field: &str) -> ImportError {

@@ -22,6 +22,7 @@ pub mod json;
 pub mod osim;
 pub mod storage;
 pub mod table;
+mod xml;
 
 pub use bvh::{Bvh, BvhJoint, BvhPose, Channel, bvh_to_string, parse_bvh, read_bvh, write_bvh};
 pub use error::ImportError;

@@ -18,6 +18,7 @@ use sinew_model::spec::{
 use sinew_model::{CurveFamily, FunctionSpec};
 
 use crate::ImportError;
+use crate::xml::{child, children, last_component, line_of, name_of, text_of};
 
 /// The result of an import: the model and what was deliberately left out.
 #[derive(Debug, Clone)]
@@ -52,30 +53,9 @@ struct Cx<'a, 'input> {
     path: PathBuf,
 }
 
-fn name_of(n: Node) -> String {
-    n.attribute("name").unwrap_or("").to_owned()
-}
-
-fn children<'a, 'i>(n: Node<'a, 'i>) -> impl Iterator<Item = Node<'a, 'i>> {
-    n.children().filter(Node::is_element)
-}
-
-fn child<'a, 'i>(n: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {
-    children(n).find(|c| c.has_tag_name(tag))
-}
-
-fn text_of<'a>(n: Node<'a, '_>) -> &'a str {
-    n.text().unwrap_or("").trim()
-}
-
-/// The last component of an OpenSim component path (`/bodyset/femur_r` → `femur_r`).
-fn last_component(path: &str) -> &str {
-    path.trim().trim_end_matches('/').rsplit('/').next().unwrap_or("")
-}
-
 impl<'a, 'input> Cx<'a, 'input> {
     fn line(&self, n: Node) -> u32 {
-        self.doc.text_pos_at(n.range().start).row
+        line_of(self.doc, n)
     }
 
     fn missing(&self, n: Node, field: &str) -> ImportError {
