@@ -73,11 +73,52 @@ struct Bin {
     data: Vec<u8>,
 }
 
+/// How an accessor reads its view.
+struct Layout {
+    component: json::accessor::ComponentType,
+    type_: json::accessor::Type,
+    count: usize,
+    target: Option<json::buffer::Target>,
+    min: Option<json::Value>,
+    max: Option<json::Value>,
+}
+
 impl Bin {
     fn align(&mut self) {
         while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
+    }
+
+    /// Appends `bytes` as a new buffer view (4-byte aligned) with one accessor over it.
+    fn push_accessor(&mut self, root: &mut json::Root, bytes: &[u8], layout: Layout) -> json::Index<json::Accessor> {
+        self.align();
+        let offset = self.data.len();
+        self.data.extend_from_slice(bytes);
+        let view = root.push(json::buffer::View {
+            buffer: json::Index::new(0),
+            byte_length: USize64::from(bytes.len()),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: None,
+            name: None,
+            target: layout.target.map(Valid),
+            extensions: None,
+            extras: Default::default(),
+        });
+        root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: Some(USize64(0)),
+            count: USize64::from(layout.count),
+            component_type: Valid(json::accessor::GenericComponentType(layout.component)),
+            extensions: None,
+            extras: Default::default(),
+            type_: Valid(layout.type_),
+            min: layout.min,
+            max: layout.max,
+            name: None,
+            normalized: false,
+            sparse: None,
+        })
     }
 
     fn push_f32(
@@ -88,22 +129,6 @@ impl Bin {
         with_bounds: bool,
         vertex: bool,
     ) -> json::Index<json::Accessor> {
-        self.align();
-        let offset = self.data.len();
-        for v in values {
-            self.data.extend_from_slice(&v.to_le_bytes());
-        }
-        let view = root.push(json::buffer::View {
-            buffer: json::Index::new(0),
-            byte_length: USize64::from(values.len() * 4),
-            byte_offset: Some(USize64::from(offset)),
-            byte_stride: None,
-            name: None,
-            target: vertex.then_some(Valid(json::buffer::Target::ArrayBuffer)),
-            extensions: None,
-            extras: Default::default(),
-        });
-        let count = values.len() / components;
         let (min, max) = if with_bounds {
             let mut lo = vec![f32::INFINITY; components];
             let mut hi = vec![f32::NEG_INFINITY; components];
@@ -120,52 +145,29 @@ impl Bin {
             3 => json::accessor::Type::Vec3,
             _ => json::accessor::Type::Vec4,
         };
-        root.push(json::Accessor {
-            buffer_view: Some(view),
-            byte_offset: Some(USize64(0)),
-            count: USize64::from(count),
-            component_type: Valid(json::accessor::GenericComponentType(json::accessor::ComponentType::F32)),
-            extensions: None,
-            extras: Default::default(),
-            type_: Valid(type_),
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let layout = Layout {
+            component: json::accessor::ComponentType::F32,
+            type_,
+            count: values.len() / components,
+            target: vertex.then_some(json::buffer::Target::ArrayBuffer),
             min,
             max,
-            name: None,
-            normalized: false,
-            sparse: None,
-        })
+        };
+        self.push_accessor(root, &bytes, layout)
     }
 
     fn push_u16(&mut self, root: &mut json::Root, values: &[u16]) -> json::Index<json::Accessor> {
-        self.align();
-        let offset = self.data.len();
-        for v in values {
-            self.data.extend_from_slice(&v.to_le_bytes());
-        }
-        let view = root.push(json::buffer::View {
-            buffer: json::Index::new(0),
-            byte_length: USize64::from(values.len() * 2),
-            byte_offset: Some(USize64::from(offset)),
-            byte_stride: None,
-            name: None,
-            target: Some(Valid(json::buffer::Target::ElementArrayBuffer)),
-            extensions: None,
-            extras: Default::default(),
-        });
-        root.push(json::Accessor {
-            buffer_view: Some(view),
-            byte_offset: Some(USize64(0)),
-            count: USize64::from(values.len()),
-            component_type: Valid(json::accessor::GenericComponentType(json::accessor::ComponentType::U16)),
-            extensions: None,
-            extras: Default::default(),
-            type_: Valid(json::accessor::Type::Scalar),
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let layout = Layout {
+            component: json::accessor::ComponentType::U16,
+            type_: json::accessor::Type::Scalar,
+            count: values.len(),
+            target: Some(json::buffer::Target::ElementArrayBuffer),
             min: None,
             max: None,
-            name: None,
-            normalized: false,
-            sparse: None,
-        })
+        };
+        self.push_accessor(root, &bytes, layout)
     }
 }
 
