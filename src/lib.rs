@@ -22,13 +22,16 @@
 #![allow(clippy::result_large_err)] // ImportError carries file, line and element context.
 
 pub mod conditions;
+pub mod experiments;
 pub mod ik;
 pub mod mocap;
 pub mod motion_file;
 pub mod pipeline;
 pub mod report;
 pub mod signal;
+pub mod spacetime;
 pub mod static_opt;
+pub mod transform;
 
 pub use sinew_dynamics as dynamics;
 pub use sinew_io as io;

@@ -154,6 +154,88 @@ enum Command {
         #[arg(long)]
         rate: Option<f64>,
     },
+    /// Transform a motion: the nearest motion the changed body (or world) can perform
+    /// (first pass: the capture made feasible for the default body; second pass: the conditions).
+    Transform {
+        /// The motion: `walk`, `kick_front`, `kick_side` (embedded) or a Sinew motion `.json`.
+        #[arg(long)]
+        motion: String,
+        /// The base model (`gait2392`, a .osim or Sinew .json); the motion's scale set is applied to it.
+        #[arg(long, default_value = "gait2392")]
+        model: String,
+        /// Conditions from a JSON file (as saved in a report or by the viewer); flags below add to it.
+        #[arg(long)]
+        conditions: Option<PathBuf>,
+        /// Strength multiplier on the active part of a group or muscle, `GROUP=FACTOR` (repeatable).
+        #[arg(long = "strength", value_parser = parse_strength)]
+        strength: Vec<(String, f64)>,
+        /// Gravity tilted by DEG about the lateral axis (positive: uphill), within ±90.
+        #[arg(long = "gravity-tilt", allow_hyphen_values = true)]
+        gravity_tilt: Option<f64>,
+        /// Elastic band `body=calcn_r,anchor=X:Y:Z,k=N_PER_M[,at=X:Y:Z][,rest=M]` (repeatable; anchor in ground, `at` in the body).
+        #[arg(long = "band", value_parser = parse_band)]
+        band: Vec<sinew::dynamics::ElasticBand>,
+        /// Body height factor (uniform scaling).
+        #[arg(long = "scale-height")]
+        scale_height: Option<f64>,
+        /// Body mass [kg].
+        #[arg(long)]
+        mass: Option<f64>,
+        /// Repetitions (fatigue between them).
+        #[arg(long)]
+        repetitions: Option<usize>,
+        /// Rest between repetitions [s].
+        #[arg(long, default_value_t = 1.0)]
+        rest: f64,
+        /// Fatigue model: `3cc` (three-compartment) or `ph` (the paper's, reconstructed).
+        #[arg(long = "fatigue-model", default_value = "3cc", value_parser = ["3cc", "ph"])]
+        fatigue_model: String,
+        /// Fatigability factor (1 = calibrated endurance parameters).
+        #[arg(long, default_value_t = 1.0)]
+        fatigability: f64,
+        /// Only the part `T0,T1` of the motion [s].
+        #[arg(long, value_parser = parse_window)]
+        window: Option<(f64, f64)>,
+        /// Objective sample rate [Hz].
+        #[arg(long, default_value_t = 60.0)]
+        rate: f64,
+        /// L-BFGS iterations per pass.
+        #[arg(long, default_value_t = 400)]
+        iterations: usize,
+        /// Weight of the tracking term [N²·m² per rad²] (lower: the motion may change more).
+        #[arg(long = "tracking-weight")]
+        tracking_weight: Option<f64>,
+        /// Output `.mot`, `.glb`, `.json` (Sinew motion) or `.bvh` (needs --bvh).
+        #[arg(long)]
+        out: PathBuf,
+        /// For `.bvh` output: the clip the motion was imported from.
+        #[arg(long)]
+        bvh: Option<PathBuf>,
+        /// JSON report: conditions, J and every term before and after each pass, iterations, time, signatures.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+    /// Run one of the paper's experiments on the embedded assets: motions, summary.json, plot.png.
+    Demo {
+        /// fatigue-kick, band-kick, limp, uphill, resize or training.
+        #[arg(value_parser = ["fatigue-kick", "band-kick", "limp", "uphill", "resize", "training"])]
+        experiment: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Repetitions for the fatigue experiments.
+        #[arg(long, default_value_t = 50)]
+        repetitions: usize,
+        /// Fatigability factor for the fatigue experiments (1 = calibrated).
+        #[arg(long, default_value_t = 10.0)]
+        fatigability: f64,
+        /// Objective sample rate [Hz].
+        #[arg(long, default_value_t = 60.0)]
+        rate: f64,
+        /// L-BFGS iterations per pass.
+        #[arg(long, default_value_t = 400)]
+        iterations: usize,
+    },
     /// Balance per frame: zero moment point, centre of mass, touching contact points, tau_plus.
     Balance {
         #[command(flatten)]
@@ -209,6 +291,75 @@ fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
         [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
         _ => Err(format!("expected three finite numbers gx,gy,gz, got `{s}`")),
     }
+}
+
+fn parse_window(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("expected T0,T1, got `{s}`"))?;
+    let a: f64 = a.trim().parse().map_err(|e| format!("`{a}`: {e}"))?;
+    let b: f64 = b.trim().parse().map_err(|e| format!("`{b}`: {e}"))?;
+    if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
+        return Err(format!("window needs 0 <= T0 < T1, got {a},{b}"));
+    }
+    Ok((a, b))
+}
+
+fn parse_band(s: &str) -> Result<sinew::dynamics::ElasticBand, String> {
+    let mut band = sinew::dynamics::ElasticBand {
+        body: String::new(),
+        attachment: [0.0; 3],
+        anchor: [0.0; 3],
+        stiffness: -1.0,
+        rest_length: 0.0,
+    };
+    let mut anchor = false;
+    let triple = |v: &str| -> Result<[f64; 3], String> { parse_vec3(&v.replace(':', ",")) };
+    for part in s.split(',') {
+        let (k, v) = part.split_once('=').ok_or_else(|| format!("`{part}`: expected KEY=VALUE in `{s}`"))?;
+        match k.trim() {
+            "body" => band.body = v.trim().to_owned(),
+            "anchor" => {
+                band.anchor = triple(v)?;
+                anchor = true;
+            }
+            "at" => band.attachment = triple(v)?,
+            "k" => band.stiffness = v.trim().parse().map_err(|e| format!("k `{v}`: {e}"))?,
+            "rest" => band.rest_length = v.trim().parse().map_err(|e| format!("rest `{v}`: {e}"))?,
+            other => return Err(format!("unknown band key `{other}` (body, anchor, at, k, rest)")),
+        }
+    }
+    if band.body.is_empty() || !anchor || band.stiffness < 0.0 {
+        return Err(format!("a band needs body=…, anchor=X:Y:Z and k=…, got `{s}`"));
+    }
+    Ok(band)
+}
+
+/// A Sinew motion (embedded name or `.json`) and the scaled model spec it was fitted to.
+fn load_motion(
+    motion: &str,
+    base: &str,
+) -> Result<(sinew::motion_file::MotionFile, sinew::model::ModelSpec, sinew::solver::motion::Motion)> {
+    let file = match sinew::motion_file::embedded(motion) {
+        Some(f) => f,
+        None => sinew::motion_file::MotionFile::read(std::path::Path::new(motion))?,
+    };
+    let base = sinew::load_model(base).with_context(|| format!("loading model `{base}`"))?;
+    let spec = file.scaled_model(&base)?;
+    let model = spec.compile()?;
+    let m = file.motion_for(&model, std::path::Path::new(motion))?;
+    Ok((file, spec, m))
+}
+
+fn progress_bar(passes: usize) -> indicatif::ProgressBar {
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(passes as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} passes {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
 }
 
 #[derive(Subcommand)]
@@ -432,6 +583,189 @@ fn main() -> Result<()> {
                 sinew::io::write_storage(&sinew::motion_file::mot_storage(&model, &file.name, &time, &q), &out)?;
                 eprintln!("{} frames -> {}", time.len(), out.display());
             }
+        }
+        Command::Transform {
+            motion,
+            model,
+            conditions,
+            strength,
+            gravity_tilt,
+            band,
+            scale_height,
+            mass,
+            repetitions,
+            rest,
+            fatigue_model,
+            fatigability,
+            window,
+            rate,
+            iterations,
+            tracking_weight,
+            out,
+            bvh,
+            report,
+        } => {
+            let (file, spec, mut m) = load_motion(&motion, &model)?;
+            if let Some((t0, t1)) = window {
+                m = sinew::spacetime::crop(&m, t0, t1)?;
+            }
+            let mut cond = match &conditions {
+                Some(p) => serde_json::from_str::<sinew::conditions::Conditions>(
+                    &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+                )
+                .with_context(|| format!("{}: not a conditions JSON", p.display()))?,
+                None => sinew::conditions::Conditions::default(),
+            };
+            cond.strength.extend(strength);
+            if let Some(d) = gravity_tilt {
+                cond.gravity = sinew::conditions::Gravity::Tilt { degrees: d };
+            }
+            cond.bands.extend(band);
+            if let Some(h) = scale_height {
+                cond.height_factor = h;
+            }
+            if mass.is_some() {
+                cond.mass = mass;
+            }
+            if let Some(n) = repetitions {
+                cond.repetitions = Some(sinew::conditions::Repetitions {
+                    count: n,
+                    rest,
+                    model: if fatigue_model == "ph" {
+                        sinew::model::fatigue::FatigueModel::Ph
+                    } else {
+                        sinew::model::fatigue::FatigueModel::ThreeCompartment
+                    },
+                    fatigability,
+                });
+            }
+            let mut options = sinew::transform::TransformOptions {
+                sample_rate: rate,
+                first_pass_iterations: iterations,
+                iterations,
+                ..Default::default()
+            };
+            if let Some(w) = tracking_weight {
+                options.weights.tracking = w;
+            }
+            let bar = progress_bar(1 + cond.repetitions.as_ref().map_or(1, |r| r.count));
+            let mut obs = |p: &sinew::transform::Progress| {
+                bar.set_position(p.pass as u64);
+                bar.set_message(format!(
+                    "{} it {} J {:.3e} total {:.3e}",
+                    p.name, p.iterate.iteration, p.iterate.terms.j, p.iterate.terms.total
+                ));
+                sinew::spacetime::Control::Continue
+            };
+            let result = sinew::transform::transform(&spec, &m, &cond, &options, &mut obs)?;
+            bar.finish_and_clear();
+            let r = &result.report;
+            for p in &r.passes {
+                eprintln!(
+                    "{:>14}: J {:.4e} -> {:.4e}, total {:.4e} -> {:.4e}, {} iterations, {:.2} s ({:?})",
+                    p.name, p.before.j, p.after.j, p.before.total, p.after.total, p.iterations, p.seconds, p.status
+                );
+            }
+            let name = format!("{} (transformed)", file.name);
+            let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
+            match ext {
+                "glb" => {
+                    let (time, q) = result.motion.resample(file.sample_rate.min(120.0))?;
+                    std::fs::write(&out, sinew::io::glb::glb_bytes(&result.model, &name, &time, &q))
+                        .with_context(|| format!("writing {}", out.display()))?;
+                }
+                "json" => {
+                    let (time, q) = result.motion.resample(file.sample_rate.min(120.0))?;
+                    let mut scale = file.scale.clone();
+                    for f in &mut scale.default_factors {
+                        *f *= cond.height_factor;
+                    }
+                    for (_, f) in &mut scale.body_factors {
+                        for x in f.iter_mut() {
+                            *x *= cond.height_factor;
+                        }
+                    }
+                    if cond.mass.is_some() {
+                        scale.final_mass = cond.mass;
+                    }
+                    let fit = sinew::solver::motion::FitOptions { spacing: file.spacing, smoothing: file.smoothing };
+                    let (mut mf, _) = sinew::motion_file::MotionFile::from_samples(&result.model, &time, &q, &fit)?;
+                    mf.name = name.clone();
+                    mf.credits = file.credits.clone();
+                    mf.source = format!("sinew transform of {}", file.source);
+                    mf.model = file.model.clone();
+                    // The file's scale set times the height factor (per body axis).
+                    mf.scale = scale;
+                    mf.write(&out)?;
+                }
+                "bvh" => {
+                    let clip_path =
+                        bvh.context("`.bvh` output needs --bvh ORIGINAL.bvh (the clip the motion came from)")?;
+                    anyhow::ensure!(
+                        window.is_none() && cond.height_factor == 1.0,
+                        "`.bvh` output needs the whole motion on the clip's body (no --window, no --scale-height)"
+                    );
+                    let clip = sinew::io::bvh::read_bvh(&clip_path)?;
+                    let options = sinew::mocap::BvhImportOptions::cmu();
+                    let base = sinew::load_model(&model)?;
+                    let imp = sinew::mocap::import_bvh(&clip, &base, &options)?;
+                    let nc = result.model.nq();
+                    let edited: Vec<Vec<f64>> = imp
+                        .time
+                        .iter()
+                        .map(|&t| {
+                            let (mut q, mut v, mut a) = (vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]);
+                            result.motion.eval(t * result.motion.duration / m.duration, &mut q, &mut v, &mut a);
+                            q
+                        })
+                        .collect();
+                    let out_clip =
+                        sinew::mocap::transfer_edit(&clip, &options, &imp.model.compile()?, &imp.q, &edited)?;
+                    sinew::io::bvh::write_bvh(&out_clip, &out)?;
+                }
+                _ => {
+                    let (time, q) = result.motion.resample(file.sample_rate.min(120.0))?;
+                    sinew::io::write_storage(&sinew::motion_file::mot_storage(&result.model, &name, &time, &q), &out)?;
+                }
+            }
+            eprintln!("-> {}", out.display());
+            if let Some(p) = report {
+                std::fs::write(&p, serde_json::to_string_pretty(r)? + "\n")
+                    .with_context(|| format!("writing {}", p.display()))?;
+                eprintln!("report -> {}", p.display());
+            }
+        }
+        Command::Demo { experiment, out, repetitions, fatigability, rate, iterations } => {
+            let exp = sinew::experiments::Experiment::from_name(&experiment).context("unknown experiment")?;
+            let options = sinew::experiments::ExperimentOptions {
+                transform: sinew::transform::TransformOptions {
+                    sample_rate: rate,
+                    first_pass_iterations: iterations,
+                    iterations,
+                    ..Default::default()
+                },
+                repetitions,
+                fatigability,
+                ..Default::default()
+            };
+            let bar = progress_bar(1);
+            let mut obs = |label: &str, p: &sinew::transform::Progress| {
+                bar.set_length(p.passes as u64);
+                bar.set_position(p.pass as u64);
+                bar.set_message(format!("{label}: {} it {} J {:.3e}", p.name, p.iterate.iteration, p.iterate.terms.j));
+                sinew::spacetime::Control::Continue
+            };
+            let start = std::time::Instant::now();
+            let outcome = sinew::experiments::run_experiment(exp, &options, &mut obs)?;
+            bar.finish_and_clear();
+            for f in &outcome.figures {
+                println!("{:<70} {:.6}", f.name, f.value);
+            }
+            for c in &outcome.checks {
+                println!("[{}] {}", if c.holds { "holds" } else { "FAILS" }, c.claim);
+            }
+            let files = sinew::experiments::write_outcome(&outcome, &out)?;
+            eprintln!("{} files in {} ({:.1} s)", files.len(), out.display(), start.elapsed().as_secs_f64());
         }
         Command::Balance { motion, contact_height, contact_speed, out } => {
             let model = load(&motion.model)?;

@@ -211,18 +211,15 @@ impl StaticOptimization {
         // Muscles: moment arms and capacities (recomputes kinematics in its own scratch).
         muscle_capacity(model, &mut self.data.kin, q, v, Some(&self.strength));
         let kin = &self.data.kin;
-        self.c.columns_mut(0, nm).copy_from(&kin.moment_arm);
-        for m in 0..nm {
-            let f0 = model.muscles()[m].hill.max_isometric_force;
-            self.reg[m] = self.options.effort_weight / (f0 * f0);
-            if self.options.passive_forces {
-                self.lower[m] = kin.f_min[m];
-                self.upper[m] = kin.f_max[m];
-            } else {
-                self.lower[m] = 0.0;
-                self.upper[m] = kin.f_max[m] - kin.f_min[m];
-            }
-        }
+        crate::spacetime::fill_muscle_columns(
+            model,
+            kin,
+            &self.options,
+            &mut self.c,
+            &mut self.lower,
+            &mut self.upper,
+            &mut self.reg,
+        );
         // Contacts: columns J_cᵀ e_k for touching points; fixed at zero otherwise.
         let ne = self.options.cone.edges.len();
         contact_states(model, kin, v, &self.options.thresholds, &mut self.contacts);

@@ -12,4 +12,5 @@ mod golden_scale;
 mod mocap;
 mod model_checks;
 mod pipeline_errors;
+mod spacetime;
 mod static_opt;

@@ -7,7 +7,10 @@ use std::hint::black_box;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
-use sinew_dynamics::{Band, Data, DerivativeData, Environment, PointLoad, rnea, rnea_derivatives};
+use sinew_dynamics::{
+    Band, Data, DerivativeData, Environment, MuscleDerivativeData, PointLoad, add_muscle_speed_gradient, rnea,
+    rnea_derivatives,
+};
 use sinew_model::{BodyId, Model};
 
 /// A walking-like state: bent right knee, some hip flexion, every coordinate moving.
@@ -111,5 +114,41 @@ fn bench(c: &mut Criterion) {
     let _ = BodyId::GROUND;
 }
 
-criterion_group!(benches, bench);
+/// `∇_q Σ_m w_m L̇_m(q, u)` for all 92 muscles at a mid-stance pose (right leg in stance,
+/// left leg swinging), every coordinate moving, every weight non-zero.
+fn bench_muscle_speed_gradient(c: &mut Criterion) {
+    let model = sinew_io::gait2392().compile().unwrap();
+    let mut q: Vec<f64> = model.default_q().iter().copied().collect();
+    for (name, value) in [
+        ("pelvis_ty", 0.93),
+        ("hip_flexion_r", 0.05),
+        ("knee_angle_r", -0.2),
+        ("ankle_angle_r", 0.05),
+        ("hip_flexion_l", 0.3),
+        ("knee_angle_l", -0.9),
+        ("ankle_angle_l", -0.1),
+    ] {
+        q[model.coordinate_id(name).unwrap().index()] = value;
+    }
+    let u: Vec<f64> = (0..model.nv()).map(|i| 0.8 * ((i as f64) * 0.7).sin()).collect();
+    let w: Vec<f64> = (0..model.nmuscles()).map(|m| 1.0 + 0.5 * ((m as f64) * 0.3).cos()).collect();
+    let mut kin = sinew_model::Data::new(&model);
+    sinew_model::muscle_kinematics(&model, &mut kin, &q, &u);
+    let mut scratch = MuscleDerivativeData::new(&model);
+    let mut out = vec![0.0; model.nv()];
+    let mut group = c.benchmark_group("muscle_speed_gradient");
+    group.bench_function("gait2392", |b| {
+        b.iter(|| {
+            out.fill(0.0);
+            add_muscle_speed_gradient(&model, &kin, &mut scratch, &q, black_box(&u), black_box(&w), &mut out);
+            out[0]
+        });
+    });
+    group.bench_function("muscle_kinematics", |b| {
+        b.iter(|| sinew_model::muscle_kinematics(&model, &mut kin, black_box(&q), black_box(&u)));
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_muscle_speed_gradient);
 criterion_main!(benches);

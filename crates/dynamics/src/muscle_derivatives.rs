@@ -1,0 +1,469 @@
+//! Exact configuration derivatives of muscle lengthening speeds: the weighted Hessian-vector
+//! product of the musculotendon lengths, `∇_q Σ_m w_m L̇_m(q, u)`.
+//!
+//! The Hessian is symmetric, so `∇_q (∇_q L · u)` is the rate of `∇_q L` along `q̇ = u`: the
+//! moment-arm formula differentiated in time, term by term. For a segment `p1 → p2` with length
+//! `ℓ` and direction `e`, a coordinate `c` moving `p2` but not `p1` contributes `S_c · F` to
+//! `∂L/∂q_c` (`S_c` its motion column, `F = (p2 × e, e)` the unit pull at `p2` as a wrench),
+//! one moving `p1` only `−S_c · (p1 × e, e)`. Its rate is `Ṡ_c · F + S_c · Ḟ`, with
+//! `ė = (I − eeᵀ)(ṗ2 − ṗ1)/ℓ` and `Ṡ_c = V_parent ×m S_c` plus the change of `S_c` inside its
+//! own joint. A moving point adds `±e · R_b ∂local/∂q` and its rate.
+
+use nalgebra::Vector3;
+use sinew_model::model::{AxisDriver, PointKind};
+use sinew_model::{BodyId, Model};
+
+use crate::spatial::{Force, Motion};
+
+/// Scratch for [`add_muscle_speed_gradient`], sized for one model (one per thread).
+#[derive(Debug, Clone)]
+pub struct MuscleDerivativeData {
+    nq: usize,
+    nm: usize,
+    /// Spatial velocity of every body for the generalized velocity `u` (ground, at the origin).
+    body_velocity: Vec<Motion>,
+    /// Per coordinate `c` of joint `j`: `Ṡ_c = V(parent of j) ×m S_c + Σ_{k ∈ j} (∂S_c/∂q_k) u_k`.
+    column_rate: Vec<Motion>,
+    /// Joints that lie between the bodies of two points of one muscle (only their coordinates'
+    /// column rates are used).
+    crossed_joints: Vec<usize>,
+    /// Per path point: its slot in `moving` if it is a moving point, else `NOT_MOVING`.
+    moving_slot: Vec<usize>,
+    /// The moving points' location-function derivatives at `q`.
+    moving: Vec<MovingPoint>,
+}
+
+const NOT_MOVING: usize = usize::MAX;
+
+/// A moving point at the current `q`.
+#[derive(Debug, Clone, Copy, Default)]
+struct MovingPoint {
+    /// Path point index.
+    point: usize,
+    /// Coordinate of each body-frame location component.
+    coords: [usize; 3],
+    /// First derivative of each component \[m per unit coordinate\].
+    d1: [f64; 3],
+    /// Second derivative of each component \[m per unit coordinate²\].
+    d2: [f64; 3],
+    /// Velocity of the location in its body for `u`, in ground axes \[m/s\].
+    local_velocity: Vector3<f64>,
+}
+
+impl MuscleDerivativeData {
+    /// Scratch sized for `model`.
+    #[must_use]
+    pub fn new(model: &Model) -> Self {
+        let mut crossed = vec![false; model.joints().len()];
+        let points = model.path_points();
+        for muscle in model.muscles() {
+            // Any two points of a muscle may become neighbours when conditional points switch.
+            for a in &points[muscle.points.clone()] {
+                for b in &points[muscle.points.clone()] {
+                    for j in model.joints_between(a.body, b.body) {
+                        crossed[j.index()] = true;
+                    }
+                }
+            }
+        }
+        let mut moving_slot = vec![NOT_MOVING; points.len()];
+        let mut moving = Vec::new();
+        for (i, p) in points.iter().enumerate() {
+            if matches!(p.kind, PointKind::Moving(_)) {
+                moving_slot[i] = moving.len();
+                moving.push(MovingPoint { point: i, ..MovingPoint::default() });
+            }
+        }
+        Self {
+            nq: model.nq(),
+            nm: model.nmuscles(),
+            body_velocity: vec![Motion::ZERO; model.nbodies()],
+            column_rate: vec![Motion::ZERO; model.nq()],
+            crossed_joints: (0..crossed.len()).filter(|&j| crossed[j]).collect(),
+            moving_slot,
+            moving,
+        }
+    }
+}
+
+/// `∇_q Σ_m w_m · L̇_m(q, u)`, where `L̇_m(q, u) = (∂L_m/∂q) · u = −(A(q)ᵀ u)_m` is muscle `m`'s
+/// lengthening speed \[m/s\] for the generalized velocity `u` (len nv, rad/s or m/s), with
+/// weights `w` (len nm). Accumulates (adds) into `out` (len nv, `w`-units · m/s per rad or per
+/// m); equivalently `out_i += Σ_m w_m Σ_j (∂²L_m/∂q_i∂q_j) u_j`. Exact and allocation-free.
+///
+/// `kin` must hold [`sinew_model::muscle_kinematics`] at `q` (for any velocity); `q` is needed
+/// again for the moving points' second derivatives. Conditional points keep their current
+/// activity. Muscles with `w_m = 0` cost nothing.
+///
+/// # Panics
+/// On wrong lengths of `q`, `u`, `w` or `out`, or a `data` built for another model.
+pub fn add_muscle_speed_gradient(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &mut MuscleDerivativeData,
+    q: &[f64],
+    u: &[f64],
+    w: &[f64],
+    out: &mut [f64],
+) {
+    let nv = model.nv();
+    assert!(data.nq == model.nq() && data.nm == model.nmuscles(), "MuscleDerivativeData was built for another model");
+    assert!(q.len() == nv && u.len() == nv && out.len() == nv, "q, u or out has the wrong length");
+    assert_eq!(w.len(), model.nmuscles(), "w has the wrong length");
+    // Body velocities for u.
+    for joint in model.joints() {
+        let mut v = data.body_velocity[joint.parent.index()];
+        for c in joint.q_start..joint.q_start + joint.nq {
+            v += column(kin, c) * u[c];
+        }
+        data.body_velocity[joint.child.index()] = v;
+    }
+    // Column rates of the crossed joints' coordinates.
+    for &j in &data.crossed_joints {
+        joint_column_rates(model, kin, j, u, &mut data.column_rate);
+        let vp = data.body_velocity[model.joints()[j].parent.index()];
+        let joint = &model.joints()[j];
+        for c in joint.q_start..joint.q_start + joint.nq {
+            data.column_rate[c] += vp.cross_motion(&column(kin, c));
+        }
+    }
+    // Location-function derivatives of the moving points.
+    for mp in &mut data.moving {
+        let point = &model.path_points()[mp.point];
+        let PointKind::Moving(comps) = &point.kind else { unreachable!("slots hold moving points") };
+        let mut rate = Vector3::zeros();
+        for (k, (c, f)) in comps.iter().enumerate() {
+            let (_, d1, d2) = f.eval(q[c.index()]);
+            mp.coords[k] = c.index();
+            mp.d1[k] = d1;
+            mp.d2[k] = d2;
+            rate[k] = d1 * u[c.index()];
+        }
+        mp.local_velocity = kin.world_from_body[point.body.index()].rotation * rate;
+    }
+    let data = &*data;
+    for (m, muscle) in model.muscles().iter().enumerate() {
+        let wm = w[m];
+        if wm == 0.0 {
+            continue;
+        }
+        let mut prev = None;
+        for i in muscle.points.clone() {
+            if !kin.point_active[i] {
+                continue;
+            }
+            if let Some(i1) = prev {
+                add_segment(model, kin, data, u, wm, i1, i, out);
+            }
+            prev = Some(i);
+        }
+    }
+}
+
+/// Motion-subspace column of coordinate `c` (ground, at the origin).
+#[inline]
+fn column(kin: &sinew_model::Data, c: usize) -> Motion {
+    Motion { w: kin.coord_angular[c], v: kin.coord_linear0[c] }
+}
+
+/// Adds one segment's `wm · ∇_q L̇` to `out`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn add_segment(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &MuscleDerivativeData,
+    u: &[f64],
+    wm: f64,
+    i1: usize,
+    i2: usize,
+    out: &mut [f64],
+) {
+    let points = model.path_points();
+    let (b1, b2) = (points[i1].body, points[i2].body);
+    let (s1, s2) = (data.moving_slot[i1], data.moving_slot[i2]);
+    if b1 == b2 && s1 == NOT_MOVING && s2 == NOT_MOVING {
+        return;
+    }
+    let (p1, p2) = (kin.point_in_world[i1], kin.point_in_world[i2]);
+    let d = p2 - p1;
+    let len = d.norm();
+    if len <= 0.0 {
+        return;
+    }
+    let inv_len = 1.0 / len;
+    let e = d * inv_len;
+    let velocity = |b: BodyId, p: &Vector3<f64>, slot: usize| {
+        let v = data.body_velocity[b.index()].at_point(p);
+        if slot == NOT_MOVING { v } else { v + data.moving[slot].local_velocity }
+    };
+    let v1 = velocity(b1, &p1, s1);
+    let v2 = velocity(b2, &p2, s2);
+    let dv = v2 - v1;
+    let de = (dv - e * e.dot(&dv)) * inv_len;
+    for (p, v, slot, body, sign, coords) in [
+        (p2, v2, s2, b2, wm, model.coordinates_between(b1, b2)),
+        (p1, v1, s1, b1, -wm, model.coordinates_between(b2, b1)),
+    ] {
+        // d/dt (S_c · F) = Ṡ_c · F + S_c · Ḟ.
+        let f = Force { n: p.cross(&e), f: e };
+        let df = Force { n: v.cross(&e) + p.cross(&de), f: de };
+        for &c in coords {
+            out[c] += sign * (data.column_rate[c].dot(&f) + column(kin, c).dot(&df));
+        }
+        // d/dt (e · R_b ∂local/∂q_k) with Ṙ_b = ω_b × R_b.
+        if slot != NOT_MOVING {
+            let mp = &data.moving[slot];
+            let rot = &kin.world_from_body[body.index()].rotation;
+            let x = rot.inverse_transform_vector(&(de + e.cross(&data.body_velocity[body.index()].w)));
+            let eb = rot.inverse_transform_vector(&e);
+            for k in 0..3 {
+                out[mp.coords[k]] += sign * (mp.d1[k] * x[k] + mp.d2[k] * u[mp.coords[k]] * eb[k]);
+            }
+        }
+    }
+}
+
+/// For every coordinate `c` of joint `j`: `Σ_{k ∈ j} (∂S_c/∂q_k) u_k`, the joint-internal rate
+/// of its motion-subspace column (ground, at the origin), written into `out[c]`.
+fn joint_column_rates(model: &Model, kin: &sinew_model::Data, j: usize, u: &[f64], out: &mut [Motion]) {
+    let joint = &model.joints()[j];
+    let vals = &kin.axis_values[j];
+    let ax = &kin.joint_rotation_axes[j];
+    // Each axis's coordinate and rate ḟ_i = f_i' u_coord.
+    let mut coord = [usize::MAX; 6];
+    let mut rate = [0.0; 6];
+    for (i, axis) in joint.axes.iter().enumerate() {
+        if let AxisDriver::Coordinate { coordinate, .. } = &axis.driver {
+            coord[i] = coordinate.index();
+            rate[i] = vals[i].d1 * u[coord[i]];
+        }
+    }
+    // Rates of the rotation axes in F (u₁ fixed, u₂ = R₁a₂, u₃ = R₁R₂a₃) and of the translation.
+    let dax = [Vector3::zeros(), ax[0].cross(&ax[1]) * rate[0], (ax[0] * rate[0] + ax[1] * rate[1]).cross(&ax[2])];
+    let mut pdot = Vector3::zeros();
+    for i in 3..6 {
+        pdot += joint.axes[i].direction * rate[i];
+    }
+    let p = kin.joint_translation[j];
+    let frame = &kin.world_from_parent_frame[j];
+    for c in joint.q_start..joint.q_start + joint.nq {
+        let uc = u[c];
+        let (mut w, mut dw, mut dv) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        for i in 0..3 {
+            if coord[i] == c {
+                w += ax[i] * vals[i].d1;
+                dw += dax[i] * vals[i].d1 + ax[i] * (vals[i].d2 * uc);
+            }
+        }
+        for i in 3..6 {
+            if coord[i] == c {
+                dv += joint.axes[i].direction * (vals[i].d2 * uc);
+            }
+        }
+        // S_c in F at F's origin is (w, v − w × p); differentiate, then move to ground.
+        let dl = dv - dw.cross(&p) - w.cross(&pdot);
+        let ww = frame.rotation * dw;
+        out[c] = Motion { w: ww, v: frame.rotation * dl + frame.translation.vector.cross(&ww) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sinew_model::spec::PathPointKind;
+    use sinew_model::{ModelSpec, muscle_kinematics, testing};
+
+    /// SplitMix64, uniform in `[lo, hi)`.
+    struct Rng(u64);
+    impl Rng {
+        fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            #[allow(clippy::cast_precision_loss)]
+            let x = (z >> 11) as f64 / (1u64 << 53) as f64;
+            lo + (hi - lo) * x
+        }
+    }
+
+    /// `Σ_m w_m L̇_m(q, u)`.
+    fn weighted_speed(model: &Model, kin: &mut sinew_model::Data, q: &[f64], u: &[f64], w: &[f64]) -> f64 {
+        muscle_kinematics(model, kin, q, u);
+        kin.mt_speed.iter().zip(w).map(|(s, w)| s * w).sum()
+    }
+
+    /// Whether a coordinate is within `margin` of a conditional point's switch or of a spline
+    /// knot of a function it drives (central differences of the spline's derivative lose their
+    /// order across a knot, where the third derivative jumps; gait2392's knee knots are dense).
+    fn near_kink(model: &Model, q: &[f64], margin: f64) -> bool {
+        let near = |x: f64, knots: &[f64]| knots.iter().any(|k| (x - k).abs() < margin);
+        let spline_knots = |f: &sinew_model::Function| match f {
+            sinew_model::Function::Spline(s) => s.knots_x().to_vec(),
+            _ => Vec::new(),
+        };
+        let joints = model.joints().iter().flat_map(|j| &j.axes).any(|axis| match &axis.driver {
+            AxisDriver::Coordinate { coordinate, function } => near(q[coordinate.index()], &spline_knots(function)),
+            AxisDriver::Constant(_) => false,
+        });
+        joints
+            || model.path_points().iter().any(|p| match &p.kind {
+                PointKind::Conditional { coordinate, range, .. } => near(q[coordinate.index()], range),
+                PointKind::Moving(comps) => comps.iter().any(|(c, f)| near(q[c.index()], &spline_knots(f))),
+                PointKind::Fixed(_) => false,
+            })
+    }
+
+    /// Relative error `|g − g_fd| / |g|` of the analytic gradient against central differences,
+    /// and the analytic gradient.
+    fn check(model: &Model, q: &[f64], u: &[f64], w: &[f64]) -> (f64, Vec<f64>) {
+        let nv = model.nv();
+        let mut kin = sinew_model::Data::new(model);
+        let mut data = MuscleDerivativeData::new(model);
+        muscle_kinematics(model, &mut kin, q, u);
+        // Accumulates: start from a known offset.
+        let mut g = vec![0.25; nv];
+        add_muscle_speed_gradient(model, &kin, &mut data, q, u, w, &mut g);
+        g.iter_mut().for_each(|x| *x -= 0.25);
+        let h = 1e-6;
+        let mut qq = q.to_vec();
+        let mut diff2 = 0.0;
+        for i in 0..nv {
+            qq[i] = q[i] + h;
+            let fp = weighted_speed(model, &mut kin, &qq, u, w);
+            qq[i] = q[i] - h;
+            let fm = weighted_speed(model, &mut kin, &qq, u, w);
+            qq[i] = q[i];
+            let fd = (fp - fm) / (2.0 * h);
+            diff2 += (g[i] - fd).powi(2);
+        }
+        let norm = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(norm > 0.0, "zero gradient: the check would be vacuous");
+        (diff2.sqrt() / norm, g)
+    }
+
+    fn random_pose(model: &Model, rng: &mut Rng) -> Vec<f64> {
+        loop {
+            let q: Vec<f64> = model.coordinates().iter().map(|c| rng.uniform(c.range[0], c.range[1])).collect();
+            if !near_kink(model, &q, 1e-4) {
+                return q;
+            }
+        }
+    }
+
+    #[test]
+    fn gait2392_matches_central_differences() {
+        let model = sinew_io::gait2392().compile().unwrap();
+        let mut rng = Rng(7);
+        let mut worst: f64 = 0.0;
+        let knee = ["knee_angle_r", "knee_angle_l"].map(|n| model.coordinate_id(n).unwrap().index());
+        // Random poses over the full ranges, then bent knees (moving points, knee splines and
+        // the vasti's conditional points active at deep flexion).
+        for trial in 0..16 {
+            let mut q = random_pose(&model, &mut rng);
+            if trial >= 8 {
+                let angle = [-1.9, -1.6, -1.1, -0.7, -0.4, -0.15, 0.05, 0.12][trial - 8];
+                q[knee[0]] = angle;
+                q[knee[1]] = -0.5 * angle - 0.83;
+                assert!(!near_kink(&model, &q, 1e-4));
+            }
+            let u: Vec<f64> = (0..model.nv()).map(|_| rng.uniform(-2.0, 2.0)).collect();
+            let w: Vec<f64> = (0..model.nmuscles()).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            let (err, _) = check(&model, &q, &u, &w);
+            worst = worst.max(err);
+            assert!(err <= 1e-6, "pose {trial}: relative error {err:e}");
+        }
+        println!("gait2392 muscle speed gradient: max relative error vs central differences {worst:.2e}");
+    }
+
+    #[test]
+    fn knee_crossing_muscles_with_moving_points() {
+        // The quadriceps end on moving points on the tibia driven by the knee angle; with only
+        // the knee moving, their speed gradient comes from the knee (rotation, translation
+        // splines) and the moving point's location splines.
+        let model = sinew_io::gait2392().compile().unwrap();
+        let knee = model.coordinate_id("knee_angle_r").unwrap().index();
+        let knee_l = model.coordinate_id("knee_angle_l").unwrap().index();
+        let mut worst: f64 = 0.0;
+        for name in ["vas_int_r", "vas_lat_r", "rect_fem_r"] {
+            let m = model.muscle_id(name).unwrap().index();
+            for angle in [-1.95, -1.7, -1.2, -0.8, -0.3, 0.1] {
+                let mut q: Vec<f64> = model.default_q().iter().copied().collect();
+                q[knee] = angle;
+                q[knee_l] = -0.4; // off the spline knot at 0
+                assert!(!near_kink(&model, &q, 1e-4));
+                let mut u = vec![0.0; model.nv()];
+                u[knee] = 1.3;
+                let mut w = vec![0.0; model.nmuscles()];
+                w[m] = 1.0;
+                let (err, g) = check(&model, &q, &u, &w);
+                worst = worst.max(err);
+                assert!(err <= 1e-6, "{name} at knee {angle}: relative error {err:e}");
+                // Only the knee row is non-zero for a muscle from femur to tibia.
+                if name != "rect_fem_r" {
+                    assert!(g.iter().enumerate().all(|(i, x)| i == knee || *x == 0.0), "{name}: {g:?}");
+                }
+            }
+        }
+        println!("quadriceps (moving points): max relative error {worst:.2e}");
+    }
+
+    #[test]
+    fn segment_on_one_body_moves_only_through_its_moving_point() {
+        // Both biceps points on the forearm: the length changes only through the moving
+        // point's location functions of the elbow angle.
+        let mut spec: ModelSpec = testing::two_link_arm();
+        spec.muscles[0].path[0].body = "forearm".to_owned();
+        spec.muscles[0].path[0].kind = PathPointKind::Fixed { location: [0.01, -0.2, 0.01] };
+        let model = spec.compile().unwrap();
+        let mut rng = Rng(3);
+        let mut worst: f64 = 0.0;
+        for _ in 0..10 {
+            let q = random_pose(&model, &mut rng);
+            let u: Vec<f64> = (0..model.nv()).map(|_| rng.uniform(-2.0, 2.0)).collect();
+            let (err, g) = check(&model, &q, &u, &[1.0, 0.0]);
+            worst = worst.max(err);
+            assert!(err <= 1e-6, "relative error {err:e}");
+            assert!(g[0] == 0.0 && g[1] != 0.0, "{g:?}");
+        }
+        println!("one-body segment (moving point only): max relative error {worst:.2e}");
+    }
+
+    #[test]
+    fn two_link_arm_matches_central_differences() {
+        let model = testing::two_link_arm().compile().unwrap();
+        let mut rng = Rng(11);
+        for _ in 0..20 {
+            let q = random_pose(&model, &mut rng);
+            let u: Vec<f64> = (0..model.nv()).map(|_| rng.uniform(-2.0, 2.0)).collect();
+            let w: Vec<f64> = (0..model.nmuscles()).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            let (err, _) = check(&model, &q, &u, &w);
+            assert!(err <= 1e-6, "relative error {err:e}");
+        }
+    }
+
+    #[test]
+    fn joint_column_rates_match_pairwise_derivatives() {
+        let model = sinew_io::gait2392().compile().unwrap();
+        let mut kin = sinew_model::Data::new(&model);
+        let mut rng = Rng(5);
+        let q = random_pose(&model, &mut rng);
+        let u: Vec<f64> = (0..model.nv()).map(|_| rng.uniform(-2.0, 2.0)).collect();
+        sinew_model::forward_kinematics(&model, &mut kin, &q);
+        let mut rates = vec![Motion::ZERO; model.nv()];
+        for (j, joint) in model.joints().iter().enumerate() {
+            joint_column_rates(&model, &kin, j, &u, &mut rates);
+            let coords = joint.q_start..joint.q_start + joint.nq;
+            for c in coords.clone() {
+                let mut expected = Motion::ZERO;
+                for k in coords.clone() {
+                    expected += crate::contact::same_joint_column_derivative(&model, &kin, j, c, k) * u[k];
+                }
+                let err = (rates[c].w - expected.w).norm() + (rates[c].v - expected.v).norm();
+                assert!(err < 1e-13, "joint {}, coordinate {c}: {err:e}", joint.name);
+            }
+        }
+    }
+}

@@ -1,0 +1,197 @@
+//! The spacetime objective and optimizer: exact gradient (against central differences),
+//! results independent of the thread count, the observer, bad input.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use nalgebra::{DVector, Vector3};
+use sinew::dynamics::Band;
+use sinew::model::Model;
+use sinew::solver::motion::Motion;
+use sinew::spacetime::{Control, Iterate, Problem, SpacetimeError, SpacetimeOptions, Status, World, crop, optimize};
+
+fn walk(t1: f64) -> (Arc<Model>, Motion) {
+    let mf = sinew::motion_file::embedded("walk").unwrap();
+    let model = Arc::new(mf.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap());
+    let motion = mf.motion_for(&model, Path::new("walk")).unwrap();
+    // Start off the default pose's spline knots (knee angle 0 is a knot of gait2392's
+    // coupled splines, where central differences lose accuracy).
+    let m = crop(&motion, 0.2, 0.2 + t1).unwrap();
+    (model, m)
+}
+
+fn options(model: &Model, rate: f64) -> SpacetimeOptions {
+    let mut o = SpacetimeOptions::new(model);
+    o.sample_rate = rate;
+    o.spacing = 0.06;
+    o
+}
+
+/// Max over the checked entries of |analytic − central difference| / ‖analytic‖∞.
+fn gradient_error(problem: &Problem, x: &DVector<f64>, stride: usize) -> f64 {
+    let mut g = DVector::zeros(x.len());
+    problem.evaluate(x, Some(&mut g)).unwrap();
+    let scale = g.amax();
+    assert!(scale > 0.0);
+    let mut worst: f64 = 0.0;
+    let mut idx: Vec<usize> = (0..x.len()).step_by(stride).collect();
+    idx.push(x.len() - 1); // the duration
+    for i in idx {
+        let h = 1e-6 * (1.0 + x[i].abs());
+        let mut xp = x.clone();
+        xp[i] += h;
+        let mut xm = x.clone();
+        xm[i] -= h;
+        let fd = (problem.evaluate(&xp, None).unwrap().total - problem.evaluate(&xm, None).unwrap().total) / (2.0 * h);
+        worst = worst.max((fd - g[i]).abs() / scale);
+    }
+    worst
+}
+
+#[test]
+fn spacetime_gradient_matches_finite_differences() {
+    let (model, motion) = walk(0.5);
+    let mut worst: f64 = 0.0;
+    // The default world, then a changed one that exercises every chain: a band (its
+    // stiffness in the inverse-dynamics derivatives), tilted gravity, weak muscles at their
+    // bounds (the capacities' length and speed derivatives), passive forces in the bounds.
+    let band = Band {
+        body: model.body_id("calcn_r").unwrap(),
+        attachment: Vector3::new(0.05, 0.0, 0.0),
+        anchor: Vector3::new(0.3, 0.0, 0.2),
+        stiffness: 300.0,
+        rest_length: 0.1,
+    };
+    let g = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -0.3) * model.gravity;
+    let mut weak = World::default_for(&model);
+    weak.gravity = g;
+    weak.bands = vec![band];
+    for s in weak.strength.iter_mut() {
+        *s = 0.3;
+    }
+    for (name, world, passive) in [
+        ("default", World::default_for(&model), false),
+        ("band, tilt, weak", weak.clone(), false),
+        ("passive", weak, true),
+    ] {
+        let mut o = options(&model, 40.0);
+        o.so.passive_forces = passive;
+        let problem = Problem::new(model.clone(), world, &motion, o).unwrap();
+        // At the start and at a point away from it (another active set, other contacts' forces).
+        let x0 = problem.start().clone();
+        let x1 = x0.map_with_location(|i, _, v| v + 0.01 * ((i as f64) * 0.37).sin());
+        for x in [&x0, &x1] {
+            let e = gradient_error(&problem, x, 7);
+            println!("spacetime gradient ({name}): max relative error {e:.2e}");
+            worst = worst.max(e);
+        }
+    }
+    assert!(worst < 1e-6, "gradient error {worst:.3e}");
+}
+
+#[test]
+fn spacetime_results_do_not_depend_on_the_thread_count() {
+    let (model, motion) = walk(0.6);
+    let mut results = Vec::new();
+    for threads in [1, 2, 3] {
+        let mut o = options(&model, 50.0);
+        o.threads = threads;
+        o.max_iterations = 5;
+        let problem = Problem::new(model.clone(), World::default_for(&model), &motion, o).unwrap();
+        let mut g = DVector::zeros(problem.start().len());
+        let terms = problem.evaluate(problem.start(), Some(&mut g)).unwrap();
+        let sol = optimize(&problem, problem.start(), &mut |_: &Iterate| Control::Continue).unwrap();
+        results.push((terms.total, g, sol.after.total, sol.x));
+    }
+    for r in &results[1..] {
+        assert_eq!(r.0.to_bits(), results[0].0.to_bits());
+        assert!(r.1.iter().zip(results[0].1.iter()).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert_eq!(r.2.to_bits(), results[0].2.to_bits());
+        assert_eq!(r.3, results[0].3);
+    }
+}
+
+#[test]
+fn spacetime_makes_the_capture_feasible_and_the_observer_sees_every_iterate() {
+    let (model, motion) = walk(0.8);
+    let mut o = options(&model, 40.0);
+    o.max_iterations = 60;
+    let problem = Problem::new(model.clone(), World::default_for(&model), &motion, o).unwrap();
+    let mut seen = Vec::new();
+    let sol = optimize(&problem, problem.start(), &mut |it: &Iterate| {
+        seen.push((it.iteration, it.terms.j, it.terms.total, it.gradient_norm));
+        Control::Continue
+    })
+    .unwrap();
+    println!(
+        "first pass on 0.8 s of the walk: J {:.3e} -> {:.3e}, total {:.3e} -> {:.3e}, {} iterations, {:?}",
+        sol.before.j, sol.after.j, sol.before.total, sol.after.total, sol.iterations, sol.status
+    );
+    assert!(sol.after.j < 0.01 * sol.before.j);
+    assert!(sol.after.total < sol.before.total);
+    // The start and every iteration, in order, with the terms reported apart.
+    println!("iterations seen: {:?}", seen.iter().map(|s| s.0).collect::<Vec<_>>());
+    assert_eq!(seen[0].0, 0);
+    assert_eq!(seen.len() as u64, sol.iterations + 1);
+    assert!(seen.windows(2).all(|w| w[1].0 > w[0].0));
+    assert_eq!(sol.history.len(), seen.len());
+    assert!(seen.iter().all(|s| s.1 <= s.2 && s.3.is_finite()));
+    // The best iterate is returned: its terms are the recomputed ones.
+    let again = problem.evaluate(&sol.x, None).unwrap();
+    assert!((again.total - sol.after.total).abs() <= 1e-9 * sol.after.total);
+}
+
+#[test]
+fn spacetime_observer_can_stop_the_run() {
+    let (model, motion) = walk(0.6);
+    let problem = Problem::new(model.clone(), World::default_for(&model), &motion, options(&model, 40.0)).unwrap();
+    let sol = optimize(&problem, problem.start(), &mut |it: &Iterate| {
+        if it.iteration >= 3 { Control::Stop } else { Control::Continue }
+    })
+    .unwrap();
+    println!("stop test: {:?} {} after {} iterations", sol.status, sol.reason, sol.iterations);
+    assert_eq!(sol.status, Status::Cancelled);
+    assert!(sol.iterations <= 4, "{} iterations", sol.iterations);
+    assert!(sol.after.total <= sol.before.total);
+}
+
+#[test]
+fn spacetime_rejects_bad_input() {
+    let (model, motion) = walk(0.6);
+    // A model without contact points.
+    let mut spec = sinew::motion_file::embedded("walk").unwrap().scaled_model(&sinew::gait2392()).unwrap();
+    spec.contact_points.clear();
+    let bare = Arc::new(spec.compile().unwrap());
+    let e = Problem::new(bare.clone(), World::default_for(&bare), &motion, options(&bare, 40.0)).unwrap_err();
+    assert_eq!(e, SpacetimeError::NoContactPoints);
+    assert!(e.to_string().contains("contact points"));
+    // A motion too short for the spline and the frames.
+    let short = crop(&motion, 0.0, 0.05).unwrap();
+    let e = Problem::new(model.clone(), World::default_for(&model), &short, options(&model, 40.0)).unwrap_err();
+    assert!(matches!(e, SpacetimeError::Motion(ref m) if m.contains("too short")), "{e}");
+    // Options out of range name the field.
+    let mut o = options(&model, 40.0);
+    o.sample_rate = -1.0;
+    let e = Problem::new(model.clone(), World::default_for(&model), &motion, o).unwrap_err();
+    assert!(matches!(e, SpacetimeError::Options { field: "sample_rate", .. }), "{e}");
+    // Strength of the wrong length or negative.
+    let mut p = Problem::new(model.clone(), World::default_for(&model), &motion, options(&model, 40.0)).unwrap();
+    assert!(p.set_strength(&[1.0]).is_err());
+    let mut s = vec![1.0; model.nmuscles()];
+    s[3] = -0.5;
+    assert!(matches!(p.set_strength(&s), Err(SpacetimeError::Options { field: "strength", .. })));
+    // A window outside the motion.
+    assert!(crop(&motion, 0.5, 9.0).is_err());
+}
+
+#[test]
+fn spacetime_iteration_limit_returns_the_best_iterate() {
+    let (model, motion) = walk(0.6);
+    let mut o = options(&model, 40.0);
+    o.max_iterations = 2;
+    let problem = Problem::new(model.clone(), World::default_for(&model), &motion, o).unwrap();
+    let sol = optimize(&problem, problem.start(), &mut |_: &Iterate| Control::Continue).unwrap();
+    assert_eq!(sol.status, Status::MaxIterations, "{}", sol.reason);
+    assert!(sol.after.total < sol.before.total);
+    assert!(!sol.reason.is_empty());
+}
