@@ -51,6 +51,10 @@ pub struct Conditions {
     pub bands: Vec<ElasticBand>,
     /// Body size: a uniform height factor (1 = unchanged; > 0).
     pub height_factor: f64,
+    /// Body size per segment: `(body, [sx, sy, sz])` factors along the body's axes, on top of
+    /// `height_factor` (each > 0; OpenSim's Scale-tool rule for everything attached).
+    #[serde(default)]
+    pub segment_factors: Vec<(String, [f64; 3])>,
     /// Total mass \[kg\] (`None` keeps the model's).
     pub mass: Option<f64>,
     /// Fatigue over repetitions (`None`: one fresh repetition).
@@ -64,6 +68,7 @@ impl Default for Conditions {
             gravity: Gravity::Model,
             bands: Vec::new(),
             height_factor: 1.0,
+            segment_factors: Vec::new(),
             mass: None,
             repetitions: None,
         }
@@ -143,6 +148,11 @@ impl Conditions {
         if !(self.height_factor.is_finite() && self.height_factor > 0.0) {
             return bad("height_factor".into(), self.height_factor, "a finite factor > 0");
         }
+        for (body, f) in &self.segment_factors {
+            if let Some(x) = f.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+                return bad(format!("segment_factors.{body}"), *x, "finite factors > 0");
+            }
+        }
         if let Some(m) = self.mass
             && !(m.is_finite() && m > 0.0)
         {
@@ -169,10 +179,22 @@ impl Conditions {
     /// Out-of-range values or names the model does not have.
     pub fn resolve(&self, base: &ModelSpec) -> Result<Resolved, ConditionsError> {
         self.validate()?;
-        let spec = if self.height_factor == 1.0 && self.mass.is_none() {
+        let spec = if self.height_factor == 1.0 && self.mass.is_none() && self.segment_factors.is_empty() {
             base.clone()
         } else {
-            base.scaled(&ScaleSet::uniform(self.height_factor, self.mass))?
+            let mut set = ScaleSet::uniform(self.height_factor, self.mass);
+            for (body, f) in &self.segment_factors {
+                if !base.bodies.iter().any(|b| &b.name == body) {
+                    return Err(sinew_model::ModelError::UnknownReference {
+                        referrer: "segment_factors".into(),
+                        kind: "body",
+                        name: body.clone(),
+                    }
+                    .into());
+                }
+                set.body_factors.push((body.clone(), f.map(|x| x * self.height_factor)));
+            }
+            base.scaled(&set)?
         };
         let model = spec.compile()?;
         let mut strength = Strength::full(&model);
@@ -223,6 +245,7 @@ mod tests {
                 rest_length: 0.1,
             }],
             height_factor: 1.2,
+            segment_factors: Vec::new(),
             mass: None,
             repetitions: Some(Repetitions {
                 count: 20,
@@ -260,19 +283,42 @@ mod tests {
                 ..base.clone()
             },
             Conditions { height_factor: 0.0, ..base.clone() },
+            Conditions { segment_factors: vec![("femur_r".into(), [1.0, 0.0, 1.0])], ..base.clone() },
             Conditions {
                 repetitions: Some(Repetitions { count: 0, rest: 1.0, model: FatigueModel::Ph, fatigability: 1.0 }),
                 ..base.clone()
             },
         ];
-        let fields = ["strength.left_leg", "gravity.tilt", "bands[0].stiffness", "height_factor", "repetitions.count"];
+        let fields = [
+            "strength.left_leg",
+            "gravity.tilt",
+            "bands[0].stiffness",
+            "height_factor",
+            "segment_factors.femur_r",
+            "repetitions.count",
+        ];
         for (c, field) in cases.iter().zip(fields) {
             match c.validate() {
                 Err(ConditionsError::OutOfRange { field: f, .. }) => assert_eq!(f, field),
                 other => panic!("{field}: {other:?}"),
             }
         }
-        let unknown = Conditions { strength: vec![("third_leg".into(), 0.5)], ..base };
+        let unknown = Conditions { strength: vec![("third_leg".into(), 0.5)], ..base.clone() };
         assert!(matches!(unknown.resolve(&crate::gait2392()), Err(ConditionsError::Model(_))));
+        let unknown = Conditions { segment_factors: vec![("femur_x".into(), [1.1; 3])], ..base.clone() };
+        assert!(matches!(unknown.resolve(&crate::gait2392()), Err(ConditionsError::Model(_))));
+        // A longer right thigh: its body scaled, the left one not.
+        let long = Conditions { segment_factors: vec![("femur_r".into(), [1.0, 1.2, 1.0])], ..base };
+        let r = long.resolve(&crate::gait2392()).unwrap();
+        let g = crate::gait2392().compile().unwrap();
+        // Thigh length: hip to knee centre (femur to tibia origin) at the default pose.
+        let knee = |m: &Model, side: &str| {
+            let mut d = sinew_model::Data::new(m);
+            sinew_model::forward_kinematics(m, &mut d, m.default_q().as_slice());
+            let at = |b: &str| d.world_from_body[m.body_id(&format!("{b}_{side}")).unwrap().index()].translation.vector;
+            (at("tibia") - at("femur")).norm()
+        };
+        assert!((knee(&r.model, "r") / knee(&g, "r") - 1.2).abs() < 0.05);
+        assert!((knee(&r.model, "l") / knee(&g, "l") - 1.0).abs() < 1e-12);
     }
 }

@@ -20,7 +20,7 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 use sinew_dynamics::contact::{add_contact_force_derivative, point_jacobian};
 use sinew_dynamics::muscle_derivatives::{MuscleDerivativeData, add_muscle_speed_gradient};
-use sinew_dynamics::{Band, DerivativeData, Environment, rnea_derivatives};
+use sinew_dynamics::{Band, DerivativeData, Environment, SupportPolygon, balance, momentum, rnea_derivatives};
 use sinew_model::kinematics::body_point_in_world;
 use sinew_model::{Model, muscle_capacity};
 use sinew_solver::qp::{ActiveSetSolver, BoundState, BoxLsq, QpError, QpStatus};
@@ -79,6 +79,13 @@ pub(crate) struct FrameWork {
     pub grf_moment: Vector3<f64>,
     /// Whether the QP proved optimality.
     pub optimal: bool,
+    /// The paper's balance figures from the inverse-dynamics root wrench and the support
+    /// polygon of the planned contact points: ZMP on the ground \[m\] (if any), `‖τ₊‖²`
+    /// \[N²·m²\] (reported, not optimized), centre of mass \[m\].
+    pub zmp: Option<Vector3<f64>>,
+    pub tau_plus_sq: f64,
+    pub com: Vector3<f64>,
+    polygon: SupportPolygon,
 }
 
 impl FrameWork {
@@ -123,6 +130,10 @@ impl FrameWork {
             grf: Vector3::zeros(),
             grf_moment: Vector3::zeros(),
             optimal: false,
+            zmp: None,
+            tau_plus_sq: 0.0,
+            com: Vector3::zeros(),
+            polygon: SupportPolygon::default(),
         }
     }
 
@@ -145,6 +156,8 @@ impl FrameWork {
             sinew_dynamics::rnea(model, &mut self.deriv.dynamics, &self.q, &self.v, &self.a, &env);
         }
         self.target.copy_from_slice(self.deriv.dynamics.tau.as_slice());
+        let root = self.deriv.dynamics.root_wrench(model);
+        self.com = momentum(model, &self.deriv.dynamics, &world.gravity).com;
         let kin = &mut self.deriv.dynamics.kin;
         muscle_capacity(model, kin, &self.q, &self.v, Some(world.strength));
         fill_muscle_columns(model, kin, options, &mut self.c, &mut self.lower, &mut self.upper, &mut self.reg);
@@ -171,6 +184,13 @@ impl FrameWork {
                 self.reg[col] = options.contact_weight;
             }
         }
+        // The paper's balance term, reported: ZMP of the root wrench against the polygon of
+        // the planned contact points.
+        let pts = &self.points;
+        self.polygon.hull_mut(pts.iter().zip(touching).filter(|(_, t)| **t).map(|(p, _)| *p));
+        let b = balance(&root, &self.polygon);
+        self.zmp = b.zmp;
+        self.tau_plus_sq = b.tau_plus.norm_squared();
         let problem = BoxLsq {
             c: &self.c,
             target: &self.target,

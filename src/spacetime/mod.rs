@@ -223,6 +223,13 @@ pub struct FrameResults {
     pub grf: Vec<[f64; 3]>,
     /// Contact points per frame in ground \[m\].
     pub contact_points: Vec<Vec<[f64; 3]>>,
+    /// Zero moment point of the inverse-dynamics root wrench per frame \[m\] (`None`: the
+    /// ground would have to pull).
+    pub zmp: Vec<Option<[f64; 3]>>,
+    /// The paper's `‖τ₊‖²` per frame \[N²·m²\] (against the planned support polygon).
+    pub tau_plus_sq: Vec<f64>,
+    /// Centre of mass per frame \[m\].
+    pub com: Vec<[f64; 3]>,
     /// The contact plan: which points may push, per frame.
     pub plan: Vec<Vec<bool>>,
 }
@@ -688,6 +695,9 @@ impl Problem {
             balance_sq: Vec::new(),
             grf: Vec::new(),
             contact_points: Vec::new(),
+            zmp: Vec::new(),
+            tau_plus_sq: Vec::new(),
+            com: Vec::new(),
             plan: self.plan.clone(),
         };
         for fw in frames.iter() {
@@ -707,6 +717,9 @@ impl Problem {
             out.balance_sq.push(b2);
             out.grf.push([fw.grf.x, fw.grf.y, fw.grf.z]);
             out.contact_points.push(fw.points.iter().map(|p| [p.x, p.y, p.z]).collect());
+            out.zmp.push(fw.zmp.map(|p| [p.x, p.y, p.z]));
+            out.tau_plus_sq.push(fw.tau_plus_sq);
+            out.com.push([fw.com.x, fw.com.y, fw.com.z]);
         }
         Ok((terms, out))
     }

@@ -6,6 +6,7 @@
 
 mod common;
 mod dynamics_checks;
+mod experiments;
 mod golden_id;
 mod golden_model;
 mod golden_scale;

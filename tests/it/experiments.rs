@@ -1,0 +1,63 @@
+//! The paper's experiments on the embedded assets (no `../shared` needed), each with its
+//! signature. The figures are the ones `sinew demo <name>` prints and docs/validation.md
+//! records (same default options).
+
+use sinew::experiments::{Experiment, ExperimentOptions, Outcome, run_experiment, write_outcome};
+use sinew::spacetime::Control;
+
+fn run(e: Experiment) -> Outcome {
+    let start = std::time::Instant::now();
+    let outcome = run_experiment(e, &ExperimentOptions::default(), &mut |_, _| Control::Continue)
+        .unwrap_or_else(|err| panic!("{}: {err}", e.name()));
+    println!("== {} ({:.1} s)", e.name(), start.elapsed().as_secs_f64());
+    for f in &outcome.figures {
+        println!("  {:<72} {:.6}", f.name, f.value);
+    }
+    for c in &outcome.checks {
+        println!("  [{}] {}", if c.holds { "holds" } else { "FAILS" }, c.claim);
+    }
+    assert!(!outcome.checks.is_empty());
+    let failed: Vec<&str> = outcome.checks.iter().filter(|c| !c.holds).map(|c| c.claim.as_str()).collect();
+    assert!(failed.is_empty(), "{}: {failed:#?}", e.name());
+    outcome
+}
+
+#[test]
+fn experiment_fatigue_kick() {
+    run(Experiment::FatigueKick);
+}
+
+#[test]
+fn experiment_band_kick() {
+    let outcome = run(Experiment::BandKick);
+    // The demo's outputs: motions, summary and a PNG plot.
+    let dir = std::env::temp_dir().join(format!("sinew-demo-test-{}", std::process::id()));
+    let files = write_outcome(&outcome, &dir).unwrap();
+    let png = std::fs::read(dir.join("plot.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(files.iter().any(|f| f.extension().is_some_and(|e| e == "glb")));
+    let summary: sinew::experiments::Summary =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary.reports.len(), 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn experiment_limp() {
+    run(Experiment::Limp);
+}
+
+#[test]
+fn experiment_uphill() {
+    run(Experiment::Uphill);
+}
+
+#[test]
+fn experiment_resize() {
+    run(Experiment::Resize);
+}
+
+#[test]
+fn experiment_training_after_fatigue() {
+    run(Experiment::Training);
+}
