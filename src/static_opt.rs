@@ -21,6 +21,8 @@ use sinew_dynamics::{ContactThresholds, Data, Environment, FrictionCone, PointLo
 use sinew_model::{Model, muscle_capacity};
 use sinew_solver::qp::{ActiveSetSolver, BoxLsq, QpError, QpOptions, QpStatus};
 
+use crate::spacetime::ContactColumns;
+
 /// Weights and settings of the per-frame problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SoOptions {
@@ -203,7 +205,6 @@ impl StaticOptimization {
     /// without solving it; [`StaticOptimization::solve_assembled`] solves it.
     pub fn assemble_frame(&mut self, model: &Model, q: &[f64], v: &[f64], a: &[f64], loads: &[PointLoad]) {
         let nm = model.nmuscles();
-        let nv = model.nv();
         // Inverse dynamics (and the kinematics the rest reuses).
         let env = Environment { gravity: self.options.gravity, loads, bands: &[] };
         rnea(model, &mut self.data, q, v, a, &env);
@@ -229,21 +230,9 @@ impl StaticOptimization {
             if touching {
                 point_jacobian(model, kin, cp.body, &self.contacts[k].position, &mut self.jac, 0);
             }
-            for (e, edge) in self.options.cone.edges.iter().enumerate() {
-                let col = base + e;
-                if touching {
-                    for r in 0..nv {
-                        self.c[(r, col)] =
-                            self.jac[(0, r)] * edge.x + self.jac[(1, r)] * edge.y + self.jac[(2, r)] * edge.z;
-                    }
-                    self.upper[col] = f64::INFINITY;
-                } else {
-                    self.c.column_mut(col).fill(0.0);
-                    self.upper[col] = 0.0;
-                }
-                self.lower[col] = 0.0;
-                self.reg[col] = self.options.contact_weight;
-            }
+            let cols =
+                ContactColumns { c: &mut self.c, lower: &mut self.lower, upper: &mut self.upper, reg: &mut self.reg };
+            crate::spacetime::fill_contact_columns(cols, &self.jac, 0, base, &self.options, touching);
         }
     }
 

@@ -167,22 +167,9 @@ impl FrameWork {
             let p = body_point_in_world(kin, cp.body, &cp.location);
             self.points[k] = p;
             point_jacobian(model, kin, cp.body, &p, &mut self.point_jac, 3 * k);
-            for (e, edge) in options.cone.edges.iter().enumerate() {
-                let col = nm + k * ne + e;
-                if touching[k] {
-                    for r in 0..nv {
-                        self.c[(r, col)] = self.point_jac[(3 * k, r)] * edge.x
-                            + self.point_jac[(3 * k + 1, r)] * edge.y
-                            + self.point_jac[(3 * k + 2, r)] * edge.z;
-                    }
-                    self.upper[col] = f64::INFINITY;
-                } else {
-                    self.c.column_mut(col).fill(0.0);
-                    self.upper[col] = 0.0;
-                }
-                self.lower[col] = 0.0;
-                self.reg[col] = options.contact_weight;
-            }
+            let cols =
+                ContactColumns { c: &mut self.c, lower: &mut self.lower, upper: &mut self.upper, reg: &mut self.reg };
+            fill_contact_columns(cols, &self.point_jac, 3 * k, nm + k * ne, options, touching[k]);
         }
         // The paper's balance term, reported: ZMP of the root wrench against the polygon of
         // the planned contact points.
@@ -298,6 +285,42 @@ impl FrameWork {
             self.gq -= &self.tmp;
         }
         Ok(())
+    }
+}
+
+/// The parts of a frame's problem that contact columns fill.
+pub(crate) struct ContactColumns<'a> {
+    pub c: &'a mut DMatrix<f64>,
+    pub lower: &'a mut [f64],
+    pub upper: &'a mut [f64],
+    pub reg: &'a mut [f64],
+}
+
+/// Writes one contact point's cone-edge columns `J_cᵀ eₖ` (from rows `row..row + 3` of `jac`)
+/// starting at column `base`, with bounds `0 ≤ λ < ∞` when it touches; zero columns fixed at 0
+/// otherwise. Shared with [`crate::static_opt::StaticOptimization`].
+pub(crate) fn fill_contact_columns(
+    cols: ContactColumns,
+    jac: &DMatrix<f64>,
+    row: usize,
+    base: usize,
+    options: &SoOptions,
+    touching: bool,
+) {
+    let nv = cols.c.nrows();
+    for (e, edge) in options.cone.edges.iter().enumerate() {
+        let col = base + e;
+        if touching {
+            for r in 0..nv {
+                cols.c[(r, col)] = jac[(row, r)] * edge.x + jac[(row + 1, r)] * edge.y + jac[(row + 2, r)] * edge.z;
+            }
+            cols.upper[col] = f64::INFINITY;
+        } else {
+            cols.c.column_mut(col).fill(0.0);
+            cols.upper[col] = 0.0;
+        }
+        cols.lower[col] = 0.0;
+        cols.reg[col] = options.contact_weight;
     }
 }
 

@@ -49,7 +49,7 @@ use sinew_model::spec::MotionType;
 use sinew_solver::motion::{FitOptions, Motion, SplineError, fit};
 
 use crate::static_opt::SoOptions;
-pub(crate) use frame::fill_muscle_columns;
+pub(crate) use frame::{ContactColumns, fill_contact_columns, fill_muscle_columns};
 use frame::{FrameWork, FrameWorld};
 
 /// Weights of the terms that keep the motion (all integrands, per second).
