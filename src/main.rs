@@ -157,10 +157,13 @@ enum Command {
     /// Transform a motion: the nearest motion the changed body (or world) can perform
     /// (first pass: the capture made feasible for the default body; second pass: the conditions).
     Transform {
-        /// The motion: `walk`, `kick_front`, `kick_side` (embedded) or a Sinew motion `.json`.
+        /// The motion: `walk`, `kick_front`, `kick_side` (embedded), a Sinew motion `.json`, an
+        /// OpenSim `.mot`/`.sto` (coordinates of MODEL, low-passed at 6 Hz) or a CMU `.bvh` clip
+        /// (imported onto MODEL first).
         #[arg(long)]
         motion: String,
-        /// The base model (`gait2392`, a .osim or Sinew .json); the motion's scale set is applied to it.
+        /// The base model (`gait2392`, a .osim or Sinew .json). A Sinew motion's scale set is
+        /// applied to it; a `.mot` must be of this model.
         #[arg(long, default_value = "gait2392")]
         model: String,
         /// Conditions from a JSON file (as saved in a report or by the viewer); flags below add to it.
@@ -188,7 +191,7 @@ enum Command {
         #[arg(long, default_value_t = 1.0)]
         rest: f64,
         /// Fatigue model: `3cc` (three-compartment) or `ph` (the paper's, reconstructed).
-        #[arg(long = "fatigue-model", default_value = "3cc", value_parser = ["3cc", "ph"])]
+        #[arg(long = "fatigue-model", default_value = "3cc", value_parser = ["3cc", "ph", "pH"])]
         fatigue_model: String,
         /// Fatigability factor (1 = calibrated endurance parameters).
         #[arg(long, default_value_t = 1.0)]
@@ -333,20 +336,50 @@ fn parse_band(s: &str) -> Result<sinew::dynamics::ElasticBand, String> {
     Ok(band)
 }
 
-/// A Sinew motion (embedded name or `.json`) and the scaled model spec it was fitted to.
+/// A motion and the model spec it belongs to: a Sinew motion (embedded name or `.json`, on its
+/// scaled model), a `.mot`/`.sto` of `base`, or a CMU `.bvh` imported onto `base`.
 fn load_motion(
     motion: &str,
     base: &str,
 ) -> Result<(sinew::motion_file::MotionFile, sinew::model::ModelSpec, sinew::solver::motion::Motion)> {
-    let file = match sinew::motion_file::embedded(motion) {
-        Some(f) => f,
-        None => sinew::motion_file::MotionFile::read(std::path::Path::new(motion))?,
+    let path = std::path::Path::new(motion);
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let base_spec = sinew::load_model(base).with_context(|| format!("loading model `{base}`"))?;
+    let fit = sinew::solver::motion::FitOptions { spacing: 0.02, smoothing: 1e-4 };
+    let from_samples = |spec: &sinew::model::ModelSpec, time: &[f64], q: &[Vec<f64>], scale| -> Result<_> {
+        let model = spec.compile()?;
+        let t0 = time[0];
+        let time: Vec<f64> = time.iter().map(|t| t - t0).collect();
+        let (mut file, m) = sinew::motion_file::MotionFile::from_samples(&model, &time, q, &fit)?;
+        file.name = path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+        file.source = motion.to_owned();
+        file.model = base.to_owned();
+        file.scale = scale;
+        Ok((file, spec.clone(), m))
     };
-    let base = sinew::load_model(base).with_context(|| format!("loading model `{base}`"))?;
-    let spec = file.scaled_model(&base)?;
-    let model = spec.compile()?;
-    let m = file.motion_for(&model, std::path::Path::new(motion))?;
-    Ok((file, spec, m))
+    match ext {
+        "mot" | "sto" => {
+            let model = base_spec.compile()?;
+            let storage = sinew::io::read_storage(path)?;
+            let st = sinew::pipeline::motion_states(&model, &storage, path, Some(6.0), None, None)?;
+            from_samples(&base_spec, &st.time, &st.q, sinew::model::ScaleSet::uniform(1.0, None))
+        }
+        "bvh" => {
+            let clip = sinew::io::bvh::read_bvh(path)?;
+            let imp = sinew::mocap::import_bvh(&clip, &base_spec, &sinew::mocap::BvhImportOptions::cmu())?;
+            from_samples(&imp.model, &imp.time, &imp.q, imp.scale.clone())
+        }
+        _ => {
+            let file = match sinew::motion_file::embedded(motion) {
+                Some(f) => f,
+                None => sinew::motion_file::MotionFile::read(path)?,
+            };
+            let spec = file.scaled_model(&base_spec)?;
+            let model = spec.compile()?;
+            let m = file.motion_for(&model, path)?;
+            Ok((file, spec, m))
+        }
+    }
 }
 
 fn progress_bar(passes: usize) -> indicatif::ProgressBar {
@@ -631,7 +664,7 @@ fn main() -> Result<()> {
                 cond.repetitions = Some(sinew::conditions::Repetitions {
                     count: n,
                     rest,
-                    model: if fatigue_model == "ph" {
+                    model: if fatigue_model.eq_ignore_ascii_case("ph") {
                         sinew::model::fatigue::FatigueModel::Ph
                     } else {
                         sinew::model::fatigue::FatigueModel::ThreeCompartment

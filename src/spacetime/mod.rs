@@ -22,11 +22,11 @@
 //! ```
 //!
 //! `J` is the paper's `∫ ‖τ_ext‖² + ‖s‖² dt` with `s = r_root`, the wrench the ground cannot
-//! supply (see `../shared/docs/method.md`); the ZMP's `τ₊` is reported by
-//! [`crate::pipeline::balance_over_motion`] but not optimized (a shortcut, documented). The
-//! gradient is exact (see [`frame`] for the per-frame chain), frames are evaluated in parallel
-//! with one workspace per frame and summed in frame order, so results do not depend on the
-//! thread count. L-BFGS (argmin, Moré–Thuente line search) minimizes the total.
+//! supply (see `../shared/docs/method.md`); the ZMP and the paper's `τ₊` are computed per frame
+//! and reported ([`FrameResults`]) but not optimized (a shortcut, documented). The gradient is
+//! exact (the per-frame chain is documented in `src/spacetime/frame.rs`); frames are evaluated
+//! in parallel with one workspace per frame and summed in frame order, so results do not depend
+//! on the thread count. L-BFGS (argmin, Moré–Thuente line search) minimizes the total.
 
 mod frame;
 
@@ -427,7 +427,7 @@ impl Problem {
     }
 
     /// The optimizer's variable scaling `s` (it works on `y = x / s`): a diagonal
-    /// Gauss–Newton estimate, see [`diagonal_scaling`].
+    /// Gauss–Newton estimate (masses from the motion's middle frame, the foot terms, tracking).
     #[must_use]
     pub fn scaling(&self) -> &DVector<f64> {
         &self.scaling

@@ -4,6 +4,7 @@
 //! `SINEW_TOL_SCALE` multiplies every tolerance; `SINEW_TOL_SCALE=0` prints the residuals
 //! without failing.
 
+mod cli_transform;
 mod common;
 mod dynamics_checks;
 mod experiments;
