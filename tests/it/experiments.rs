@@ -6,9 +6,13 @@ use sinew::experiments::{Experiment, ExperimentOptions, Outcome, run_experiment,
 use sinew::spacetime::Control;
 
 fn run(e: Experiment) -> Outcome {
+    run_with(e, &ExperimentOptions::default())
+}
+
+fn run_with(e: Experiment, options: &ExperimentOptions) -> Outcome {
     let start = std::time::Instant::now();
-    let outcome = run_experiment(e, &ExperimentOptions::default(), &mut |_, _| Control::Continue)
-        .unwrap_or_else(|err| panic!("{}: {err}", e.name()));
+    let outcome =
+        run_experiment(e, options, &mut |_, _| Control::Continue).unwrap_or_else(|err| panic!("{}: {err}", e.name()));
     println!("== {} ({:.1} s)", e.name(), start.elapsed().as_secs_f64());
     for f in &outcome.figures {
         println!("  {:<72} {:.6}", f.name, f.value);
@@ -57,7 +61,9 @@ fn experiment_resize() {
     run(Experiment::Resize);
 }
 
+/// Training after 20 fatigued kicks (`sinew demo training --repetitions 20`; the 50-kick
+/// fatigue is `experiment_fatigue_kick`'s).
 #[test]
 fn experiment_training_after_fatigue() {
-    run(Experiment::Training);
+    run_with(Experiment::Training, &ExperimentOptions { repetitions: 20, ..ExperimentOptions::default() });
 }

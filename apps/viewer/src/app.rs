@@ -1,0 +1,575 @@
+//! The application: persisted [`Settings`], runtime state ([`Runtime`]), the panels' read-only
+//! [`ViewCtx`] and the [`Command`]s they return, applied in one place ([`App::apply`]).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+
+use crate::data::{
+    ExportKind, Input, Track, export, input_track, is_model, load_model_spec, make_input, read_motion_source,
+};
+use crate::job::{Job, JobInput, JobMsg, Outcome, ProgressMsg};
+use crate::panels;
+use crate::render::{SceneGpu, Uniforms};
+use crate::scene::{SceneBuffers, SkeletonScene, add_grid, add_overlay};
+use crate::settings::{ConditionsUi, GhostMode, JobSettings, SESSION_FORMAT, Session, Settings, ViewSettings};
+
+/// Key of the persisted settings in eframe's storage.
+pub const SETTINGS_KEY: &str = "sinew-viewer-settings";
+
+/// Runtime state: what is open, the result, the job, playback, messages.
+pub struct Runtime {
+    /// The opened motion on its model.
+    pub input: Option<Input>,
+    /// Its playback track.
+    pub input_track: Option<Arc<Track>>,
+    /// The latest transformation (stays until a new one arrives).
+    pub result: Option<Arc<Outcome>>,
+    /// The running job.
+    pub job: Option<Job>,
+    /// The job's latest iterate.
+    pub progress: Option<ProgressMsg>,
+    /// `J` of every iterate the job reported: `(iterate count, J)`.
+    pub j_live: Vec<[f64; 2]>,
+    /// Playback time \[s\].
+    pub time: f64,
+    /// Playing.
+    pub playing: bool,
+    /// Messages for the user (errors), newest last.
+    pub errors: Vec<String>,
+    /// A one-line status ("opened walk", "exported ...").
+    pub status: String,
+    /// Muscle activations over time as an image (rows muscles, columns frames).
+    pub heatmap: Option<egui::TextureHandle>,
+    /// Whether a wgpu render state exists (the 3D view is drawn).
+    pub has_gpu: bool,
+    /// Name or path of the opened motion.
+    pub motion_name: String,
+    repaint: Option<egui::Context>,
+}
+
+/// Read-only view of the app for the panels.
+pub struct ViewCtx<'a> {
+    /// Settings.
+    pub settings: &'a Settings,
+    /// Runtime state.
+    pub state: &'a Runtime,
+    /// The frame's 3D scene (when the GPU is available).
+    pub scene: Option<Arc<SceneBuffers>>,
+    /// The frame's camera target \[m\].
+    pub target: glam::Vec3,
+}
+
+impl ViewCtx<'_> {
+    /// The track shown (the result if any, else the input).
+    #[must_use]
+    pub fn shown(&self) -> Option<&Track> {
+        self.state.shown()
+    }
+}
+
+/// What the panels ask for.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// Open a motion or model by name or path.
+    Open(String),
+    /// New conditions from the panel.
+    SetConditions(ConditionsUi),
+    /// New optimizer settings.
+    SetJob(JobSettings),
+    /// New view settings (camera, overlays, ghost, plotted joint).
+    SetView(ViewSettings),
+    /// Playback speed and loop.
+    SetPlayback(crate::settings::Playback),
+    /// Start the transformation.
+    Transform,
+    /// Cancel it.
+    Cancel,
+    /// Play or pause.
+    TogglePlay,
+    /// Go to a time \[s\].
+    Seek(f64),
+    /// Step by frames.
+    Step(i64),
+    /// Camera back to its default.
+    ResetView,
+    /// Export the shown motion.
+    Export(ExportKind, PathBuf),
+    /// Save the session (motion, model, conditions) as JSON.
+    SaveSession(PathBuf),
+    /// Load a session.
+    LoadSession(PathBuf),
+    /// Clear the error messages.
+    DismissErrors,
+}
+
+/// The viewer.
+pub struct App {
+    /// Persisted settings.
+    pub settings: Settings,
+    /// Runtime state.
+    pub state: Runtime,
+    main_scene: Option<SkeletonScene>,
+    ghost_scene: Option<SkeletonScene>,
+    buffers: SceneBuffers,
+}
+
+impl Runtime {
+    /// The track shown: the result if any, else the input.
+    #[must_use]
+    pub fn shown(&self) -> Option<&Track> {
+        self.result.as_ref().map(|r| &r.track).or(self.input_track.as_deref())
+    }
+
+    /// Whether a job runs.
+    #[must_use]
+    pub fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    fn error(&mut self, e: impl std::fmt::Display) {
+        self.errors.push(e.to_string());
+        if self.errors.len() > 8 {
+            self.errors.remove(0);
+        }
+    }
+}
+
+impl App {
+    /// The app for eframe: settings from storage, the GPU resources registered once, the
+    /// embedded gait2392 and CMU walk opened.
+    #[must_use]
+    pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
+        let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
+        let mut app = Self::with_settings(settings, Some(cc.egui_ctx.clone()));
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            let gpu = SceneGpu::new(&rs.device, Some(rs.target_format));
+            rs.renderer.write().callback_resources.insert(gpu);
+            app.state.has_gpu = true;
+        }
+        app
+    }
+
+    /// The app without a window (no GPU): for tests of the logic and for `--screenshot`.
+    #[must_use]
+    pub fn with_settings(settings: Settings, ctx: Option<egui::Context>) -> Self {
+        let state = Runtime {
+            input: None,
+            input_track: None,
+            result: None,
+            job: None,
+            progress: None,
+            j_live: Vec::new(),
+            time: 0.0,
+            playing: false,
+            errors: Vec::new(),
+            status: String::new(),
+            heatmap: None,
+            has_gpu: false,
+            motion_name: String::new(),
+            repaint: ctx,
+        };
+        let mut app = Self { settings, state, main_scene: None, ghost_scene: None, buffers: SceneBuffers::default() };
+        app.open_motion("walk", "gait2392");
+        app
+    }
+
+    /// Opens a motion on a model (names or paths); errors go to the message list.
+    pub fn open_motion(&mut self, motion: &str, model: &str) {
+        let result = load_model_spec(model).and_then(|spec| {
+            let source = read_motion_source(motion)?;
+            make_input(&spec, model, source)
+        });
+        match result {
+            Ok(input) => {
+                let track = Arc::new(input_track(&input));
+                self.state.status = format!("opened {} ({:.2} s) on {}", input.name, input.motion.duration, model);
+                self.main_scene = Some(SkeletonScene::new(input.model.clone()));
+                self.ghost_scene = Some(SkeletonScene::new(input.model.clone()));
+                self.state.input = Some(input);
+                self.state.input_track = Some(track);
+                self.state.result = None;
+                self.state.heatmap = None;
+                self.state.j_live.clear();
+                self.state.job = None;
+                self.state.progress = None;
+                self.state.time = 0.0;
+                self.state.motion_name = motion.to_owned();
+            }
+            Err(e) => self.state.error(format!("{e:#}")),
+        }
+    }
+
+    /// Applies a command: the only place that changes the app.
+    pub fn apply(&mut self, command: Command) {
+        match command {
+            Command::Open(name) => {
+                let name = name.trim().to_owned();
+                if name.is_empty() {
+                    self.state.error("type a file path (or walk, kick_front, kick_side, gait2392) first");
+                } else if is_model(&name) {
+                    let motion = self.state.motion_name.clone();
+                    let motion = if motion.is_empty() { "walk".to_owned() } else { motion };
+                    self.open_motion(&motion, &name);
+                } else if !std::path::Path::new(&name).exists() && sinew::motion_file::embedded(&name).is_none() {
+                    self.state.error(format!("cannot open `{name}`: no such file"));
+                } else {
+                    let model = self.state.input.as_ref().map_or("gait2392".to_owned(), |i| i.model_name.clone());
+                    self.open_motion(&name, &model);
+                }
+            }
+            Command::SetConditions(c) => self.settings.conditions = c,
+            Command::SetJob(j) => self.settings.job = j,
+            Command::SetView(v) => self.settings.view = v,
+            Command::SetPlayback(p) => self.settings.playback = p,
+            Command::Transform => self.start_job(),
+            Command::Cancel => {
+                if let Some(job) = &self.state.job {
+                    job.cancel();
+                    self.state.status = "cancelling: the best iterate so far will be shown".into();
+                }
+            }
+            Command::TogglePlay => self.state.playing = !self.state.playing,
+            Command::Seek(t) => {
+                let d = self.state.shown().map_or(0.0, Track::duration);
+                self.state.time = t.clamp(0.0, d);
+            }
+            Command::Step(k) => {
+                if let Some(track) = self.state.shown() {
+                    let n = track.time.len();
+                    let f = track.frame_at(self.state.time) as i64 + k;
+                    let f = f.clamp(0, n as i64 - 1) as usize;
+                    self.state.time = track.time[f];
+                    self.state.playing = false;
+                }
+            }
+            Command::ResetView => self.settings.view.camera = crate::camera::OrbitCamera::default(),
+            Command::Export(kind, path) => {
+                let Some(input) = &self.state.input else { return };
+                let result = self.state.result.as_ref().map(|r| &r.transformed);
+                match export(kind, &path, input, result) {
+                    Ok(()) => self.state.status = format!("exported {}", path.display()),
+                    Err(e) => self.state.error(format!("export failed: {e:#}")),
+                }
+            }
+            Command::SaveSession(path) => {
+                let session = Session {
+                    format: SESSION_FORMAT.into(),
+                    motion: self.state.motion_name.clone(),
+                    model: self.state.input.as_ref().map_or("gait2392".into(), |i| i.model_name.clone()),
+                    conditions: self.settings.conditions.to_conditions(),
+                    job: self.settings.job.clone(),
+                };
+                let text = serde_json::to_string_pretty(&session).expect("a session serializes") + "\n";
+                match std::fs::write(&path, text) {
+                    Ok(()) => self.state.status = format!("saved {}", path.display()),
+                    Err(e) => self.state.error(format!("cannot save {}: {e}", path.display())),
+                }
+            }
+            Command::LoadSession(path) => match read_session(&path) {
+                Ok(s) => {
+                    self.open_motion(&s.motion, &s.model);
+                    self.settings.conditions = ConditionsUi::from_conditions(&s.conditions);
+                    self.settings.job = s.job;
+                    self.state.status = format!("loaded {}", path.display());
+                }
+                Err(e) => self.state.error(format!("{e:#}")),
+            },
+            Command::DismissErrors => self.state.errors.clear(),
+        }
+    }
+
+    fn start_job(&mut self) {
+        let Some(input) = &self.state.input else {
+            self.state.error("nothing to transform: open a motion first");
+            return;
+        };
+        let conditions = self.settings.conditions.to_conditions();
+        if let Err(e) = conditions.validate() {
+            self.state.error(e);
+            return;
+        }
+        let motion = match self.settings.job.crop {
+            Some(t) if t < input.motion.duration => match sinew::spacetime::crop(&input.motion, 0.0, t) {
+                Ok(m) => m,
+                Err(e) => {
+                    self.state.error(format!("cropping the motion: {e}"));
+                    return;
+                }
+            },
+            _ => (*input.motion).clone(),
+        };
+        let job_input = JobInput { base: input.base.clone(), motion, conditions, options: self.settings.job.options() };
+        let ctx = self.state.repaint.clone();
+        let repaint: Arc<dyn Fn() + Send + Sync> = Arc::new(move || {
+            if let Some(c) = &ctx {
+                c.request_repaint();
+            }
+        });
+        // Starting a new job drops (and cancels) the old one; the old result stays on screen.
+        self.state.job = None;
+        match Job::spawn(job_input, repaint) {
+            Ok(job) => {
+                self.state.job = Some(job);
+                self.state.progress = None;
+                self.state.j_live.clear();
+                self.state.status = "transforming...".into();
+            }
+            Err(e) => self.state.error(format!("cannot start the worker thread: {e}")),
+        }
+    }
+
+    /// Drains the job's channel for at most `budget`; returns whether anything arrived.
+    pub fn poll_job(&mut self, ctx: Option<&egui::Context>, budget: Duration) -> bool {
+        let start = Instant::now();
+        let mut any = false;
+        while let Some(job) = &self.state.job {
+            match job.try_recv() {
+                Ok(Some(JobMsg::Progress(p))) => {
+                    any = true;
+                    let k = self.state.j_live.len() as f64;
+                    self.state.j_live.push([k, p.terms.j]);
+                    self.state.progress = Some(p);
+                }
+                Ok(Some(JobMsg::Done(outcome))) => {
+                    any = true;
+                    let cancelled = job.is_cancelling();
+                    self.state.job = None;
+                    self.on_result(ctx, *outcome, cancelled);
+                }
+                Ok(Some(JobMsg::Failed(e))) => {
+                    any = true;
+                    self.state.job = None;
+                    self.state.error(e);
+                    self.state.status = "the transformation failed; the previous result stays".into();
+                }
+                Ok(None) => break,
+                Err(()) => {
+                    self.state.job = None;
+                    self.state.error("the transformation's worker stopped without a result");
+                }
+            }
+            if start.elapsed() > budget {
+                break;
+            }
+        }
+        any
+    }
+
+    fn on_result(&mut self, ctx: Option<&egui::Context>, outcome: Outcome, cancelled: bool) {
+        let last = outcome.transformed.report.last().map(|p| p.after.j).unwrap_or(f64::NAN);
+        self.state.status = format!(
+            "{} in {:.1} s: J = {last:.4e}",
+            if cancelled { "cancelled; best iterate shown" } else { "transformed" },
+            outcome.transformed.report.seconds
+        );
+        self.state.heatmap = ctx.map(|c| heatmap_texture(c, &outcome.track));
+        self.ghost_scene = self.state.input.as_ref().map(|i| SkeletonScene::new(i.model.clone()));
+        self.main_scene = Some(SkeletonScene::new(outcome.track.model.clone()));
+        self.state.time = self.state.time.min(outcome.track.duration());
+        self.state.result = Some(Arc::new(outcome));
+    }
+
+    /// Advances playback by `dt` seconds of wall time.
+    pub fn advance(&mut self, dt: f64) {
+        if !self.state.playing {
+            return;
+        }
+        let d = self.state.shown().map_or(0.0, Track::duration);
+        let t = self.state.time + dt * self.settings.playback.speed;
+        if t > d {
+            if self.settings.playback.looping && d > 0.0 {
+                self.state.time = t % d;
+            } else {
+                self.state.time = d;
+                self.state.playing = false;
+            }
+        } else {
+            self.state.time = t;
+        }
+    }
+
+    /// Builds the frame's scene at the current time and returns it with the camera target.
+    pub fn build_scene(&mut self) -> (SceneBuffers, glam::Vec3) {
+        let mut out = std::mem::take(&mut self.buffers);
+        let target = build_frame(
+            &mut out,
+            &self.state,
+            &self.settings.view,
+            self.main_scene.as_mut(),
+            self.ghost_scene.as_mut(),
+            self.state.time,
+        );
+        let copy = out.clone();
+        self.buffers = out;
+        (copy, target)
+    }
+
+    /// One UI frame (what eframe calls).
+    pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        // Jobs first, under a few-millisecond budget.
+        self.poll_job(Some(&ctx), Duration::from_millis(4));
+        let dt = f64::from(ctx.input(|i| i.stable_dt)).min(0.1);
+        self.advance(dt);
+        if self.state.playing || self.state.busy() {
+            ctx.request_repaint();
+        }
+        let mut commands = Vec::new();
+        // Dropped files and keyboard shortcuts.
+        ctx.input(|i| {
+            for f in &i.raw.dropped_files {
+                commands.push(Command::Open(f.path().display().to_string()));
+            }
+        });
+        if !ctx.egui_wants_keyboard_input() {
+            ctx.input(|i| {
+                if i.key_pressed(egui::Key::Space) {
+                    commands.push(Command::TogglePlay);
+                }
+                if i.key_pressed(egui::Key::R) {
+                    commands.push(Command::ResetView);
+                }
+                if i.key_pressed(egui::Key::ArrowLeft) {
+                    commands.push(Command::Step(-1));
+                }
+                if i.key_pressed(egui::Key::ArrowRight) {
+                    commands.push(Command::Step(1));
+                }
+            });
+        }
+        let (scene, target) = if self.state.has_gpu {
+            let (s, t) = self.build_scene();
+            (Some(Arc::new(s)), t)
+        } else {
+            (None, glam::Vec3::new(0.0, 0.9, 0.0))
+        };
+        let view = ViewCtx { settings: &self.settings, state: &self.state, scene, target };
+        commands.extend(panels::app_ui(ui, &view));
+        for c in commands {
+            self.apply(c);
+        }
+    }
+}
+
+impl eframe::App for App {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame_ui(ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, SETTINGS_KEY, &self.settings);
+    }
+}
+
+fn read_session(path: &std::path::Path) -> anyhow::Result<Session> {
+    use anyhow::Context;
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let s: Session =
+        serde_json::from_str(&text).with_context(|| format!("{} is not a Sinew session", path.display()))?;
+    anyhow::ensure!(
+        s.format == SESSION_FORMAT,
+        "{}: format is `{}`, expected `{SESSION_FORMAT}`",
+        path.display(),
+        s.format
+    );
+    Ok(s)
+}
+
+/// Muscle activations (rows: muscles, columns: frames) as an image.
+fn heatmap_texture(ctx: &egui::Context, track: &Track) -> egui::TextureHandle {
+    let image = heatmap_image(track);
+    ctx.load_texture("sinew-activations", image, egui::TextureOptions::NEAREST)
+}
+
+/// The activation heat map of a track (grey when it has no activations).
+#[must_use]
+pub fn heatmap_image(track: &Track) -> egui::ColorImage {
+    let nm = track.model.nmuscles().max(1);
+    let nf = track.time.len().max(1);
+    let mut pixels = vec![egui::Color32::DARK_GRAY; nm * nf];
+    if let Some(acts) = &track.activations {
+        for (f, row) in acts.iter().enumerate().take(nf) {
+            for (m, a) in row.iter().enumerate().take(nm) {
+                let c = crate::scene::activation_color(*a);
+                let px = |x: f32| (x * 255.0).round() as u8;
+                pixels[m * nf + f] = egui::Color32::from_rgb(px(c[0]), px(c[1]), px(c[2]));
+            }
+        }
+    }
+    egui::ColorImage::new([nf, nm], pixels)
+}
+
+/// Fills `out` with the frame at `time`: grid, the shown body with its muscles, the ghost of
+/// the original motion, the balance overlay. Returns the camera target \[m\].
+pub fn build_frame(
+    out: &mut SceneBuffers,
+    state: &Runtime,
+    view: &ViewSettings,
+    main: Option<&mut SkeletonScene>,
+    ghost: Option<&mut SkeletonScene>,
+    time: f64,
+) -> glam::Vec3 {
+    out.clear();
+    let mut target = glam::Vec3::new(0.0, 0.9, 0.0);
+    let Some(track) = state.shown() else {
+        add_grid(out, -2.0, 4.0);
+        return target;
+    };
+    let mut q = vec![0.0; track.model.nq()];
+    let (mut v, mut a) = (q.clone(), q.clone());
+    track.motion.eval(time.clamp(0.0, track.duration()), &mut q, &mut v, &mut a);
+    let f = track.frame_at(time);
+    let mut root = Vector3::zeros();
+    if let Some(scene) = main
+        && Arc::ptr_eq(scene.model(), &track.model)
+    {
+        let acts = track.activations.as_ref().and_then(|a| a.get(f)).map(Vec::as_slice);
+        scene.add(out, &q, acts, Vector3::zeros(), false);
+        if !view.muscles {
+            // Muscles hidden: drop the lines the scene added (the grid comes after).
+            out.lines.clear();
+        }
+        root = scene.root_position();
+    }
+    // The original motion as a ghost (only when a result is shown).
+    if let (Some(result), Some(input), Some(scene)) = (&state.result, &state.input_track, ghost)
+        && view.ghost != GhostMode::Off
+    {
+        let _ = result;
+        let tg = time * input.duration() / track.duration().max(1e-9);
+        let mut qg = vec![0.0; input.model.nq()];
+        let (mut vg, mut ag) = (qg.clone(), qg.clone());
+        input.motion.eval(tg.clamp(0.0, input.duration()), &mut qg, &mut vg, &mut ag);
+        let offset = if view.ghost == GhostMode::Beside { Vector3::new(0.0, 0.0, -1.0) } else { Vector3::zeros() };
+        scene.add(out, &qg, None, offset, true);
+    }
+    if (view.balance || view.forces)
+        && let Some(o) = track.overlay.get(f)
+    {
+        let mut o = o.clone();
+        if !view.balance {
+            o.support.clear();
+            o.zmp = None;
+            o.com = None;
+        }
+        if !view.forces {
+            o.grf = None;
+            o.bands.clear();
+        }
+        add_overlay(out, &o, Vector3::zeros());
+    }
+    add_grid(out, (root.x - 4.0).min(-2.0), root.x + 4.0);
+    if view.follow {
+        target = glam::Vec3::new(root.x as f32, 0.9, root.z as f32);
+    }
+    target
+}
+
+/// The uniforms for a camera, target and aspect ratio.
+#[must_use]
+pub fn uniforms(camera: &crate::camera::OrbitCamera, target: glam::Vec3, aspect: f32) -> Uniforms {
+    Uniforms { view_proj: camera.view_proj(target, aspect).to_cols_array_2d(), light: [0.35, 0.9, 0.45, 0.0] }
+}

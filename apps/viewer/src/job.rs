@@ -1,0 +1,165 @@
+//! The transformation job: a named worker thread running `sinew::transform::transform`,
+//! reporting over a bounded channel and waking the UI with `request_repaint`. Cancel is an
+//! atomic flag the optimizer's observer checks (the best iterate so far is returned).
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+
+use sinew::conditions::Conditions;
+use sinew::model::ModelSpec;
+use sinew::solver::motion::Motion;
+use sinew::spacetime::{Control, Terms};
+use sinew::transform::{TransformOptions, Transformed};
+
+use crate::data::{Track, result_track};
+
+/// One iterate as the UI sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProgressMsg {
+    /// Pass index (0: first pass).
+    pub pass: usize,
+    /// Pass name.
+    pub name: String,
+    /// Passes planned.
+    pub passes: usize,
+    /// Iteration within the pass.
+    pub iteration: u64,
+    /// The objective's terms.
+    pub terms: Terms,
+    /// `‖∇ total‖`.
+    pub gradient_norm: f64,
+}
+
+/// A finished transformation with its playback track.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// The facade's result.
+    pub transformed: Transformed,
+    /// The result ready to play.
+    pub track: Track,
+    /// The conditions it was computed under.
+    pub conditions: Conditions,
+}
+
+/// What the worker sends.
+#[derive(Debug)]
+pub enum JobMsg {
+    /// An iterate.
+    Progress(ProgressMsg),
+    /// The result.
+    Done(Box<Outcome>),
+    /// A readable reason it failed.
+    Failed(String),
+}
+
+/// Everything a job needs (owned: it moves to the worker).
+#[derive(Debug, Clone)]
+pub struct JobInput {
+    /// The motion's own model.
+    pub base: ModelSpec,
+    /// The motion to transform.
+    pub motion: Motion,
+    /// The conditions.
+    pub conditions: Conditions,
+    /// Optimizer settings.
+    pub options: TransformOptions,
+}
+
+/// A running job.
+pub struct Job {
+    rx: Receiver<JobMsg>,
+    cancel: Arc<AtomicBool>,
+    handle: Option<JoinHandle<()>>,
+}
+
+/// Capacity of the progress channel (iterates beyond it are dropped, never the result).
+pub const CHANNEL_CAPACITY: usize = 64;
+
+impl Job {
+    /// Starts `input` on a worker thread named `sinew-transform`; `repaint` is called after
+    /// every message.
+    ///
+    /// # Errors
+    /// The OS refusing a thread.
+    pub fn spawn(input: JobInput, repaint: Arc<dyn Fn() + Send + Sync>) -> std::io::Result<Self> {
+        let (tx, rx) = sync_channel(CHANNEL_CAPACITY);
+        let cancel = Arc::new(AtomicBool::new(false));
+        let flag = cancel.clone();
+        let handle = std::thread::Builder::new()
+            .name("sinew-transform".into())
+            .spawn(move || run(&input, &tx, &flag, &*repaint))?;
+        Ok(Self { rx, cancel, handle: Some(handle) })
+    }
+
+    /// Asks the optimizer to stop (it returns its best iterate).
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether cancel was requested.
+    #[must_use]
+    pub fn is_cancelling(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// The next message, if any (`Err(())` once the worker is gone without a final message).
+    #[allow(clippy::result_unit_err)]
+    pub fn try_recv(&self) -> Result<Option<JobMsg>, ()> {
+        match self.rx.try_recv() {
+            Ok(m) => Ok(Some(m)),
+            Err(TryRecvError::Empty) => Ok(None),
+            Err(TryRecvError::Disconnected) => Err(()),
+        }
+    }
+}
+
+impl Drop for Job {
+    fn drop(&mut self) {
+        // A dropped job (new job, app closing) stops its worker; don't wait for it.
+        self.cancel.store(true, Ordering::Relaxed);
+        drop(self.handle.take());
+    }
+}
+
+fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: &(dyn Fn() + Send + Sync)) {
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut observer = |p: &sinew::transform::Progress| {
+            let msg = ProgressMsg {
+                pass: p.pass,
+                name: p.name.to_owned(),
+                passes: p.passes,
+                iteration: p.iterate.iteration,
+                terms: p.iterate.terms,
+                gradient_norm: p.iterate.gradient_norm,
+            };
+            // Progress is best effort: a full channel drops the iterate.
+            match tx.try_send(JobMsg::Progress(msg)) {
+                Ok(()) | Err(TrySendError::Full(_)) => repaint(),
+                Err(TrySendError::Disconnected(_)) => return Control::Stop,
+            }
+            if cancel.load(Ordering::Relaxed) { Control::Stop } else { Control::Continue }
+        };
+        let transformed =
+            sinew::transform::transform(&input.base, &input.motion, &input.conditions, &input.options, &mut observer)
+                .map_err(|e| format!("the transformation failed: {e}"))?;
+        let track = result_track(&input.base, &input.conditions, &transformed).map_err(|e| format!("{e:#}"))?;
+        Ok::<_, String>(Outcome { transformed, track, conditions: input.conditions.clone() })
+    }));
+    let msg = match result {
+        Ok(Ok(outcome)) => JobMsg::Done(Box::new(outcome)),
+        Ok(Err(e)) => JobMsg::Failed(e),
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+                .unwrap_or_else(|| "unknown panic".into());
+            JobMsg::Failed(format!("the transformation stopped with an internal error: {what}"))
+        }
+    };
+    // The final message waits for room (the UI drains the channel every frame).
+    let _ = tx.send(msg);
+    repaint();
+}

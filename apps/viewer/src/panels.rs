@@ -1,0 +1,478 @@
+//! The panels: each takes the read-only [`ViewCtx`] and returns [`Command`]s.
+
+use egui::{Color32, RichText, Sense};
+use egui_plot::{Legend, Line, Plot, Points};
+
+use crate::app::{Command, ViewCtx, uniforms};
+use crate::data::ExportKind;
+use crate::render::ViewportCallback;
+use crate::scene::activation_color;
+use crate::settings::{GhostMode, Playback};
+
+/// The whole window: top bar, conditions (left), plots (right), timeline (bottom), viewport.
+pub fn app_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
+    let mut out = Vec::new();
+    egui::Panel::top("sinew-top").show(ui, |ui| out.extend(file_ui(ui, ctx)));
+    egui::Panel::left("sinew-conditions").default_size(270.0).resizable(true).show(ui, |ui| {
+        egui::ScrollArea::vertical().show(ui, |ui| out.extend(conditions_ui(ui, ctx)));
+    });
+    egui::Panel::right("sinew-plots").default_size(330.0).resizable(true).show(ui, |ui| {
+        egui::ScrollArea::vertical().show(ui, |ui| out.extend(plots_ui(ui, ctx)));
+    });
+    egui::Panel::bottom("sinew-timeline").show(ui, |ui| out.extend(timeline_ui(ui, ctx)));
+    egui::CentralPanel::default().show(ui, |ui| out.extend(viewport_ui(ui, ctx)));
+    out
+}
+
+/// A text field whose content lives in egui's temporary memory under `id`.
+fn path_field(ui: &mut egui::Ui, label: &str, default: &str, width: f32) -> String {
+    let id = ui.scope_id().with(label);
+    let mut text: String = ui.data_mut(|d| d.get_temp_mut_or_insert_with(id, || default.to_owned()).clone());
+    let l = ui.label(label);
+    ui.add(egui::TextEdit::singleline(&mut text).desired_width(width)).labelled_by(l.id);
+    ui.data_mut(|d| d.insert_temp(id, text.clone()));
+    text
+}
+
+/// Open a file, status line, error messages.
+pub fn file_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
+    let mut out = Vec::new();
+    ui.horizontal(|ui| {
+        ui.strong("Sinew");
+        ui.separator();
+        let path = path_field(ui, "Path", "", 320.0);
+        if ui.button("Open").on_hover_text("A motion (.json, .bvh, .mot/.sto, walk, kick_front, kick_side) or a model (.osim, .json, gait2392); or drop a file on the window").clicked() {
+            out.push(Command::Open(path));
+        }
+        ui.separator();
+        if let Some(input) = &ctx.state.input {
+            ui.label(format!("{} on {}", input.name, input.model_name));
+        }
+        ui.separator();
+        ui.label(&ctx.state.status);
+    });
+    if !ctx.state.errors.is_empty() {
+        ui.horizontal_wrapped(|ui| {
+            for e in &ctx.state.errors {
+                ui.label(RichText::new(format!("Error: {e}")).color(Color32::from_rgb(255, 110, 100)));
+            }
+            if ui.button("Dismiss").clicked() {
+                out.push(Command::DismissErrors);
+            }
+        });
+    }
+    out
+}
+
+/// Conditions, Transform/Cancel with progress, optimizer settings, export and sessions.
+pub fn conditions_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
+    let mut out = Vec::new();
+    let mut c = ctx.settings.conditions.clone();
+    let mut released = false;
+    ui.heading("Conditions");
+    ui.label("Strength (1 = unchanged)");
+    for (name, f) in &mut c.strength {
+        let r = ui.add(egui::Slider::new(f, 0.0..=2.0).text(name.as_str()));
+        released |= r.drag_stopped();
+    }
+    ui.separator();
+    let r = ui.add(egui::Slider::new(&mut c.tilt_deg, -45.0..=45.0).suffix("°").text("gravity tilt"));
+    released |= r.drag_stopped();
+    let r = ui.add(egui::Slider::new(&mut c.height_factor, 0.7..=1.3).text("body height"));
+    released |= r.drag_stopped();
+    ui.checkbox(&mut c.repetitions_on, "repetitions with fatigue");
+    ui.add_enabled_ui(c.repetitions_on, |ui| {
+        released |= ui.add(egui::Slider::new(&mut c.repetitions, 1..=100).text("repetitions")).drag_stopped();
+        released |= ui
+            .add(egui::Slider::new(&mut c.fatigability, 0.1..=50.0).logarithmic(true).text("fatigability"))
+            .drag_stopped();
+        egui::ComboBox::from_label("fatigue model")
+            .selected_text(match c.fatigue_model {
+                sinew::model::fatigue::FatigueModel::ThreeCompartment => "three-compartment",
+                sinew::model::fatigue::FatigueModel::Ph => "pH",
+            })
+            .show_ui(ui, |ui| {
+                ui.selectable_value(
+                    &mut c.fatigue_model,
+                    sinew::model::fatigue::FatigueModel::ThreeCompartment,
+                    "three-compartment",
+                );
+                ui.selectable_value(&mut c.fatigue_model, sinew::model::fatigue::FatigueModel::Ph, "pH");
+            });
+    });
+    ui.checkbox(&mut c.band_on, "elastic band (pelvis, pulling back)");
+    ui.add_enabled_ui(c.band_on, |ui| {
+        released |= ui
+            .add(egui::Slider::new(&mut c.band_stiffness, 10.0..=1000.0).suffix(" N/m").text("band stiffness"))
+            .drag_stopped();
+    });
+    if ui.button("Reset conditions").clicked() {
+        c = crate::settings::ConditionsUi::default();
+    }
+    if c != ctx.settings.conditions {
+        out.push(Command::SetConditions(c));
+    }
+    ui.separator();
+
+    // The job.
+    ui.horizontal(|ui| {
+        if ui.add_enabled(!ctx.state.busy(), egui::Button::new("Transform")).clicked() {
+            out.push(Command::Transform);
+        }
+        if ui.add_enabled(ctx.state.busy(), egui::Button::new("Cancel")).clicked() {
+            out.push(Command::Cancel);
+        }
+    });
+    if released && ctx.settings.job.auto_run && !ctx.state.busy() {
+        out.push(Command::Transform);
+    }
+    if ctx.state.busy() {
+        if let Some(p) = &ctx.state.progress {
+            let per_pass = match p.pass {
+                0 => ctx.settings.job.first_pass_iterations,
+                _ => ctx.settings.job.iterations,
+            }
+            .max(1);
+            let frac = (p.pass as f32 + (p.iteration as f32 / per_pass as f32).min(1.0)) / p.passes.max(1) as f32;
+            ui.add(egui::ProgressBar::new(frac).show_percentage().text(format!(
+                "{} {}/{}",
+                p.name,
+                p.pass + 1,
+                p.passes
+            )));
+            ui.monospace(format!("iteration {}  J = {:.4e}", p.iteration, p.terms.j));
+            ui.monospace(format!(
+                "J_joints {:.3e}  J_balance {:.3e}\neffort {:.3e}  tracking {:.3e}\nplant {:.3e}  slide {:.3e}\nground {:.3e}  limits {:.3e}\ntotal {:.4e}  |grad| {:.2e}",
+                p.terms.j_joints,
+                p.terms.j_balance,
+                p.terms.effort,
+                p.terms.tracking,
+                p.terms.plant,
+                p.terms.slide,
+                p.terms.ground,
+                p.terms.limits,
+                p.terms.total,
+                p.gradient_norm
+            ));
+        } else {
+            ui.add(egui::ProgressBar::new(0.0).text("setting up..."));
+        }
+    } else if let Some(r) = &ctx.state.result {
+        for pass in &r.transformed.report.passes {
+            ui.monospace(format!(
+                "{}: J {:.3e} -> {:.3e} ({} it)",
+                pass.name, pass.before.j, pass.after.j, pass.iterations
+            ));
+        }
+    }
+
+    ui.collapsing("Optimizer", |ui| {
+        let mut j = ctx.settings.job.clone();
+        ui.add(egui::Slider::new(&mut j.sample_rate, 15.0..=120.0).suffix(" Hz").text("frame rate"));
+        ui.add(egui::Slider::new(&mut j.first_pass_iterations, 0..=300).text("first-pass iterations"));
+        ui.add(egui::Slider::new(&mut j.iterations, 1..=300).text("iterations per pass"));
+        let mut crop = j.crop.is_some();
+        ui.checkbox(&mut crop, "transform only the start");
+        let mut secs = j.crop.unwrap_or(1.0);
+        ui.add_enabled(crop, egui::Slider::new(&mut secs, 0.3..=5.0).suffix(" s").text("crop"));
+        j.crop = crop.then_some(secs);
+        ui.checkbox(&mut j.auto_run, "re-run on slider release");
+        if j != ctx.settings.job {
+            out.push(Command::SetJob(j));
+        }
+    });
+
+    ui.collapsing("Export and session", |ui| {
+        let base = path_field(ui, "Export to", "sinew_result", 180.0);
+        ui.horizontal_wrapped(|ui| {
+            for (kind, label) in [
+                (ExportKind::Glb, "Export .glb"),
+                (ExportKind::Bvh, "Export .bvh"),
+                (ExportKind::Mot, "Export .mot"),
+                (ExportKind::ForcesCsv, "Export forces .csv"),
+            ] {
+                if ui.button(label).clicked() {
+                    let path = if kind == ExportKind::ForcesCsv {
+                        format!("{base}_forces.csv")
+                    } else {
+                        format!("{base}.{}", kind.extension())
+                    };
+                    out.push(Command::Export(kind, path.into()));
+                }
+            }
+        });
+        let session = path_field(ui, "Session", "sinew_session.json", 180.0);
+        ui.horizontal(|ui| {
+            if ui.button("Save session").clicked() {
+                out.push(Command::SaveSession(session.clone().into()));
+            }
+            if ui.button("Load session").clicked() {
+                out.push(Command::LoadSession(session.into()));
+            }
+        });
+    });
+    out
+}
+
+/// Play, pause, scrub, speed, loop; frame and time.
+pub fn timeline_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
+    let mut out = Vec::new();
+    let Some(track) = ctx.shown() else { return out };
+    ui.horizontal(|ui| {
+        if ui.button(if ctx.state.playing { "Pause" } else { "Play" }).clicked() {
+            out.push(Command::TogglePlay);
+        }
+        if ui.button("|<").on_hover_text("to the start").clicked() {
+            out.push(Command::Seek(0.0));
+        }
+        let mut t = ctx.state.time;
+        let d = track.duration();
+        let w = (ui.available_width() - 520.0).max(80.0);
+        ui.spacing_mut().slider_width = w;
+        if ui.add(egui::Slider::new(&mut t, 0.0..=d).suffix(" s").text("time")).changed() {
+            out.push(Command::Seek(t));
+        }
+        ui.spacing_mut().slider_width = 80.0;
+        let mut p: Playback = ctx.settings.playback.clone();
+        ui.add(egui::Slider::new(&mut p.speed, 0.05..=4.0).logarithmic(true).text("speed"));
+        ui.checkbox(&mut p.looping, "loop");
+        if p != ctx.settings.playback {
+            out.push(Command::SetPlayback(p));
+        }
+        let f = track.frame_at(ctx.state.time);
+        ui.monospace(format!("frame {}/{}  t = {:.3} s", f + 1, track.time.len(), ctx.state.time));
+    });
+    out
+}
+
+/// The plots: J per iteration, a joint angle, activations, τ_ext and s, the repetition signature.
+pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
+    let mut out = Vec::new();
+    let h = 120.0;
+    let result = ctx.state.result.as_ref();
+
+    ui.strong("log10 J per iteration");
+    let j: Vec<[f64; 2]> = if ctx.state.busy() || result.is_none() {
+        ctx.state.j_live.clone()
+    } else {
+        result
+            .map(|r| r.transformed.report.passes.iter().flat_map(|p| p.j_history.iter().copied()).collect::<Vec<_>>())
+            .unwrap_or_default()
+            .into_iter()
+            .enumerate()
+            .map(|(k, v)| {
+                let k = k as f64;
+                [k, v]
+            })
+            .collect()
+    };
+    let j_log: Vec<[f64; 2]> = j.iter().filter(|p| p[1] > 0.0).map(|p| [p[0], p[1].log10()]).collect();
+    Plot::new("plot-j").height(h).show(ui, |p| p.line(Line::new("J", j_log)));
+
+    // Joint angle, original against transformed.
+    let mut view = ctx.settings.view.clone();
+    ui.horizontal(|ui| {
+        ui.strong("joint angle");
+        if let Some(track) = ctx.state.input_track.as_ref() {
+            egui::ComboBox::from_label("coordinate").selected_text(view.plot_coordinate.clone()).show_ui(ui, |ui| {
+                for c in track.model.coordinates() {
+                    ui.selectable_value(&mut view.plot_coordinate, c.name.clone(), &c.name);
+                }
+            });
+        }
+    });
+    let series = |track: &crate::data::Track| -> Vec<[f64; 2]> {
+        let Some(c) = track.model.coordinate_id(&view.plot_coordinate) else { return Vec::new() };
+        let rot = track.model.coordinates()[c.index()].motion_type == sinew::model::spec::MotionType::Rotational;
+        track
+            .time
+            .iter()
+            .zip(&track.q)
+            .map(|(t, q)| [*t, if rot { q[c.index()].to_degrees() } else { q[c.index()] }])
+            .collect()
+    };
+    let original = ctx.state.input_track.as_deref().map(series).unwrap_or_default();
+    let transformed = result.map(|r| series(&r.track)).unwrap_or_default();
+    Plot::new("plot-joint").height(h).legend(Legend::default()).show(ui, |p| {
+        p.line(Line::new("original", original));
+        if !transformed.is_empty() {
+            p.line(Line::new("transformed", transformed));
+        }
+    });
+
+    ui.strong("muscle activations (rows: muscles, time ->)");
+    if let Some(tex) = &ctx.state.heatmap {
+        let w = ui.available_width();
+        ui.add(egui::Image::new((tex.id(), egui::vec2(w, 92.0))));
+    } else {
+        ui.label("press Transform to compute activations");
+    }
+    legend_bar(ui);
+
+    ui.strong("|tau_ext| and |s| over time");
+    let (tau, s): (Vec<[f64; 2]>, Vec<[f64; 2]>) = result
+        .map(|r| {
+            let f = &r.transformed.frames;
+            (
+                f.time.iter().zip(&f.tau_ext_sq).map(|(t, v)| [*t, v.max(0.0).sqrt()]).collect(),
+                f.time.iter().zip(&f.balance_sq).map(|(t, v)| [*t, v.max(0.0).sqrt()]).collect(),
+            )
+        })
+        .unwrap_or_default();
+    Plot::new("plot-residuals").height(h).legend(Legend::default()).show(ui, |p| {
+        p.line(Line::new("|tau_ext| [N·m]", tau));
+        p.line(Line::new("|s|", s));
+    });
+
+    ui.strong("kick height per repetition [m]");
+    let reps: Vec<[f64; 2]> = result
+        .map(|r| {
+            r.transformed
+                .report
+                .passes
+                .iter()
+                .filter(|p| p.name.starts_with("repetition"))
+                .enumerate()
+                .map(|(k, p)| {
+                    let k = (k + 1) as f64;
+                    [k, p.signature.ankle_peak[0].max(p.signature.ankle_peak[1])]
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    Plot::new("plot-reps").height(h).show(ui, |p| {
+        p.line(Line::new("ankle peak", reps.clone()));
+        p.points(Points::new("repetitions", reps).radius(3.0));
+    });
+
+    if view != ctx.settings.view {
+        out.push(Command::SetView(view));
+    }
+    out
+}
+
+/// The activation colour scale (0 ... 1).
+fn legend_bar(ui: &mut egui::Ui) {
+    ui.horizontal(|ui| {
+        ui.label("activation 0");
+        let (rect, _) = ui.allocate_exact_size(egui::vec2(120.0, 12.0), Sense::hover());
+        let n = 24;
+        for k in 0..n {
+            let (a0, a1) = (k as f32 / n as f32, (k + 1) as f32 / n as f32);
+            let r = egui::Rect::from_min_max(
+                egui::pos2(rect.left() + rect.width() * a0, rect.top()),
+                egui::pos2(rect.left() + rect.width() * a1, rect.bottom()),
+            );
+            let c = activation_color(f64::from(a0));
+            let px = |x: f32| (x * 255.0).round() as u8;
+            ui.painter().rect_filled(r, 0.0, Color32::from_rgb(px(c[0]), px(c[1]), px(c[2])));
+        }
+        ui.label("1");
+    });
+}
+
+/// The 3D view: orbit (left drag), pan (right or middle drag), zoom (scroll), reset (double click
+/// or R); overlay toggles and the legend.
+pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
+    let mut out = Vec::new();
+    let mut view = ctx.settings.view.clone();
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut view.muscles, "muscles");
+        ui.checkbox(&mut view.balance, "balance");
+        ui.checkbox(&mut view.forces, "forces");
+        ui.checkbox(&mut view.follow, "follow");
+        egui::ComboBox::from_label("original")
+            .selected_text(match view.ghost {
+                GhostMode::Off => "hidden",
+                GhostMode::Over => "over",
+                GhostMode::Beside => "beside",
+            })
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut view.ghost, GhostMode::Off, "hidden");
+                ui.selectable_value(&mut view.ghost, GhostMode::Over, "over");
+                ui.selectable_value(&mut view.ghost, GhostMode::Beside, "beside");
+            });
+        if ui.button("Reset view").clicked() {
+            out.push(Command::ResetView);
+        }
+    });
+    let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
+    let d = response.drag_delta();
+    if response.dragged_by(egui::PointerButton::Primary) {
+        view.camera.orbit(d.x, d.y);
+    } else if response.dragged_by(egui::PointerButton::Secondary) || response.dragged_by(egui::PointerButton::Middle) {
+        view.camera.pan_by(d.x, d.y);
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            view.camera.zoom(scroll);
+        }
+    }
+    if response.double_clicked() {
+        out.push(Command::ResetView);
+    }
+    if let Some(scene) = &ctx.scene {
+        let ppp = ui.ctx().pixels_per_point();
+        let size = [(rect.width() * ppp).round() as u32, (rect.height() * ppp).round() as u32];
+        let u = uniforms(&view.camera, ctx.target, rect.width() / rect.height().max(1.0));
+        ui.painter().add(egui_wgpu::Callback::new_paint_callback(
+            rect,
+            ViewportCallback { scene: scene.clone(), uniforms: u, size },
+        ));
+    } else {
+        ui.painter().rect_filled(rect, 0.0, Color32::from_gray(35));
+        ui.painter().text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            "3D view needs wgpu",
+            egui::FontId::proportional(14.0),
+            Color32::GRAY,
+        );
+    }
+    // Legend.
+    let painter = ui.painter_at(rect);
+    let mut y = rect.top() + 8.0;
+    for (label, c) in [
+        ("ZMP", crate::scene::ZMP),
+        ("centre of mass", crate::scene::COM),
+        ("support polygon", crate::scene::SUPPORT),
+        ("ground reaction", crate::scene::GRF),
+        ("elastic band", crate::scene::BAND),
+        ("original (ghost)", [0.55, 0.75, 1.0, 1.0]),
+    ] {
+        let px = |x: f32| (x * 255.0).round() as u8;
+        let col = Color32::from_rgb(px(c[0]), px(c[1]), px(c[2]));
+        painter.circle_filled(egui::pos2(rect.left() + 14.0, y + 6.0), 4.0, col);
+        painter.text(
+            egui::pos2(rect.left() + 24.0, y),
+            egui::Align2::LEFT_TOP,
+            label,
+            egui::FontId::proportional(12.0),
+            Color32::LIGHT_GRAY,
+        );
+        y += 16.0;
+    }
+    let bar = egui::Rect::from_min_size(egui::pos2(rect.left() + 10.0, y + 6.0), egui::vec2(100.0, 8.0));
+    for k in 0..20 {
+        let a = k as f32 / 20.0;
+        let r = egui::Rect::from_min_size(
+            egui::pos2(bar.left() + bar.width() * a, bar.top()),
+            egui::vec2(bar.width() / 20.0 + 0.5, bar.height()),
+        );
+        let c = activation_color(f64::from(a));
+        let px = |x: f32| (x * 255.0).round() as u8;
+        painter.rect_filled(r, 0.0, Color32::from_rgb(px(c[0]), px(c[1]), px(c[2])));
+    }
+    painter.text(
+        egui::pos2(bar.left(), bar.bottom() + 2.0),
+        egui::Align2::LEFT_TOP,
+        "muscle activation 0 -> 1",
+        egui::FontId::proportional(12.0),
+        Color32::LIGHT_GRAY,
+    );
+    if view != ctx.settings.view {
+        out.push(Command::SetView(view));
+    }
+    out
+}

@@ -1,0 +1,261 @@
+//! Persisted settings (serde): the conditions as the panel edits them, optimizer settings,
+//! playback and view options. Runtime state (models, results, the job) lives in `App`.
+
+use serde::{Deserialize, Serialize};
+use sinew::conditions::{Conditions, Gravity, Repetitions};
+use sinew::dynamics::ElasticBand;
+use sinew::model::fatigue::FatigueModel;
+use sinew::transform::TransformOptions;
+
+use crate::camera::OrbitCamera;
+
+/// The strength groups the panel offers (names the importer adds to gait2392; see
+/// `sinew::model::strength`): each leg, then hip flexors, hip extensors, knee extensors and
+/// plantarflexors per side.
+pub const STRENGTH_GROUPS: [&str; 10] = [
+    "right_leg",
+    "left_leg",
+    "hip_flexors_r",
+    "hip_flexors_l",
+    "hip_extensors_r",
+    "hip_extensors_l",
+    "knee_extensors_r",
+    "knee_extensors_l",
+    "plantarflexors_r",
+    "plantarflexors_l",
+];
+
+/// The conditions panel's values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ConditionsUi {
+    /// Strength factor per group (0..2, 1 = unchanged), in [`STRENGTH_GROUPS`] order.
+    pub strength: Vec<(String, f64)>,
+    /// Gravity tilt \[deg\], −45..45 (positive: uphill).
+    pub tilt_deg: f64,
+    /// Repetitions with fatigue on.
+    pub repetitions_on: bool,
+    /// Number of repetitions, 1..100.
+    pub repetitions: usize,
+    /// Fatigability factor (1 = calibrated), 0.1..50.
+    pub fatigability: f64,
+    /// Fatigue model.
+    pub fatigue_model: FatigueModel,
+    /// Rest between repetitions \[s\].
+    pub rest: f64,
+    /// Body height factor, 0.7..1.3.
+    pub height_factor: f64,
+    /// Elastic band on.
+    pub band_on: bool,
+    /// Band stiffness \[N/m\], 10..1000.
+    pub band_stiffness: f64,
+}
+
+impl Default for ConditionsUi {
+    fn default() -> Self {
+        Self {
+            strength: STRENGTH_GROUPS.iter().map(|g| ((*g).to_owned(), 1.0)).collect(),
+            tilt_deg: 0.0,
+            repetitions_on: false,
+            repetitions: 5,
+            fatigability: 1.0,
+            fatigue_model: FatigueModel::ThreeCompartment,
+            rest: 1.0,
+            height_factor: 1.0,
+            band_on: false,
+            band_stiffness: 100.0,
+        }
+    }
+}
+
+/// Where the band pulls: from the pelvis origin to an anchor behind the start, 1 m up.
+const BAND_BODY: &str = "pelvis";
+const BAND_ANCHOR: [f64; 3] = [-1.5, 1.0, 0.0];
+
+impl ConditionsUi {
+    /// The facade's conditions (only changed values appear).
+    #[must_use]
+    pub fn to_conditions(&self) -> Conditions {
+        Conditions {
+            strength: self.strength.iter().filter(|(_, f)| (*f - 1.0).abs() > 1e-9).cloned().collect(),
+            gravity: if self.tilt_deg == 0.0 { Gravity::Model } else { Gravity::Tilt { degrees: self.tilt_deg } },
+            bands: if self.band_on {
+                vec![ElasticBand {
+                    body: BAND_BODY.into(),
+                    attachment: [0.0; 3],
+                    anchor: BAND_ANCHOR,
+                    stiffness: self.band_stiffness,
+                    rest_length: 0.0,
+                }]
+            } else {
+                Vec::new()
+            },
+            height_factor: self.height_factor,
+            segment_factors: Vec::new(),
+            mass: None,
+            repetitions: self.repetitions_on.then_some(Repetitions {
+                count: self.repetitions,
+                rest: self.rest,
+                model: self.fatigue_model,
+                fatigability: self.fatigability,
+            }),
+        }
+    }
+
+    /// The panel's values for saved conditions (strength entries on other names are kept).
+    #[must_use]
+    pub fn from_conditions(c: &Conditions) -> Self {
+        let mut ui = Self::default();
+        for (name, f) in &c.strength {
+            match ui.strength.iter_mut().find(|(n, _)| n == name) {
+                Some(e) => e.1 = *f,
+                None => ui.strength.push((name.clone(), *f)),
+            }
+        }
+        ui.tilt_deg = match c.gravity {
+            Gravity::Tilt { degrees } => degrees,
+            _ => 0.0,
+        };
+        if let Some(b) = c.bands.first() {
+            ui.band_on = true;
+            ui.band_stiffness = b.stiffness;
+        }
+        ui.height_factor = c.height_factor;
+        if let Some(r) = &c.repetitions {
+            ui.repetitions_on = true;
+            ui.repetitions = r.count;
+            ui.fatigability = r.fatigability;
+            ui.fatigue_model = r.model;
+            ui.rest = r.rest;
+        }
+        ui
+    }
+}
+
+/// Optimizer settings of the Transform button.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct JobSettings {
+    /// Frames per second of the objective \[Hz\].
+    pub sample_rate: f64,
+    /// L-BFGS iterations of the first pass.
+    pub first_pass_iterations: usize,
+    /// L-BFGS iterations per second pass (per repetition).
+    pub iterations: usize,
+    /// Transform only the first `crop` seconds (`None`: the whole motion).
+    pub crop: Option<f64>,
+    /// Re-run the transformation when a slider is released.
+    pub auto_run: bool,
+}
+
+impl Default for JobSettings {
+    fn default() -> Self {
+        Self { sample_rate: 30.0, first_pass_iterations: 40, iterations: 40, crop: None, auto_run: false }
+    }
+}
+
+impl JobSettings {
+    /// The facade's options.
+    #[must_use]
+    pub fn options(&self) -> TransformOptions {
+        TransformOptions {
+            sample_rate: self.sample_rate,
+            first_pass_iterations: self.first_pass_iterations,
+            iterations: self.iterations,
+            ..TransformOptions::default()
+        }
+    }
+}
+
+/// How the original motion is shown next to the result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum GhostMode {
+    /// Not shown.
+    Off,
+    /// Translucent, over the result.
+    Over,
+    /// Translucent, 1 m to the side (−z, away from the default camera).
+    Beside,
+}
+
+/// View options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ViewSettings {
+    /// The camera.
+    pub camera: OrbitCamera,
+    /// The camera follows the pelvis.
+    pub follow: bool,
+    /// Ghost of the original motion.
+    pub ghost: GhostMode,
+    /// Draw the muscles.
+    pub muscles: bool,
+    /// Draw support polygon, ZMP, CoM.
+    pub balance: bool,
+    /// Draw force arrows.
+    pub forces: bool,
+    /// The joint angle plotted.
+    pub plot_coordinate: String,
+}
+
+impl Default for ViewSettings {
+    fn default() -> Self {
+        Self {
+            camera: OrbitCamera::default(),
+            follow: true,
+            ghost: GhostMode::Beside,
+            muscles: true,
+            balance: true,
+            forces: true,
+            plot_coordinate: "knee_angle_r".into(),
+        }
+    }
+}
+
+/// Playback options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Playback {
+    /// Speed factor, 0.05..4.
+    pub speed: f64,
+    /// Loop at the end.
+    pub looping: bool,
+}
+
+impl Default for Playback {
+    fn default() -> Self {
+        Self { speed: 1.0, looping: true }
+    }
+}
+
+/// Everything persisted between runs.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    /// The conditions panel.
+    pub conditions: ConditionsUi,
+    /// Optimizer settings.
+    pub job: JobSettings,
+    /// View options.
+    pub view: ViewSettings,
+    /// Playback.
+    pub playback: Playback,
+}
+
+/// A saved session: what was opened and the conditions, enough to reproduce a result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Session {
+    /// Always `sinew-session`.
+    pub format: String,
+    /// Motion name or path.
+    pub motion: String,
+    /// Model name or path.
+    pub model: String,
+    /// The facade's conditions.
+    pub conditions: Conditions,
+    /// Optimizer settings.
+    pub job: JobSettings,
+}
+
+/// The `format` tag of sessions.
+pub const SESSION_FORMAT: &str = "sinew-session";

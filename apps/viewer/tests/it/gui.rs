@@ -1,0 +1,158 @@
+//! kittest interaction tests on the real app.
+
+use std::time::{Duration, Instant};
+
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use sinew_viewer::App;
+
+/// The kittest wgpu setup with the backend pinned to GL (llvmpipe on a CPU-only machine), so
+/// that installing Vulkan drivers does not change the snapshots.
+fn gl_setup() -> egui_wgpu::WgpuSetup {
+    let mut setup = egui_kittest::wgpu::default_wgpu_setup();
+    if let egui_wgpu::WgpuSetup::CreateNew(create) = &mut setup {
+        create.instance_descriptor.backends = egui_wgpu::wgpu::Backends::GL;
+    }
+    setup
+}
+
+fn harness(size: [f32; 2]) -> Harness<'static, App> {
+    Harness::builder().with_size(size).wgpu_setup(gl_setup()).build_eframe(|cc| App::new(cc))
+}
+
+/// Steps the app until `done` holds or `timeout` passes (the job runs on its own thread).
+fn wait_for(h: &mut Harness<'static, App>, timeout: Duration, done: impl Fn(&App) -> bool) {
+    let start = Instant::now();
+    while !done(h.state()) {
+        assert!(start.elapsed() < timeout, "timed out; errors: {:?}", h.state().state.errors);
+        h.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    h.run_steps(2);
+}
+
+#[test]
+fn starts_on_the_embedded_walk_and_draws_the_scene() {
+    let mut h = harness([1100.0, 700.0]);
+    h.run_steps(2);
+    let app = h.state();
+    assert!(app.state.has_gpu, "the wgpu render state reached the app");
+    let input = app.state.input.as_ref().expect("walk opened");
+    assert_eq!(input.model.nmuscles(), 92);
+    assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
+    h.get_by_label("Transform");
+    h.get_by_label_contains("opened ");
+    h.snapshot("startup");
+}
+
+#[test]
+fn strength_slider_then_transform_shows_a_result() {
+    let mut h = harness([1100.0, 700.0]);
+    // A small fast job: 30 Hz, 5 + 5 iterations, the first 0.6 s.
+    {
+        let job = &mut h.state_mut().settings.job;
+        job.sample_rate = 30.0;
+        job.first_pass_iterations = 5;
+        job.iterations = 5;
+        job.crop = Some(0.6);
+    }
+    h.run();
+    h.get_by_role_and_label(Role::Slider, "right_leg").set_value_accesskit(0.4);
+    h.run();
+    let strength = &h.state().settings.conditions.strength;
+    assert_eq!(strength.iter().find(|(n, _)| n == "right_leg").map(|e| e.1), Some(0.4));
+
+    h.get_by_label("Transform").click();
+    h.run_steps(2);
+    assert!(h.state().state.busy() || h.state().state.result.is_some(), "the job started");
+    wait_for(&mut h, Duration::from_secs(600), |app| !app.state.busy());
+
+    let app = h.state();
+    assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
+    let result = app.state.result.as_ref().expect("a result arrived");
+    let report = &result.transformed.report;
+    assert_eq!(report.conditions.strength, vec![("right_leg".to_owned(), 0.4)]);
+    assert!(report.passes.iter().all(|p| !p.j_history.is_empty()), "J per iteration has data");
+    assert!(!app.state.j_live.is_empty(), "progress was reported");
+    let frames = &result.transformed.frames;
+    assert!(!frames.time.is_empty() && frames.activations[0].len() == 92);
+    assert!(app.state.heatmap.is_some(), "the activation heat map was built");
+    // The shown track is the result now, with activations per frame.
+    let shown = app.state.shown().unwrap();
+    assert!(shown.activations.is_some());
+    assert!((shown.duration() - 0.6).abs() < 0.05, "cropped motion, duration {}", shown.duration());
+    // The status line reports it.
+    h.get_by_label_contains("transformed in");
+}
+
+#[test]
+fn a_broken_file_shows_a_readable_error() {
+    let dir = std::env::temp_dir().join(format!("sinew-viewer-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let broken = dir.join("broken.bvh");
+    std::fs::write(&broken, "HIERARCHY\nROOT Hips\n{ OFFSET 0 zero 0\n").unwrap();
+    let mut h = harness([1100.0, 700.0]);
+    h.get_by_role_and_label(Role::TextInput, "Path").focus();
+    h.run();
+    h.get_by_role_and_label(Role::TextInput, "Path").type_text(&broken.display().to_string());
+    h.run();
+    h.get_by_label("Open").click();
+    h.run();
+    let app = h.state();
+    assert_eq!(app.state.errors.len(), 1, "{:?}", app.state.errors);
+    assert!(app.state.errors[0].contains("broken.bvh"), "{}", app.state.errors[0]);
+    // The walk stays open.
+    assert_eq!(app.state.motion_name, "walk");
+    h.get_by_label_contains("Error: opening BVH");
+    h.get_by_label("Dismiss").click();
+    h.run();
+    assert!(h.state().state.errors.is_empty());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn play_pause_and_keyboard_step() {
+    let mut h = harness([1100.0, 700.0]);
+    h.get_by_label("Play").click();
+    h.run_steps(4);
+    assert!(h.state().state.playing && h.state().state.time > 0.0);
+    h.get_by_label("Pause").click();
+    h.run_steps(1);
+    let t = h.state().state.time;
+    assert!(!h.state().state.playing);
+    h.key_press(egui::Key::ArrowRight);
+    h.run_steps(1);
+    assert!(h.state().state.time > t);
+}
+
+/// Writes `docs/images/viewer.png`: the window after a transformation (right leg at 30 %),
+/// the original as a ghost beside it. Run on demand:
+/// `cargo test -p sinew-viewer --test it -- --ignored doc_screenshot`.
+#[test]
+#[ignore = "writes docs/images/viewer.png"]
+fn doc_screenshot() {
+    let mut h = harness([1400.0, 860.0]);
+    {
+        let app = h.state_mut();
+        app.settings.job.first_pass_iterations = 20;
+        app.settings.job.iterations = 30;
+        app.settings.job.crop = Some(1.6);
+        for (name, f) in &mut app.settings.conditions.strength {
+            if name == "right_leg" {
+                *f = 0.3;
+            }
+        }
+    }
+    h.run();
+    h.get_by_label("Transform").click();
+    h.run_steps(2);
+    wait_for(&mut h, Duration::from_secs(1200), |app| app.state.result.is_some() || !app.state.errors.is_empty());
+    assert!(h.state().state.result.is_some(), "{:?}", h.state().state.errors);
+    h.state_mut().apply(sinew_viewer::app::Command::Seek(0.9));
+    h.run_steps(3);
+    let image = h.render().expect("renders");
+    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/images/viewer.png");
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+    image.save(&out).unwrap();
+}

@@ -1,0 +1,77 @@
+//! Exports and sessions through the app's commands (no window).
+
+use sinew_viewer::App;
+use sinew_viewer::app::Command;
+use sinew_viewer::data::ExportKind;
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("sinew-viewer-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn exports_the_shown_motion() {
+    let dir = temp_dir("export");
+    let mut app = App::with_settings(Default::default(), None);
+    for kind in [ExportKind::Glb, ExportKind::Mot] {
+        let path = dir.join(format!("walk.{}", kind.extension()));
+        app.apply(Command::Export(kind, path.clone()));
+        assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
+        assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+    }
+    // Reads back as a motion of the model.
+    let storage = sinew::io::read_storage(&dir.join("walk.mot")).unwrap();
+    assert!(storage.column("knee_angle_r").is_some());
+    // Without a BVH source or a result these are readable errors, not crashes.
+    app.apply(Command::Export(ExportKind::Bvh, dir.join("walk.bvh")));
+    app.apply(Command::Export(ExportKind::ForcesCsv, dir.join("forces.csv")));
+    assert_eq!(app.state.errors.len(), 2);
+    assert!(app.state.errors[0].contains("BVH export needs"));
+    assert!(app.state.errors[1].contains("Transform"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_saved_session_restores_the_conditions() {
+    let dir = temp_dir("session");
+    let path = dir.join("session.json");
+    let mut app = App::with_settings(Default::default(), None);
+    let mut c = app.settings.conditions.clone();
+    c.strength[0].1 = 0.2;
+    c.tilt_deg = 30.0;
+    c.repetitions_on = true;
+    c.repetitions = 20;
+    c.fatigability = 10.0;
+    c.band_on = true;
+    c.band_stiffness = 200.0;
+    c.height_factor = 1.1;
+    app.apply(Command::SetConditions(c.clone()));
+    app.apply(Command::Open("kick_front".into()));
+    app.apply(Command::SaveSession(path.clone()));
+    assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
+
+    let mut other = App::with_settings(Default::default(), None);
+    other.apply(Command::LoadSession(path.clone()));
+    assert!(other.state.errors.is_empty(), "{:?}", other.state.errors);
+    assert_eq!(other.settings.conditions, c);
+    assert_eq!(other.state.motion_name, "kick_front");
+    assert_eq!(other.settings.conditions.to_conditions(), c.to_conditions());
+
+    // A file that is not a session.
+    std::fs::write(&path, "{ not json").unwrap();
+    other.apply(Command::LoadSession(path));
+    assert!(other.state.errors[0].contains("not a Sinew session"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn opening_a_missing_or_unknown_file_is_an_error_message() {
+    let mut app = App::with_settings(Default::default(), None);
+    app.apply(Command::Open("/no/such/file.bvh".into()));
+    app.apply(Command::Open("/etc/hostname".into()));
+    assert_eq!(app.state.errors.len(), 2, "{:?}", app.state.errors);
+    assert!(app.state.errors[0].contains("no such file"));
+    assert!(app.state.errors[1].contains("unknown motion"));
+    assert_eq!(app.state.motion_name, "walk");
+}
