@@ -44,8 +44,8 @@ fn scene(c: &mut Criterion) {
         b.iter(|| {
             t = (t + 1.0 / 60.0) % track.duration();
             app.state.time = t;
-            let (s, target) = app.build_scene();
-            black_box((s.len(), target))
+            let target = app.build_scene();
+            black_box((app.scene().lock().unwrap().len(), target))
         });
     });
 }

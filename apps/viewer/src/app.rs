@@ -2,7 +2,7 @@
 //! [`ViewCtx`] and the [`Command`]s they return, applied in one place ([`App::apply`]).
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
@@ -56,8 +56,9 @@ pub struct ViewCtx<'a> {
     pub settings: &'a Settings,
     /// Runtime state.
     pub state: &'a Runtime,
-    /// The frame's 3D scene (when the GPU is available).
-    pub scene: Option<Arc<SceneBuffers>>,
+    /// The frame's 3D scene (when the GPU is available), filled in place every frame and shared
+    /// with the paint callback (no per-frame allocation once the buffers have grown).
+    pub scene: Option<Arc<Mutex<SceneBuffers>>>,
     /// The frame's camera target \[m\].
     pub target: glam::Vec3,
 }
@@ -113,7 +114,7 @@ pub struct App {
     pub state: Runtime,
     main_scene: Option<SkeletonScene>,
     ghost_scene: Option<SkeletonScene>,
-    buffers: SceneBuffers,
+    buffers: Arc<Mutex<SceneBuffers>>,
 }
 
 impl Runtime {
@@ -171,7 +172,13 @@ impl App {
             motion_name: String::new(),
             repaint: ctx,
         };
-        let mut app = Self { settings, state, main_scene: None, ghost_scene: None, buffers: SceneBuffers::default() };
+        let mut app = Self {
+            settings,
+            state,
+            main_scene: None,
+            ghost_scene: None,
+            buffers: Arc::new(Mutex::new(SceneBuffers::default())),
+        };
         app.open_motion("walk", "gait2392");
         app
     }
@@ -391,20 +398,24 @@ impl App {
         }
     }
 
-    /// Builds the frame's scene at the current time and returns it with the camera target.
-    pub fn build_scene(&mut self) -> (SceneBuffers, glam::Vec3) {
-        let mut out = std::mem::take(&mut self.buffers);
-        let target = build_frame(
+    /// Builds the frame's scene at the current time into the shared buffers (reused: nothing
+    /// is allocated once they have grown) and returns the camera target.
+    pub fn build_scene(&mut self) -> glam::Vec3 {
+        let mut out = self.buffers.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        build_frame(
             &mut out,
             &self.state,
             &self.settings.view,
             self.main_scene.as_mut(),
             self.ghost_scene.as_mut(),
             self.state.time,
-        );
-        let copy = out.clone();
-        self.buffers = out;
-        (copy, target)
+        )
+    }
+
+    /// The scene buffers the last [`App::build_scene`] filled.
+    #[must_use]
+    pub fn scene(&self) -> Arc<Mutex<SceneBuffers>> {
+        self.buffers.clone()
     }
 
     /// One UI frame (what eframe calls).
@@ -441,8 +452,8 @@ impl App {
             });
         }
         let (scene, target) = if self.state.has_gpu {
-            let (s, t) = self.build_scene();
-            (Some(Arc::new(s)), t)
+            let t = self.build_scene();
+            (Some(self.buffers.clone()), t)
         } else {
             (None, glam::Vec3::new(0.0, 0.9, 0.0))
         };

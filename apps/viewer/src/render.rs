@@ -435,8 +435,8 @@ impl SceneGpu {
 /// The paint callback of the viewport: uploads the frame, renders it offscreen in `prepare`
 /// and blits it in `paint`. The [`SceneGpu`] lives in egui-wgpu's callback resources.
 pub struct ViewportCallback {
-    /// The frame's vertices.
-    pub scene: std::sync::Arc<SceneBuffers>,
+    /// The frame's vertices (the app's buffers, filled in place).
+    pub scene: std::sync::Arc<std::sync::Mutex<SceneBuffers>>,
     /// The frame's uniforms.
     pub uniforms: Uniforms,
     /// Target size in physical pixels.
@@ -454,7 +454,8 @@ impl egui_wgpu::CallbackTrait for ViewportCallback {
     ) -> Vec<wgpu::CommandBuffer> {
         if let Some(gpu) = resources.get_mut::<SceneGpu>() {
             gpu.ensure_target(device, self.size);
-            gpu.upload(device, queue, &self.scene, &self.uniforms);
+            let scene = self.scene.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            gpu.upload(device, queue, &scene, &self.uniforms);
             gpu.render(egui_encoder);
         }
         Vec::new()
