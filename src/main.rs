@@ -593,16 +593,7 @@ fn main() -> Result<()> {
                 let options = sinew::mocap::BvhImportOptions::cmu();
                 let imp = sinew::mocap::import_bvh(&clip, &base, &options)?;
                 // The edited motion at the clip's frame times.
-                let nc = model.nq();
-                let edited: Vec<Vec<f64>> = imp
-                    .time
-                    .iter()
-                    .map(|&t| {
-                        let (mut q, mut v, mut a) = (vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]);
-                        m.eval(t, &mut q, &mut v, &mut a);
-                        q
-                    })
-                    .collect();
+                let edited = m.sample_at(&imp.time);
                 let out_clip = sinew::mocap::transfer_edit(&clip, &options, &imp.model.compile()?, &imp.q, &edited)?;
                 sinew::io::bvh::write_bvh(&out_clip, &out)?;
                 eprintln!("{} frames on the rig of {} -> {}", edited.len(), clip_path.display(), out.display());
@@ -742,16 +733,9 @@ fn main() -> Result<()> {
                     let options = sinew::mocap::BvhImportOptions::cmu();
                     let base = sinew::load_model(&model)?;
                     let imp = sinew::mocap::import_bvh(&clip, &base, &options)?;
-                    let nc = result.model.nq();
-                    let edited: Vec<Vec<f64>> = imp
-                        .time
-                        .iter()
-                        .map(|&t| {
-                            let (mut q, mut v, mut a) = (vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]);
-                            result.motion.eval(t * result.motion.duration / m.duration, &mut q, &mut v, &mut a);
-                            q
-                        })
-                        .collect();
+                    // The clip's frame times, stretched to the result's duration.
+                    let times: Vec<f64> = imp.time.iter().map(|t| t * result.motion.duration / m.duration).collect();
+                    let edited = result.motion.sample_at(&times);
                     let out_clip =
                         sinew::mocap::transfer_edit(&clip, &options, &imp.model.compile()?, &imp.q, &edited)?;
                     sinew::io::bvh::write_bvh(&out_clip, &out)?;

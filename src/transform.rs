@@ -237,13 +237,13 @@ pub fn transform(
     let input_sig = signature(&model0, motion, &problem_options(&model0, options, options.first_pass_iterations))?;
 
     // First pass.
-    let (first, first_frames, first_plan) = {
+    let (first, first_frames) = {
         let opts = problem_options(&model0, options, options.first_pass_iterations);
         let problem = Problem::new(model0.clone(), World::default_for(&model0), motion, opts.clone())?;
         if options.skip_first_pass {
             let x = problem.start().clone();
             let (_, frames) = problem.frame_results(&x)?;
-            (problem.motion(&x)?, frames, problem.plan().to_vec())
+            (problem.motion(&x)?, frames)
         } else {
             let name = "first pass";
             let mut obs = |it: &Iterate| observer(&Progress { pass: 0, name, passes: n_passes, iterate: it });
@@ -252,10 +252,9 @@ pub fn transform(
             let (_, frames) = problem.frame_results(&sol.x)?;
             let sig = signature(&model0, &sol.motion, &opts)?;
             passes.push(pass_report(name, &sol, sig, 1.0, 1.0));
-            (sol.motion, frames, problem.plan().to_vec())
+            (sol.motion, frames)
         }
     };
-    let _ = first_plan;
 
     // Second pass(es): the changed body tracks the (retargeted) first pass.
     let reference = retarget(&model0, &first, conditions.height_factor);
@@ -564,10 +563,4 @@ pub fn kick_window(model: &Model, motion: &Motion, pad: f64) -> Result<(f64, f64
     #[allow(clippy::cast_precision_loss)]
     let t = |i: usize| motion.duration * i as f64 / n as f64;
     Ok(((t(before) - pad).max(0.0), (t(after) + pad).min(motion.duration), foot))
-}
-
-/// The rested fatigue state for every muscle of `model`.
-#[must_use]
-pub fn rested(model: &Model, fatigue_model: FatigueModel) -> Vec<FatigueState> {
-    vec![FatigueState::fresh(fatigue_model, &PhParams::default()); model.nmuscles()]
 }

@@ -354,16 +354,7 @@ pub fn export(kind: ExportKind, path: &Path, input: &Input, result: Option<&Tran
                 bail!("BVH export needs a motion opened from a .bvh file (its rig carries the edit)");
             };
             let options = sinew::mocap::BvhImportOptions::cmu();
-            let nc = model.nq();
-            let edited: Vec<Vec<f64>> = imp
-                .time
-                .iter()
-                .map(|&t| {
-                    let (mut q, mut v, mut a) = (vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]);
-                    motion.eval(t.min(motion.duration), &mut q, &mut v, &mut a);
-                    q
-                })
-                .collect();
+            let edited = motion.sample_at(&imp.time);
             let out = sinew::mocap::transfer_edit(clip, &options, &imp.model.compile()?, &imp.q, &edited)?;
             sinew::io::bvh::write_bvh(&out, path)?;
         }

@@ -179,6 +179,21 @@ impl Motion {
         }
     }
 
+    /// `q` at each of `times` \[s\] (clamped to `[0, T]`), one vector per time.
+    #[must_use]
+    pub fn sample_at(&self, times: &[f64]) -> Vec<Vec<f64>> {
+        let nc = self.n_coordinates();
+        let (mut v, mut a) = (vec![0.0; nc], vec![0.0; nc]);
+        times
+            .iter()
+            .map(|&t| {
+                let mut q = vec![0.0; nc];
+                self.eval(t, &mut q, &mut v, &mut a);
+                q
+            })
+            .collect()
+    }
+
     /// Samples of all coordinates at `rate` Hz from 0 to T inclusive (the last sample at T):
     /// `(times, q per sample)`.
     ///
