@@ -208,6 +208,10 @@ enum Command {
         /// Weight of the tracking term [N²·m² per rad²] (lower: the motion may change more).
         #[arg(long = "tracking-weight")]
         tracking_weight: Option<f64>,
+        /// Balance term of J: `root` (the wrench the chosen ground reaction cannot supply) or
+        /// `zmp` (the paper's τ₊ of the ZMP against the support polygon, no chosen ground reaction).
+        #[arg(long, default_value = "root", value_parser = ["root", "zmp"])]
+        balance: String,
         /// Output `.mot`, `.glb`, `.json` (Sinew motion) or `.bvh` (needs --bvh).
         #[arg(long)]
         out: PathBuf,
@@ -625,6 +629,7 @@ fn main() -> Result<()> {
             rate,
             iterations,
             tracking_weight,
+            balance,
             out,
             bvh,
             report,
@@ -671,6 +676,9 @@ fn main() -> Result<()> {
             };
             if let Some(w) = tracking_weight {
                 options.weights.tracking = w;
+            }
+            if balance == "zmp" {
+                options.balance = sinew::spacetime::BalanceTerm::Zmp;
             }
             let bar = progress_bar(1 + cond.repetitions.as_ref().map_or(1, |r| r.count));
             let mut obs = |p: &sinew::transform::Progress| {

@@ -37,6 +37,8 @@ pub struct TransformOptions {
     pub iterations: usize,
     /// Term weights.
     pub weights: crate::spacetime::Weights,
+    /// The balance term of `J` (the root residual, or the paper's ZMP `τ₊`).
+    pub balance: crate::spacetime::BalanceTerm,
     /// Worker threads (0: all cores).
     pub threads: usize,
     /// Skip the first pass (the input is already feasible for the default body).
@@ -53,6 +55,7 @@ impl Default for TransformOptions {
             first_pass_iterations: 400,
             iterations: 400,
             weights: crate::spacetime::Weights::default(),
+            balance: crate::spacetime::BalanceTerm::RootResidual,
             threads: 0,
             skip_first_pass: false,
             initial_fatigue: None,
@@ -336,6 +339,7 @@ fn problem_options(model: &Model, options: &TransformOptions, iterations: usize)
     o.sample_rate = options.sample_rate;
     o.spacing = options.spacing;
     o.weights = options.weights;
+    o.balance = options.balance;
     o.max_iterations = iterations;
     o.threads = options.threads;
     o

@@ -18,8 +18,11 @@
 //! problem's structure does not jump between evaluations.
 
 use nalgebra::{DMatrix, DVector, Vector3};
-use sinew_dynamics::contact::{add_contact_force_derivative, point_jacobian};
+use nalgebra::{Matrix6, Vector6};
+use sinew_dynamics::Force;
+use sinew_dynamics::contact::{add_contact_force_derivative, point_jacobian, same_joint_column_derivative};
 use sinew_dynamics::muscle_derivatives::{MuscleDerivativeData, add_muscle_speed_gradient};
+use sinew_dynamics::zmp::{smooth_balance, smooth_balance_polygon_gradient};
 use sinew_dynamics::{Band, DerivativeData, Environment, SupportPolygon, balance, momentum, rnea_derivatives};
 use sinew_model::kinematics::body_point_in_world;
 use sinew_model::{Model, muscle_capacity};
@@ -69,6 +72,11 @@ pub(crate) struct FrameWork {
     /// The QP value `V` (residual + effort) and its residual part `‖τ_ext‖² + ‖r_root‖²`.
     pub value: f64,
     pub residual_sq: f64,
+    /// `Σ wᵢ rᵢ²` (the residual part of `V`).
+    pub weighted_residual_sq: f64,
+    /// The paper's smooth balance cost `s² = f_y² dist(ZMP, polygon)²` \[N²·m²\] when the ZMP
+    /// term is on (0 otherwise); its gradient is in `gq`, `gv`, `ga`.
+    pub balance_cost: f64,
     /// Muscle forces \[N\] (active part unless passive forces are included) and activations.
     pub forces: Vec<f64>,
     pub activations: Vec<f64>,
@@ -124,6 +132,8 @@ impl FrameWork {
             point_jac: DMatrix::zeros(3 * ncp, nv),
             value: 0.0,
             residual_sq: 0.0,
+            weighted_residual_sq: 0.0,
+            balance_cost: 0.0,
             forces: vec![0.0; nm],
             activations: vec![0.0; nm],
             residuals: vec![0.0; nv],
@@ -146,6 +156,7 @@ impl FrameWork {
         options: &SoOptions,
         world: &FrameWorld,
         touching: &[bool],
+        zmp_balance: bool,
         gradient: bool,
     ) -> Result<(), QpError> {
         let (nv, nm) = (model.nv(), model.nmuscles());
@@ -169,7 +180,8 @@ impl FrameWork {
             point_jacobian(model, kin, cp.body, &p, &mut self.point_jac, 3 * k);
             let cols =
                 ContactColumns { c: &mut self.c, lower: &mut self.lower, upper: &mut self.upper, reg: &mut self.reg };
-            fill_contact_columns(cols, &self.point_jac, 3 * k, nm + k * ne, options, touching[k]);
+            // With the paper's ZMP term the ground reaction is not chosen by the problem.
+            fill_contact_columns(cols, &self.point_jac, 3 * k, nm + k * ne, options, touching[k] && !zmp_balance);
         }
         // The paper's balance term, reported: ZMP of the root wrench against the polygon of
         // the planned contact points.
@@ -178,6 +190,8 @@ impl FrameWork {
         let b = balance(&root, &self.polygon);
         self.zmp = b.zmp;
         self.tau_plus_sq = b.tau_plus.norm_squared();
+        let (s_cost, s_grad) = if zmp_balance { smooth_balance(&root, &self.polygon) } else { (0.0, Force::ZERO) };
+        self.balance_cost = s_cost;
         let problem = BoxLsq {
             c: &self.c,
             target: &self.target,
@@ -190,6 +204,7 @@ impl FrameWork {
         self.value = sol.value;
         self.optimal = sol.status == QpStatus::Optimal;
         self.residual_sq = sol.residual.norm_squared();
+        self.weighted_residual_sq = sol.residual.iter().zip(&self.weight).map(|(r, w)| w * r * r).sum();
         self.residuals.copy_from_slice(sol.residual.as_slice());
         self.x.copy_from_slice(sol.x);
         for i in 0..nv {
@@ -284,7 +299,69 @@ impl FrameWork {
             self.tmp.gemv_tr(1.0, &self.contact_d, &self.g, 0.0);
             self.gq -= &self.tmp;
         }
+        if zmp_balance && s_cost > 0.0 {
+            self.add_balance_gradient(model, &root, &s_grad, touching);
+        }
         Ok(())
+    }
+}
+
+impl FrameWork {
+    /// Adds the gradient of the smooth balance cost `s²(W, polygon)` (`W` the root wrench of
+    /// the inverse dynamics, the polygon from the planned contact points).
+    ///
+    /// The root joint's generalized forces are `τ_root = Sᵀ W` (`S`: its six motion columns),
+    /// so `W = S⁻ᵀ τ_root`, `dW = S⁻ᵀ (dτ_root − dSᵀ W)` and with `u = S⁻¹ ∂s²/∂W`:
+    /// `ds² = uᵀ dτ_root − Σ_c u_c (∂S_c/∂q · W) dq` (the root columns depend on the root's own
+    /// coordinates only). The polygon's vertices are contact points: `∂s²/∂(x, z)` times their
+    /// Jacobians' x and z rows.
+    fn add_balance_gradient(&mut self, model: &Model, root: &Force, grad: &Force, touching: &[bool]) {
+        let kin = &self.deriv.dynamics.kin;
+        let Some(j0) = model.joints().iter().position(|j| j.parent.index() == 0) else { return };
+        let joint = &model.joints()[j0];
+        let (c0, nc) = (joint.q_start, joint.nq);
+        if nc != 6 {
+            return; // a root that is not a free joint: no 6×6 map between W and τ_root
+        }
+        let mut s = Matrix6::zeros();
+        for c in 0..6 {
+            let w = kin.coord_angular[c0 + c];
+            let v = kin.coord_linear0[c0 + c];
+            for r in 0..3 {
+                s[(r, c)] = w[r];
+                s[(r + 3, c)] = v[r];
+            }
+        }
+        let g = Vector6::new(grad.n.x, grad.n.y, grad.n.z, grad.f.x, grad.f.y, grad.f.z);
+        let Some(u) = s.lu().solve(&g) else { return };
+        let d = &self.deriv;
+        for c in 0..6 {
+            let uc = u[c];
+            for j in 0..model.nv() {
+                self.gq[j] += uc * d.dtau_dq[(c0 + c, j)];
+                self.gv[j] += uc * d.dtau_dv[(c0 + c, j)];
+                self.ga[j] += uc * d.dtau_da[(c0 + c, j)];
+            }
+            for k in 0..6 {
+                let ds = same_joint_column_derivative(model, kin, j0, c0 + c, c0 + k);
+                self.gq[c0 + k] -= uc * ds.dot(root);
+            }
+        }
+        // The polygon's vertices: which planned contact point each is.
+        for (vi, gv) in smooth_balance_polygon_gradient(root, &self.polygon) {
+            if gv == nalgebra::Vector2::zeros() {
+                continue;
+            }
+            let vert = self.polygon.vertices[vi];
+            let Some(k) = (0..self.points.len())
+                .find(|&k| touching[k] && self.points[k].x == vert.x && self.points[k].z == vert.y)
+            else {
+                continue;
+            };
+            for j in 0..model.nv() {
+                self.gq[j] += gv.x * self.point_jac[(3 * k, j)] + gv.y * self.point_jac[(3 * k + 2, j)];
+            }
+        }
     }
 }
 

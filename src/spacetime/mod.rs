@@ -22,8 +22,9 @@
 //! ```
 //!
 //! `J` is the paper's `∫ ‖τ_ext‖² + ‖s‖² dt` with `s = r_root`, the wrench the ground cannot
-//! supply (see `../shared/docs/method.md`); the ZMP and the paper's `τ₊` are computed per frame
-//! and reported ([`FrameResults`]) but not optimized (a shortcut, documented). The gradient is
+//! supply (see `../shared/docs/method.md`); the paper's own `s = τ₊` (ZMP against the support
+//! polygon) is the option [`BalanceTerm::Zmp`], and the ZMP and `τ₊` are reported per frame
+//! either way ([`FrameResults`]). The gradient is
 //! exact (the per-frame chain is documented in `src/spacetime/frame.rs`); frames are evaluated
 //! in parallel with one workspace per frame and summed in frame order, so results do not depend
 //! on the thread count. L-BFGS (argmin, Moré–Thuente line search) minimizes the total.
@@ -75,9 +76,31 @@ impl Default for Weights {
     }
 }
 
+/// The balance part `s` of `J`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BalanceTerm {
+    /// `s = r_root`, the wrench the planned contacts cannot supply (the per-frame problem
+    /// chooses the ground reaction inside friction cones). Default.
+    #[default]
+    RootResidual,
+    /// The paper's: `s = τ₊`, the moment the feet would need for the ZMP of the
+    /// inverse-dynamics root wrench to lie in the support polygon (smooth form
+    /// `f_y² dist²`); the per-frame problem then chooses no ground reaction and its root rows
+    /// are left out (weight 1e-9), so the stance leg's torques are those of a body without
+    /// ground forces, as in the paper.
+    Zmp,
+}
+
+/// Root-row weight of the per-frame problem under [`BalanceTerm::Zmp`] (the rows must stay
+/// in the problem, with a positive weight).
+const ZMP_ROOT_WEIGHT: f64 = 1e-9;
+
 /// Settings of one optimization.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpacetimeOptions {
+    /// Which balance term `J` uses. Default [`BalanceTerm::RootResidual`].
+    pub balance: BalanceTerm,
     /// Frames per second of the objective's samples \[Hz\]. Default 100.
     pub sample_rate: f64,
     /// Control-point spacing of the optimized splines \[s\]. Default 0.05.
@@ -104,10 +127,22 @@ pub struct SpacetimeOptions {
 }
 
 impl SpacetimeOptions {
+    /// The per-frame problem's options in `world` (its gravity; the root rows' weight under
+    /// the ZMP term).
+    fn frame_options(&self, world: &World) -> SoOptions {
+        let mut so = self.so.clone();
+        so.gravity = world.gravity;
+        if self.balance == BalanceTerm::Zmp {
+            so.root_weight = ZMP_ROOT_WEIGHT;
+        }
+        so
+    }
+
     /// Defaults for `model`.
     #[must_use]
     pub fn new(model: &Model) -> Self {
         Self {
+            balance: BalanceTerm::RootResidual,
             sample_rate: 100.0,
             spacing: 0.05,
             weights: Weights::default(),
@@ -149,9 +184,10 @@ pub struct Terms {
     pub j: f64,
     /// Its joint part `∫ ‖τ_ext‖² dt`.
     pub j_joints: f64,
-    /// Its balance part `∫ ‖r_root‖² dt`.
+    /// Its balance part `∫ ‖s‖² dt` (`s = r_root`, or `τ₊` under [`BalanceTerm::Zmp`]).
     pub j_balance: f64,
-    /// The per-frame problem's effort and contact regularization.
+    /// The per-frame problem's effort and contact regularization (and, under
+    /// [`BalanceTerm::Zmp`], its nearly weightless root rows).
     pub effort: f64,
     /// Tracking.
     pub tracking: f64,
@@ -217,7 +253,8 @@ pub struct FrameResults {
     pub residuals: Vec<Vec<f64>>,
     /// `‖τ_ext‖²` per frame \[N²·m²\].
     pub tau_ext_sq: Vec<f64>,
-    /// `‖r_root‖²` per frame \[N²·m² + N²\].
+    /// The balance part of `J` per frame: `‖r_root‖²` \[N²·m² + N²\], or the paper's `s²`
+    /// \[N²·m²\] under [`BalanceTerm::Zmp`].
     pub balance_sq: Vec<f64>,
     /// Total ground reaction per frame \[N\].
     pub grf: Vec<[f64; 3]>,
@@ -385,8 +422,7 @@ impl Problem {
             })
             .collect();
         let is_root = model.coordinates().iter().map(|c| model.joints()[c.joint.index()].parent.index() == 0).collect();
-        let mut so = options.so.clone();
-        so.gravity = world.gravity;
+        let so = options.frame_options(&world);
         let frames = (0..n_frames).map(|_| FrameWork::new(&model, &so)).collect();
         let pool = if options.threads > 0 {
             Some(
@@ -532,12 +568,12 @@ impl Problem {
         let mut frames = self.frames.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let world =
             FrameWorld { gravity: self.world.gravity, bands: &self.world.bands, strength: &self.world.strength };
-        let mut so = self.options.so.clone();
-        so.gravity = self.world.gravity;
+        let so = self.options.frame_options(&self.world);
+        let zmp = self.options.balance == BalanceTerm::Zmp;
         // Per frame, in parallel: the state, the per-frame problem and the frame-local terms.
         let run = |(i, fw): (usize, &mut FrameWork)| -> Result<[f64; 7], SpacetimeError> {
             motion.eval(self.phases[i] * t, &mut fw.q, &mut fw.v, &mut fw.a);
-            fw.evaluate(model, &so, &world, &self.plan[i], want_grad)
+            fw.evaluate(model, &so, &world, &self.plan[i], zmp, want_grad)
                 .map_err(|e| SpacetimeError::Frame { frame: i, message: e.to_string() })?;
             let mut tau_sq = 0.0;
             let mut root_sq = 0.0;
@@ -549,7 +585,11 @@ impl Problem {
                     tau_sq += r2;
                 }
             }
-            let effort = fw.value - (tau_sq + root_sq);
+            let effort = fw.value - fw.weighted_residual_sq;
+            // The balance part: ‖r_root‖² (in V), or the paper's s² (V's root rows then carry
+            // the tiny weight, counted with them).
+            let (balance, extra) =
+                if zmp { (fw.balance_cost, fw.weighted_residual_sq - tau_sq) } else { (root_sq, 0.0) };
             // Tracking and limits.
             let (mut tracking, mut limits) = (0.0, 0.0);
             for c in 0..nq {
@@ -588,7 +628,7 @@ impl Problem {
                     }
                 }
             }
-            Ok([tau_sq, root_sq, effort, tracking, limits, plant, ground])
+            Ok([tau_sq, balance, effort + extra, tracking, limits, plant, ground])
         };
         let slice: &mut [FrameWork] = &mut frames;
         let parts: Vec<Result<[f64; 7], SpacetimeError>> = match &self.pool {
@@ -714,7 +754,7 @@ impl Problem {
                 }
             }
             out.tau_ext_sq.push(t2);
-            out.balance_sq.push(b2);
+            out.balance_sq.push(if self.options.balance == BalanceTerm::Zmp { fw.balance_cost } else { b2 });
             out.grf.push([fw.grf.x, fw.grf.y, fw.grf.z]);
             out.contact_points.push(fw.points.iter().map(|p| [p.x, p.y, p.z]).collect());
             out.zmp.push(fw.zmp.map(|p| [p.x, p.y, p.z]));

@@ -69,17 +69,25 @@ fn spacetime_gradient_matches_finite_differences() {
     for s in weak.strength.iter_mut() {
         *s = 0.3;
     }
-    for (name, world, passive) in [
-        ("default", World::default_for(&model), false),
-        ("band, tilt, weak", weak.clone(), false),
-        ("passive", weak, true),
+    use sinew::spacetime::BalanceTerm::{RootResidual, Zmp};
+    for (name, world, passive, balance) in [
+        ("default", World::default_for(&model), false, RootResidual),
+        ("band, tilt, weak", weak.clone(), false, RootResidual),
+        ("passive", weak.clone(), true, RootResidual),
+        ("paper's ZMP balance term", World::default_for(&model), false, Zmp),
+        ("ZMP, band, tilt, weak", weak, false, Zmp),
     ] {
         let mut o = options(&model, 40.0);
         o.so.passive_forces = passive;
+        o.balance = balance;
         let problem = Problem::new(model.clone(), world, &motion, o).unwrap();
         // At the start and at a point away from it (another active set, other contacts' forces).
         let x0 = problem.start().clone();
         let x1 = x0.map_with_location(|i, _, v| v + 0.01 * ((i as f64) * 0.37).sin());
+        // The balance term is active (the ZMP leaves the polygon in some frames).
+        let terms = problem.evaluate(&x0, None).unwrap();
+        println!("  {name}: J joints {:.3e}, balance {:.3e}", terms.j_joints, terms.j_balance);
+        assert!(terms.j_balance > 0.0 && terms.j_joints > 0.0);
         for x in [&x0, &x1] {
             let e = gradient_error(&problem, x, 7);
             println!("spacetime gradient ({name}): max relative error {e:.2e}");

@@ -148,13 +148,7 @@ impl Default for FrictionCone {
 
 /// Joint-internal derivative of a coordinate's motion-subspace column, `∂S_c/∂q_k` for `c` and
 /// `k` of the same joint, in ground (Plücker at the origin).
-pub(crate) fn same_joint_column_derivative(
-    model: &Model,
-    kin: &sinew_model::Data,
-    jk: usize,
-    c: usize,
-    k: usize,
-) -> Motion {
+pub fn same_joint_column_derivative(model: &Model, kin: &sinew_model::Data, jk: usize, c: usize, k: usize) -> Motion {
     let joint = &model.joints()[jk];
     let vals = &kin.axis_values[jk];
     let u = &kin.joint_rotation_axes[jk];
