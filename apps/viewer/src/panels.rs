@@ -177,6 +177,7 @@ pub fn conditions_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         ui.add_enabled(crop, egui::Slider::new(&mut secs, 0.3..=5.0).suffix(" s").text("crop"));
         j.crop = crop.then_some(secs);
         ui.checkbox(&mut j.auto_run, "re-run on slider release");
+        ui.checkbox(&mut j.zmp_balance, "paper's ZMP balance term (no chosen ground reaction)");
         if j != ctx.settings.job {
             out.push(Command::SetJob(j));
         }

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use sinew::conditions::{Conditions, Gravity, Repetitions};
 use sinew::dynamics::ElasticBand;
 use sinew::model::fatigue::FatigueModel;
+use sinew::spacetime::BalanceTerm;
 use sinew::transform::TransformOptions;
 
 use crate::camera::OrbitCamera;
@@ -146,11 +147,21 @@ pub struct JobSettings {
     pub crop: Option<f64>,
     /// Re-run the transformation when a slider is released.
     pub auto_run: bool,
+    /// Use the paper's ZMP balance term (`τ₊`, no chosen ground reaction) instead of the root
+    /// residual.
+    pub zmp_balance: bool,
 }
 
 impl Default for JobSettings {
     fn default() -> Self {
-        Self { sample_rate: 30.0, first_pass_iterations: 40, iterations: 40, crop: None, auto_run: false }
+        Self {
+            sample_rate: 30.0,
+            first_pass_iterations: 40,
+            iterations: 40,
+            crop: None,
+            auto_run: false,
+            zmp_balance: false,
+        }
     }
 }
 
@@ -162,6 +173,7 @@ impl JobSettings {
             sample_rate: self.sample_rate,
             first_pass_iterations: self.first_pass_iterations,
             iterations: self.iterations,
+            balance: if self.zmp_balance { BalanceTerm::Zmp } else { BalanceTerm::RootResidual },
             ..TransformOptions::default()
         }
     }
