@@ -146,8 +146,7 @@ impl StaticOptimization {
     pub fn new(model: &Model, options: SoOptions, strength: Option<&[f64]>) -> Self {
         let (nv, nm) = (model.nv(), model.nmuscles());
         let ncol = nm + model.contact_points().len() * options.cone.edges.len();
-        let root_rows: Vec<bool> =
-            model.coordinates().iter().map(|c| model.joints()[c.joint.index()].parent.index() == 0).collect();
+        let root_rows: Vec<bool> = (0..nv).map(|c| model.is_root_coordinate(c)).collect();
         let weight = root_rows.iter().map(|&r| if r { options.root_weight } else { 1.0 }).collect();
         let foot_of_point = model
             .contact_points()

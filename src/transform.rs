@@ -371,7 +371,7 @@ pub fn retarget(model: &Model, motion: &Motion, factor: f64) -> Motion {
     }
     let mut m = motion.clone();
     for (c, coord) in model.coordinates().iter().enumerate() {
-        let root = model.joints()[coord.joint.index()].parent.index() == 0;
+        let root = model.is_root_coordinate(c);
         if root && coord.motion_type == sinew_model::spec::MotionType::Translational {
             m.control.column_mut(c).scale_mut(factor);
         }

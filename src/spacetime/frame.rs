@@ -101,11 +101,7 @@ impl FrameWork {
         let (nv, nm) = (model.nv(), model.nmuscles());
         let ncp = model.contact_points().len();
         let ncol = nm + ncp * options.cone.edges.len();
-        let weight = model
-            .coordinates()
-            .iter()
-            .map(|c| if model.joints()[c.joint.index()].parent.index() == 0 { options.root_weight } else { 1.0 })
-            .collect();
+        let weight = (0..nv).map(|c| if model.is_root_coordinate(c) { options.root_weight } else { 1.0 }).collect();
         Self {
             deriv: DerivativeData::new(model),
             muscle: MuscleDerivativeData::new(model),

@@ -421,7 +421,7 @@ impl Problem {
                 }
             })
             .collect();
-        let is_root = model.coordinates().iter().map(|c| model.joints()[c.joint.index()].parent.index() == 0).collect();
+        let is_root = (0..nq).map(|c| model.is_root_coordinate(c)).collect();
         let so = options.frame_options(&world);
         let frames = (0..n_frames).map(|_| FrameWork::new(&model, &so)).collect();
         let pool = if options.threads > 0 {

@@ -322,6 +322,12 @@ impl Model {
         let k = a.0 * self.bodies.len() + b.0;
         &self.between_joints[self.between_start[k]..self.between_start[k + 1]]
     }
+    /// Whether coordinate `c` belongs to a joint attached to ground (the root: its
+    /// generalized forces are the wrench the environment must supply).
+    #[must_use]
+    pub fn is_root_coordinate(&self, c: usize) -> bool {
+        self.joints[self.coordinates[c].joint.0].parent.0 == 0
+    }
     /// Coordinates of [`Model::joints_between`], flattened.
     #[inline]
     #[must_use]
