@@ -9,7 +9,7 @@ use std::path::Path;
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn bench(c: &mut Criterion) {
-    let file = sinew::motion_file::embedded("walk").unwrap();
+    let file = sinew::input::motion_file::embedded("walk").unwrap();
     let model = file.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap();
     let motion = file.motion_for(&model, Path::new("walk")).unwrap();
     let n = model.nq();
@@ -29,7 +29,8 @@ fn bench(c: &mut Criterion) {
         g.sample_size(10);
         g.bench_function("import_cmu_walk_343_frames", |b| {
             b.iter(|| {
-                sinew::mocap::import_bvh(black_box(&bvh), &base, &sinew::mocap::BvhImportOptions::cmu()).unwrap()
+                sinew::input::bvh::import_bvh(black_box(&bvh), &base, &sinew::input::bvh::BvhImportOptions::cmu())
+                    .unwrap()
             });
         });
     }

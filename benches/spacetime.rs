@@ -11,12 +11,13 @@ use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DVector;
-use sinew::conditions::{Conditions, Repetitions};
-use sinew::spacetime::{Control, Problem, SpacetimeOptions, World, crop};
+use sinew::input::crop;
+use sinew::spacetime::{Control, Problem, SpacetimeOptions, World};
+use sinew::transform::{Conditions, Repetitions};
 use sinew::transform::{TransformOptions, kick_window, transform};
 
 fn clip(name: &str) -> (sinew::model::ModelSpec, Arc<sinew::model::Model>, sinew::solver::motion::Motion) {
-    let mf = sinew::motion_file::embedded(name).unwrap();
+    let mf = sinew::input::motion_file::embedded(name).unwrap();
     let spec = mf.scaled_model(&sinew::gait2392()).unwrap();
     let model = Arc::new(spec.compile().unwrap());
     let motion = mf.motion_for(&model, Path::new(name)).unwrap();

@@ -10,14 +10,16 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use sinew::pipeline::MotionStates;
-use sinew::static_opt::{FrameOutput, SoOptions, StaticOptimization, static_optimization};
+use sinew::dynamics::Environment;
+use sinew::frame::{BalanceMode, Contacts, FrameInput, FrameOptions, FrameProblem, Request};
+use sinew::states::MotionStates;
+use sinew::static_opt::static_optimization;
 
 /// States of the committed fixture `golden_so_kinematics.csv` (OpenSim's SO frames).
 fn fixture_states(model: &sinew::model::Model) -> MotionStates {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/golden_so_kinematics.csv");
     let t = sinew::io::table::read_csv(&path).unwrap();
-    sinew::pipeline::states_from_long_table(model, &t, "frame", "time").unwrap()
+    sinew::states::states_from_long_table(model, &t, "frame", "time").unwrap()
 }
 
 fn bench(c: &mut Criterion) {
@@ -31,20 +33,28 @@ fn bench(c: &mut Criterion) {
         (sinew::gait2392().compile().unwrap(), None)
     };
     let states = fixture_states(&model);
-    let mut options = SoOptions::new(&model);
+    let mut options = FrameOptions::new(&model);
     options.thresholds = sinew::dynamics::ContactThresholds { max_height: 0.06, max_speed: 1.6 };
     let mut g = c.benchmark_group("static_opt");
     // One frame: the QP alone, warm-started from the previous frame (alternating two frames).
-    let mut so = StaticOptimization::new(&model, options.clone(), None);
-    let mut out = FrameOutput::new(&model);
-    let no_loads = [];
+    let mut so = FrameProblem::new(&model, options.clone());
+    let full = vec![1.0; model.nmuscles()];
+    let request = Request { gradient: false, balance: BalanceMode::Off };
+    let input = |f: usize| FrameInput {
+        q: &states.q[f],
+        v: &states.v[f],
+        a: &states.a[f],
+        env: Environment { gravity: options.gravity, loads: &[], bands: &[] },
+        strength: &full,
+        contacts: Contacts::Detect,
+    };
     for (name, k) in [("qp_warm_frame_stance", 40), ("qp_warm_frame_swing", 75)] {
         // Two consecutive frames' problems; the solver alternates between them, so each solve
         // is warm-started from the other frame's active set, as in a run.
         let problems: Vec<_> = [k, k + 1]
             .iter()
             .map(|&f| {
-                so.assemble_frame(&model, &states.q[f], &states.v[f], &states.a[f], &no_loads);
+                so.assemble(&model, &input(f), request);
                 so.snapshot()
             })
             .collect();
@@ -62,7 +72,7 @@ fn bench(c: &mut Criterion) {
         let mut f = 0;
         b.iter(|| {
             f = (f + 1) % states.time.len();
-            so.solve_frame(&model, &states.q[f], &states.v[f], &states.a[f], &no_loads, black_box(&mut out)).unwrap();
+            so.solve(&model, black_box(&input(f)), request).unwrap();
         });
     });
     g.sample_size(30);

@@ -209,9 +209,9 @@ pub const CMU_CREDIT: &str = "Motion data from the CMU Graphics Lab Motion Captu
 #[must_use]
 pub fn embedded(name: &str) -> Option<MotionFile> {
     let text = match name {
-        "walk" => include_str!("../assets/motions/walk.json"),
-        "kick_front" => include_str!("../assets/motions/kick_front.json"),
-        "kick_side" => include_str!("../assets/motions/kick_side.json"),
+        "walk" => include_str!("../../assets/motions/walk.json"),
+        "kick_front" => include_str!("../../assets/motions/kick_front.json"),
+        "kick_side" => include_str!("../../assets/motions/kick_side.json"),
         _ => return None,
     };
     Some(MotionFile::from_json(text, Path::new(name)).expect("embedded motions are valid"))

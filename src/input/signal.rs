@@ -23,7 +23,7 @@
 //! the plain natural spline reproduces it; see the test at the bottom for the numbers.
 //!
 //! ```
-//! use sinew::signal::{QuinticSpline, lowpass_zero_phase, pad_mirror};
+//! use sinew::input::signal::{QuinticSpline, lowpass_zero_phase, pad_mirror};
 //!
 //! // Odd reflection keeps a straight line straight.
 //! assert_eq!(pad_mirror(&[1.0, 2.0, 3.0], 2), [-1.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);

@@ -12,13 +12,14 @@ use sinew_dynamics::{
 use sinew_io::{ExternalLoads, ImportError, Storage};
 use sinew_model::spec::MotionType;
 use sinew_model::{BodyId, Model};
+use sinew_solver::motion::Motion;
 
-use crate::signal::{SignalError, filter_coordinates};
+use crate::input::signal::{SignalError, filter_coordinates};
 
 /// Why a motion pipeline failed. Each variant names the file or argument to check.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum PipelineError {
+pub enum StatesError {
     /// A file could not be read or parsed.
     #[error(transparent)]
     Import(#[from] ImportError),
@@ -91,8 +92,8 @@ impl MotionStates {
 /// at the motion's frames in `[t0, t1]` (`None` = the whole motion).
 ///
 /// # Errors
-/// [`PipelineError::MissingCoordinates`] naming the coordinates without a column;
-/// [`PipelineError::Signal`] for a too-short motion, a bad cutoff or window.
+/// [`StatesError::MissingCoordinates`] naming the coordinates without a column;
+/// [`StatesError::Signal`] for a too-short motion, a bad cutoff or window.
 pub fn motion_states(
     model: &Model,
     motion: &Storage,
@@ -100,11 +101,11 @@ pub fn motion_states(
     lowpass_hz: Option<f64>,
     t0: Option<f64>,
     t1: Option<f64>,
-) -> Result<MotionStates, PipelineError> {
+) -> Result<MotionStates, StatesError> {
     let missing: Vec<String> =
         model.coordinates().iter().filter(|c| motion.column(&c.name).is_none()).map(|c| c.name.clone()).collect();
     if !missing.is_empty() {
-        return Err(PipelineError::MissingCoordinates { path: path.to_owned(), missing });
+        return Err(StatesError::MissingCoordinates { path: path.to_owned(), missing });
     }
     let rotational = |label: &str| {
         model.coordinate_id(label).is_some_and(|c| model.coordinates()[c.index()].motion_type == MotionType::Rotational)
@@ -112,7 +113,7 @@ pub fn motion_states(
     let time = motion.time();
     let (start, end) = (t0.unwrap_or(time[0]), t1.unwrap_or(time[time.len() - 1]));
     let filtered = filter_coordinates(motion, &rotational, lowpass_hz, start, end)
-        .map_err(|source| PipelineError::Signal { path: path.to_owned(), source })?;
+        .map_err(|source| StatesError::Signal { path: path.to_owned(), source })?;
     let nf = filtered.time.len();
     let columns: Vec<usize> =
         model.coordinates().iter().map(|c| filtered.index(&c.name).expect("checked above")).collect();
@@ -125,16 +126,43 @@ pub fn motion_states(
     })
 }
 
+/// States of a spline motion at `rate` Hz from `t0` to `t1` \[s\] (clamped to the motion),
+/// evaluated analytically (no filtering: a spline is already smooth).
+#[must_use]
+pub fn states_of_motion(motion: &Motion, t0: f64, t1: f64, rate: f64) -> MotionStates {
+    let nq = motion.n_coordinates();
+    let (t0, t1) = (t0.clamp(0.0, motion.duration), t1.clamp(0.0, motion.duration));
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = ((t1 - t0) * rate).round().max(1.0) as usize;
+    let mut st = MotionStates {
+        time: Vec::with_capacity(n + 1),
+        q: Vec::with_capacity(n + 1),
+        v: Vec::with_capacity(n + 1),
+        a: Vec::with_capacity(n + 1),
+    };
+    for k in 0..=n {
+        #[allow(clippy::cast_precision_loss)]
+        let t = t0 + (t1 - t0) * k as f64 / n as f64;
+        let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+        motion.eval(t, &mut q, &mut v, &mut a);
+        st.time.push(t);
+        st.q.push(q);
+        st.v.push(v);
+        st.a.push(a);
+    }
+    st
+}
+
 /// Resolves the bodies of an ExternalLoads file against the model.
 ///
 /// # Errors
-/// [`PipelineError::UnknownLoadBody`] for a load on a body the model lacks.
-pub fn load_bodies(model: &Model, loads: &ExternalLoads) -> Result<Vec<BodyId>, PipelineError> {
+/// [`StatesError::UnknownLoadBody`] for a load on a body the model lacks.
+pub fn load_bodies(model: &Model, loads: &ExternalLoads) -> Result<Vec<BodyId>, StatesError> {
     loads
         .forces()
         .iter()
         .map(|f| {
-            model.body_id(&f.applied_to_body).ok_or_else(|| PipelineError::UnknownLoadBody {
+            model.body_id(&f.applied_to_body).ok_or_else(|| StatesError::UnknownLoadBody {
                 path: loads.path().to_owned(),
                 load: f.name.clone(),
                 body: f.applied_to_body.clone(),
@@ -154,7 +182,7 @@ pub fn loads_at(
     t: f64,
     applied: &mut Vec<sinew_io::AppliedLoad>,
     out: &mut Vec<PointLoad>,
-) -> Result<(), PipelineError> {
+) -> Result<(), StatesError> {
     out.clear();
     if let Some(l) = loads {
         l.loads_at_into(t, applied)?;
@@ -224,7 +252,7 @@ pub fn inverse_dynamics(
     states: &MotionStates,
     loads: Option<&ExternalLoads>,
     gravity: &Vector3<f64>,
-) -> Result<Vec<Vec<f64>>, PipelineError> {
+) -> Result<Vec<Vec<f64>>, StatesError> {
     let bodies = match loads {
         Some(l) => load_bodies(model, l)?,
         None => Vec::new(),

@@ -13,7 +13,7 @@ use nalgebra::{Matrix3, Vector3};
 use sinew_io::bvh::Bvh;
 use sinew_model::{Model, ModelSpec, ScaleSet};
 
-use crate::ik::{IkSolver, OrientationTarget, PointTarget};
+use crate::input::ik::{IkSolver, OrientationTarget, PointTarget};
 
 /// Names of the BVH joints Sinew maps (defaults: the CMU / cgspeed skeleton).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

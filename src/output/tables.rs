@@ -204,7 +204,7 @@ pub fn id_states_csv(
 /// distance,tau_plus_x,tau_plus_y,tau_plus_z,touching` (metres, newtons, N·m; `zmp_*` empty
 /// when the ground would have to pull; `touching` lists contact point names separated by `;`).
 #[must_use]
-pub fn balance_csv(model: &Model, frames: &[crate::pipeline::FrameBalance]) -> String {
+pub fn balance_csv(model: &Model, frames: &[crate::states::FrameBalance]) -> String {
     let mut s = String::from(
         "time,com_x,com_y,com_z,zmp_x,zmp_z,normal_force,supported,distance,tau_plus_x,tau_plus_y,tau_plus_z,touching\n",
     );
@@ -254,7 +254,7 @@ pub struct SoStorages {
 #[must_use]
 pub fn so_storages(model: &Model, run: &crate::static_opt::SoRun) -> SoStorages {
     let muscles: Vec<String> = model.muscles().iter().map(|m| m.name.clone()).collect();
-    let per_muscle = |get: &dyn Fn(&crate::static_opt::FrameOutput, usize) -> f64| {
+    let per_muscle = |get: &dyn Fn(&crate::frame::FrameSolution, usize) -> f64| {
         (0..model.nmuscles()).map(|m| run.frames.iter().map(|f| get(f, m)).collect()).collect::<Vec<Vec<f64>>>()
     };
     let forces = sinew_io::Storage::new(

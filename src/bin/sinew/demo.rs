@@ -1,0 +1,64 @@
+//! Run one of the paper's experiments on the embedded assets: motions, summary.json, plot.png.
+
+use anyhow::{Context, Result};
+
+use crate::args::*;
+
+/// Arguments of `sinew demo`.
+#[derive(clap::Args)]
+pub struct DemoArgs {
+    /// fatigue-kick, band-kick, limp, uphill, resize or training.
+    #[arg(value_parser = ["fatigue-kick", "band-kick", "limp", "uphill", "resize", "training"])]
+    pub experiment: String,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Repetitions for the fatigue experiments.
+    #[arg(long, default_value_t = 50)]
+    pub repetitions: usize,
+    /// Fatigability factor for the fatigue experiments (1 = calibrated).
+    #[arg(long, default_value_t = 10.0)]
+    pub fatigability: f64,
+    /// Objective sample rate [Hz].
+    #[arg(long, default_value_t = 60.0)]
+    pub rate: f64,
+    /// L-BFGS iterations per pass.
+    #[arg(long, default_value_t = 400)]
+    pub iterations: usize,
+}
+
+/// Runs `sinew demo`.
+pub fn run(args: DemoArgs) -> Result<()> {
+    let DemoArgs { experiment, out, repetitions, fatigability, rate, iterations } = args;
+    let exp = sinew::experiments::Experiment::from_name(&experiment).context("unknown experiment")?;
+    let options = sinew::experiments::ExperimentOptions {
+        transform: sinew::transform::TransformOptions {
+            sample_rate: rate,
+            first_pass_iterations: iterations,
+            iterations,
+            ..Default::default()
+        },
+        repetitions,
+        fatigability,
+        ..Default::default()
+    };
+    let bar = progress_bar(1);
+    let mut obs = |label: &str, p: &sinew::transform::Progress| {
+        bar.set_length(p.passes as u64);
+        bar.set_position(p.pass as u64);
+        bar.set_message(format!("{label}: {} it {} J {:.3e}", p.name, p.iterate.iteration, p.iterate.terms.j));
+        sinew::spacetime::Control::Continue
+    };
+    let start = std::time::Instant::now();
+    let outcome = sinew::experiments::run_experiment(exp, &options, &mut obs)?;
+    bar.finish_and_clear();
+    for f in &outcome.figures {
+        println!("{:<70} {:.6}", f.name, f.value);
+    }
+    for c in &outcome.checks {
+        println!("[{}] {}", if c.holds { "holds" } else { "FAILS" }, c.claim);
+    }
+    let files = sinew::experiments::write_outcome(&outcome, &out)?;
+    eprintln!("{} files in {} ({:.1} s)", files.len(), out.display(), start.elapsed().as_secs_f64());
+    Ok(())
+}

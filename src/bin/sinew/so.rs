@@ -1,0 +1,90 @@
+//! Static optimization: muscle forces, activations and residuals per frame.
+
+use anyhow::Result;
+
+use crate::args::*;
+
+/// Arguments of `sinew so`.
+#[derive(clap::Args)]
+pub struct SoArgs {
+    #[command(flatten)]
+    pub motion: MotionArgs,
+    /// OpenSim ExternalLoads .xml: measured ground reactions (otherwise the problem chooses them).
+    #[arg(long = "external-loads")]
+    pub external_loads: Option<PathBuf>,
+    /// Strength multiplier on the active part of a group or muscle, `GROUP=FACTOR` (repeatable).
+    #[arg(long = "strength", value_parser = parse_strength)]
+    pub strength: Vec<(String, f64)>,
+    /// Contact: largest height of a touching point [m].
+    #[arg(long = "contact-height", default_value_t = 0.06)]
+    pub contact_height: f64,
+    /// Contact: largest speed of a touching point [m/s] (raise it for treadmill walking).
+    #[arg(long = "contact-speed", default_value_t = 0.5)]
+    pub contact_speed: f64,
+    /// Effort weight on Σ (f/F0)².
+    #[arg(long = "effort-weight", default_value_t = 1.0)]
+    pub effort_weight: f64,
+    /// Solve every N-th frame of the motion (OpenSim's step_interval; the subject01 setup uses 10).
+    #[arg(long = "step-interval", default_value_t = 1)]
+    pub step_interval: usize,
+    /// Include passive fiber forces in the muscle bounds (the paper's rigid-tendon model).
+    #[arg(long = "passive-forces")]
+    pub passive_forces: bool,
+    /// Output muscle forces (.sto).
+    #[arg(long = "out-forces")]
+    pub out_forces: PathBuf,
+    /// Output activations (.sto).
+    #[arg(long = "out-activations")]
+    pub out_activations: PathBuf,
+    /// Output residuals per coordinate (.sto): tau_ext on joints, r_root on the root.
+    #[arg(long = "out-residuals")]
+    pub out_residuals: Option<PathBuf>,
+    /// Output the chosen ground reactions in OpenSim's GRF layout (.mot).
+    #[arg(long = "out-grf")]
+    pub out_grf: Option<PathBuf>,
+}
+
+/// Runs `sinew so`.
+pub fn run(args: SoArgs) -> Result<()> {
+    let SoArgs {
+        motion,
+        external_loads,
+        strength,
+        contact_height,
+        contact_speed,
+        effort_weight,
+        step_interval,
+        passive_forces,
+        out_forces,
+        out_activations,
+        out_residuals,
+        out_grf,
+    } = args;
+    let model = load(&motion.model)?;
+    let storage = sinew::io::read_storage(&motion.motion)?;
+    let st =
+        sinew::states::motion_states(&model, &storage, &motion.motion, motion.lowpass_hz, motion.start, motion.end)?
+            .every(step_interval);
+    let loads = external_loads.map(|p| sinew::io::read_external_loads(&p)).transpose()?;
+    let mut factors = sinew::model::Strength::full(&model);
+    for (name, f) in &strength {
+        factors.scale_named(&model, name, *f)?;
+    }
+    let mut options = sinew::frame::FrameOptions::new(&model);
+    options.gravity = motion.gravity.map_or(model.gravity, nalgebra::Vector3::from);
+    options.thresholds = sinew::dynamics::ContactThresholds { max_height: contact_height, max_speed: contact_speed };
+    options.effort_weight = effort_weight;
+    options.passive_forces = passive_forces;
+    let run = sinew::static_opt::static_optimization(&model, &st, loads.as_ref(), options, Some(factors.factors()))?;
+    let outputs = sinew::output::tables::so_storages(&model, &run);
+    sinew::io::write_storage(&outputs.forces, &out_forces)?;
+    sinew::io::write_storage(&outputs.activations, &out_activations)?;
+    if let Some(p) = out_residuals {
+        sinew::io::write_storage(&outputs.residuals, &p)?;
+    }
+    if let Some(p) = out_grf {
+        sinew::io::write_storage(&outputs.grf, &p)?;
+    }
+    print!("{}", sinew::output::tables::so_summary(&model, &run));
+    Ok(())
+}

@@ -1,0 +1,229 @@
+//! Transform a motion: the nearest motion the changed body (or world) can perform
+//! (first pass: the capture made feasible for the default body; second pass: the conditions).
+
+use anyhow::{Context, Result};
+
+use crate::args::*;
+
+/// Arguments of `sinew transform`.
+#[derive(clap::Args)]
+pub struct TransformArgs {
+    /// The motion: `walk`, `kick_front`, `kick_side` (embedded), a Sinew motion `.json`, an
+    /// OpenSim `.mot`/`.sto` (coordinates of MODEL, low-passed at 6 Hz) or a CMU `.bvh` clip
+    /// (imported onto MODEL first).
+    #[arg(long)]
+    pub motion: String,
+    /// The base model (`gait2392`, a .osim or Sinew .json). A Sinew motion's scale set is
+    /// applied to it; a `.mot` must be of this model.
+    #[arg(long, default_value = "gait2392")]
+    pub model: String,
+    /// Conditions from a JSON file (as saved in a report or by the viewer); flags below add to it.
+    #[arg(long)]
+    pub conditions: Option<PathBuf>,
+    /// Strength multiplier on the active part of a group or muscle, `GROUP=FACTOR` (repeatable).
+    #[arg(long = "strength", value_parser = parse_strength)]
+    pub strength: Vec<(String, f64)>,
+    /// Gravity tilted by DEG about the lateral axis (positive: uphill), within ±90.
+    #[arg(long = "gravity-tilt", allow_hyphen_values = true)]
+    pub gravity_tilt: Option<f64>,
+    /// Elastic band `body=calcn_r,anchor=X:Y:Z,k=N_PER_M[,at=X:Y:Z][,rest=M]` (repeatable; anchor in ground, `at` in the body).
+    #[arg(long = "band", value_parser = parse_band)]
+    pub band: Vec<sinew::dynamics::ElasticBand>,
+    /// Body height factor (uniform scaling).
+    #[arg(long = "scale-height")]
+    pub scale_height: Option<f64>,
+    /// Body mass [kg].
+    #[arg(long)]
+    pub mass: Option<f64>,
+    /// Repetitions (fatigue between them).
+    #[arg(long)]
+    pub repetitions: Option<usize>,
+    /// Rest between repetitions [s].
+    #[arg(long, default_value_t = 1.0)]
+    pub rest: f64,
+    /// Fatigue model: `3cc` (three-compartment) or `ph` (the paper's, reconstructed).
+    #[arg(long = "fatigue-model", default_value = "3cc", value_parser = ["3cc", "ph", "pH"])]
+    pub fatigue_model: String,
+    /// Fatigability factor (1 = calibrated endurance parameters).
+    #[arg(long, default_value_t = 1.0)]
+    pub fatigability: f64,
+    /// Only the part `T0,T1` of the motion [s].
+    #[arg(long, value_parser = parse_window)]
+    pub window: Option<(f64, f64)>,
+    /// Objective sample rate [Hz].
+    #[arg(long, default_value_t = 60.0)]
+    pub rate: f64,
+    /// L-BFGS iterations per pass.
+    #[arg(long, default_value_t = 400)]
+    pub iterations: usize,
+    /// Weight of the tracking term [N²·m² per rad²] (lower: the motion may change more).
+    #[arg(long = "tracking-weight")]
+    pub tracking_weight: Option<f64>,
+    /// Balance term of J: `root` (the wrench the chosen ground reaction cannot supply) or
+    /// `zmp` (the paper's τ₊ of the ZMP against the support polygon, no chosen ground reaction).
+    #[arg(long, default_value = "root", value_parser = ["root", "zmp"])]
+    pub balance: String,
+    /// Output `.mot`, `.glb`, `.json` (Sinew motion) or `.bvh` (needs --bvh).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// For `.bvh` output: the clip the motion was imported from.
+    #[arg(long)]
+    pub bvh: Option<PathBuf>,
+    /// JSON report: conditions, J and every term before and after each pass, iterations, time, signatures.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+/// Runs `sinew transform`.
+pub fn run(args: TransformArgs) -> Result<()> {
+    // The output's format is known before anything is computed.
+    sinew::output::Format::of(&args.out)?;
+    let base = load_spec(&args.model)?;
+    let opened = sinew::input::open_motion(&args.motion, &base, &args.model, &sinew::input::OpenOptions::default())
+        .with_context(|| format!("opening `{}`", args.motion))?;
+    let motion = match args.window {
+        Some((t0, t1)) => sinew::input::crop(&opened.motion, t0, t1)?,
+        None => opened.motion.clone(),
+    };
+    let cond = conditions(&args)?;
+    let options = options(&args);
+    let bar = progress_bar(1 + cond.repetitions.as_ref().map_or(1, |r| r.count));
+    let mut obs = |p: &sinew::transform::Progress| {
+        bar.set_position(p.pass as u64);
+        bar.set_message(format!(
+            "{} it {} J {:.3e} total {:.3e}",
+            p.name, p.iterate.iteration, p.iterate.terms.j, p.iterate.terms.total
+        ));
+        sinew::spacetime::Control::Continue
+    };
+    let result = sinew::transform::transform(&opened.spec, &motion, &cond, &options, &mut obs)?;
+    bar.finish_and_clear();
+    let r = &result.report;
+    for p in &r.passes {
+        eprintln!(
+            "{:>14}: J {:.4e} -> {:.4e}, total {:.4e} -> {:.4e}, {} iterations, {:.2} s ({:?})",
+            p.name, p.before.j, p.after.j, p.before.total, p.after.total, p.iterations, p.seconds, p.status
+        );
+    }
+    write_result(&args, &base, &opened, &cond, &result)?;
+    eprintln!("-> {}", args.out.display());
+    if let Some(p) = &args.report {
+        std::fs::write(p, serde_json::to_string_pretty(r)? + "\n")
+            .with_context(|| format!("writing {}", p.display()))?;
+        eprintln!("report -> {}", p.display());
+    }
+    Ok(())
+}
+
+/// The conditions: a conditions file, then the flags added to it.
+fn conditions(args: &TransformArgs) -> Result<sinew::transform::Conditions> {
+    let mut cond = match &args.conditions {
+        Some(p) => serde_json::from_str::<sinew::transform::Conditions>(
+            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+        )
+        .with_context(|| format!("{}: not a conditions JSON", p.display()))?,
+        None => sinew::transform::Conditions::default(),
+    };
+    cond.strength.extend(args.strength.iter().cloned());
+    if let Some(d) = args.gravity_tilt {
+        cond.gravity = sinew::transform::Gravity::Tilt { degrees: d };
+    }
+    cond.bands.extend(args.band.iter().cloned());
+    if let Some(h) = args.scale_height {
+        cond.height_factor = h;
+    }
+    if args.mass.is_some() {
+        cond.mass = args.mass;
+    }
+    if let Some(n) = args.repetitions {
+        cond.repetitions = Some(sinew::transform::Repetitions {
+            count: n,
+            rest: args.rest,
+            model: if args.fatigue_model.eq_ignore_ascii_case("ph") {
+                sinew::model::fatigue::FatigueModel::Ph
+            } else {
+                sinew::model::fatigue::FatigueModel::ThreeCompartment
+            },
+            fatigability: args.fatigability,
+        });
+    }
+    Ok(cond)
+}
+
+/// The optimizer's settings from the flags.
+fn options(args: &TransformArgs) -> sinew::transform::TransformOptions {
+    let mut options = sinew::transform::TransformOptions {
+        sample_rate: args.rate,
+        first_pass_iterations: args.iterations,
+        iterations: args.iterations,
+        ..Default::default()
+    };
+    if let Some(w) = args.tracking_weight {
+        options.weights.tracking = w;
+    }
+    if args.balance == "zmp" {
+        options.balance = sinew::spacetime::BalanceTerm::Zmp;
+    }
+    options
+}
+
+/// Writes the transformed motion in the format of `--out`.
+fn write_result(
+    args: &TransformArgs,
+    base: &sinew::model::ModelSpec,
+    opened: &sinew::input::OpenedMotion,
+    cond: &sinew::transform::Conditions,
+    result: &sinew::transform::Transformed,
+) -> Result<()> {
+    let file = &opened.file;
+    let name = format!("{} (transformed)", file.name);
+    // Provenance of a `.json`: the file's scale set times the height factor (per body axis).
+    let mut provenance = file.clone();
+    provenance.source = format!("sinew transform of {}", file.source);
+    for f in &mut provenance.scale.default_factors {
+        *f *= cond.height_factor;
+    }
+    for (_, f) in &mut provenance.scale.body_factors {
+        for x in f.iter_mut() {
+            *x *= cond.height_factor;
+        }
+    }
+    if cond.mass.is_some() {
+        provenance.scale.final_mass = cond.mass;
+    }
+    // `.bvh`: the clip the motion came from (`--bvh`, or the input itself), imported again.
+    let format = sinew::output::Format::of(&args.out)?;
+    let clip_path = match (&args.bvh, format) {
+        (Some(p), _) => Some(p.clone()),
+        (None, sinew::output::Format::Bvh) if args.motion.to_ascii_lowercase().ends_with(".bvh") => {
+            Some(PathBuf::from(&args.motion))
+        }
+        (None, sinew::output::Format::Bvh) => {
+            anyhow::bail!("`.bvh` output needs --bvh ORIGINAL.bvh (the clip the motion came from)")
+        }
+        _ => None,
+    };
+    if format == sinew::output::Format::Bvh {
+        anyhow::ensure!(
+            args.window.is_none() && cond.height_factor == 1.0,
+            "`.bvh` output needs the whole motion on the clip's body (no --window, no --scale-height)"
+        );
+    }
+    let options = sinew::input::bvh::BvhImportOptions::cmu();
+    let clip = clip_path.as_ref().map(|p| sinew::io::bvh::read_bvh(p)).transpose()?;
+    let import = clip.as_ref().map(|c| sinew::input::bvh::import_bvh(c, base, &options)).transpose()?;
+    let rig = match (&clip, &import) {
+        (Some(c), Some(i)) => Some(sinew::output::Rig { clip: c, options: &options, import: i }),
+        _ => None,
+    };
+    let export = sinew::output::Export {
+        model: &result.model,
+        motion: &result.motion,
+        name: &name,
+        rate: file.sample_rate.min(120.0),
+        provenance: Some(&provenance),
+        rig,
+    };
+    sinew::output::export_motion(&args.out, &export)?;
+    Ok(())
+}

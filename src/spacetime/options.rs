@@ -1,0 +1,132 @@
+//! The settings of a spacetime optimization and the world it runs in.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use sinew_dynamics::{Band, ContactThresholds};
+use sinew_model::Model;
+
+use crate::frame::FrameOptions;
+
+/// Weights of the terms that keep the motion (all integrands, per second).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Weights {
+    /// Tracking `w_t` \[N²·m² per rad² or m²\]: deviation from the reference pose.
+    pub tracking: f64,
+    /// Planted height `w_p` \[N²·m² per m²\].
+    pub plant: f64,
+    /// No slide `w_s` \[N²·m² per (m/s)²\].
+    pub slide: f64,
+    /// Below ground `w_g` \[N²·m² per m²\].
+    pub ground: f64,
+    /// Joint ranges `w_l` \[N²·m² per rad² or m²\].
+    pub limits: f64,
+    /// Tempo `w_T` \[N²·m²·s\]: `w_T ln²(T/T_ref)` keeps the duration near the reference's.
+    pub tempo: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Self { tracking: 2.0e3, plant: 1.0e6, slide: 1.0e4, ground: 1.0e6, limits: 1.0e5, tempo: 1.0e4 }
+    }
+}
+
+/// The balance part `s` of `J`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BalanceTerm {
+    /// `s = r_root`, the wrench the planned contacts cannot supply (the per-frame problem
+    /// chooses the ground reaction inside friction cones). Default.
+    #[default]
+    RootResidual,
+    /// The paper's: `s = τ₊`, the moment the feet would need for the ZMP of the
+    /// inverse-dynamics root wrench to lie in the support polygon (smooth form
+    /// `f_y² dist²`); the per-frame problem then chooses no ground reaction and its root rows
+    /// are left out (weight 1e-9), so the stance leg's torques are those of a body without
+    /// ground forces, as in the paper.
+    Zmp,
+}
+
+/// Root-row weight of the per-frame problem under [`BalanceTerm::Zmp`] (the rows must stay
+/// in the problem, with a positive weight).
+const ZMP_ROOT_WEIGHT: f64 = 1e-9;
+
+/// Settings of one optimization.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpacetimeOptions {
+    /// Which balance term `J` uses. Default [`BalanceTerm::RootResidual`].
+    pub balance: BalanceTerm,
+    /// Frames per second of the objective's samples \[Hz\]. Default 100.
+    pub sample_rate: f64,
+    /// Control-point spacing of the optimized splines \[s\]. Default 0.05.
+    pub spacing: f64,
+    /// Term weights.
+    pub weights: Weights,
+    /// The per-frame problem's weights and cone (its `gravity` is replaced by the world's).
+    pub so: FrameOptions,
+    /// Which contact points count as touching in the contact plan (detected on the reference).
+    pub thresholds: ContactThresholds,
+    /// Optimize the duration `T` too. Default true.
+    pub optimize_duration: bool,
+    /// L-BFGS iteration limit. Default 200.
+    pub max_iterations: usize,
+    /// Stop when `‖∇‖ / ‖∇₀‖` falls below this (relative to the start). Default 1e-5.
+    pub gradient_tolerance: f64,
+    /// Stop when an iteration changes the total by less than this fraction of the start's
+    /// total. Default 1e-12.
+    pub cost_tolerance: f64,
+    /// L-BFGS memory. Default 20.
+    pub memory: usize,
+    /// Worker threads (0: rayon's default pool).
+    pub threads: usize,
+}
+
+impl SpacetimeOptions {
+    /// The per-frame problem's options in `world` (its gravity; the root rows' weight under
+    /// the ZMP term).
+    pub(super) fn frame_options(&self, world: &World) -> FrameOptions {
+        let mut so = self.so.clone();
+        so.gravity = world.gravity;
+        if self.balance == BalanceTerm::Zmp {
+            so.root_weight = ZMP_ROOT_WEIGHT;
+        }
+        so
+    }
+
+    /// Defaults for `model`.
+    #[must_use]
+    pub fn new(model: &Model) -> Self {
+        Self {
+            balance: BalanceTerm::RootResidual,
+            sample_rate: 100.0,
+            spacing: 0.05,
+            weights: Weights::default(),
+            so: FrameOptions::new(model),
+            thresholds: ContactThresholds::default(),
+            optimize_duration: true,
+            max_iterations: 200,
+            gradient_tolerance: 1e-5,
+            cost_tolerance: 1e-12,
+            memory: 20,
+            threads: 0,
+        }
+    }
+}
+
+/// The world a motion is optimized for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct World {
+    /// Gravity in ground \[m/s²\].
+    pub gravity: Vector3<f64>,
+    /// Elastic bands.
+    pub bands: Vec<Band>,
+    /// Per-muscle strength factors on the active force (fatigue included), `nm`.
+    pub strength: Vec<f64>,
+}
+
+impl World {
+    /// The model's gravity, no bands, full strength.
+    #[must_use]
+    pub fn default_for(model: &Model) -> Self {
+        Self { gravity: model.gravity, bands: Vec::new(), strength: vec![1.0; model.nmuscles()] }
+    }
+}

@@ -1,0 +1,377 @@
+//! The spacetime problem: variables, reference samples, contact plan, per-frame workspaces.
+
+use std::sync::{Arc, Mutex};
+
+use nalgebra::{DMatrix, DVector};
+use sinew_dynamics::ContactThresholds;
+use sinew_model::Model;
+use sinew_model::spec::MotionType;
+use sinew_solver::motion::{FitOptions, Motion, fit};
+
+use super::SpacetimeError;
+use super::options::{SpacetimeOptions, World};
+use super::scaling::diagonal_scaling;
+use crate::frame::FrameProblem;
+
+/// The duration stays within `T₀ e^{±ρ}` (`T = T₀ exp(ρ tanh x_T)`), ρ = 0.5: from 0.61 to
+/// 1.65 times the reference's.
+pub(super) const DURATION_RANGE: f64 = 0.5;
+
+/// One frame's state and its per-frame problem (kept across evaluations: the QP's warm start is
+/// this frame's previous solve, so results do not depend on which thread ran the frame).
+#[derive(Debug, Clone)]
+pub(super) struct FrameSlot {
+    /// State of this frame \[rad, m; /s; /s²\].
+    pub q: Vec<f64>,
+    pub v: Vec<f64>,
+    pub a: Vec<f64>,
+    pub problem: FrameProblem,
+}
+
+/// A spacetime problem: model, world, reference, contact plan and per-frame workspaces.
+pub struct Problem {
+    pub(super) model: Arc<Model>,
+    pub(super) world: World,
+    pub(super) options: SpacetimeOptions,
+    pub(super) n_control: usize,
+    pub(super) duration0: f64,
+    /// Fixed phases `σᵢ = i/(N−1)` of the frames.
+    pub(super) phases: Vec<f64>,
+    /// The reference's coordinates at the phases.
+    pub(super) reference: Vec<Vec<f64>>,
+    pub(super) plan: Vec<Vec<bool>>,
+    /// Height of each planted contact point in the reference \[m\].
+    pub(super) plant_height: Vec<Vec<f64>>,
+    /// Range of each coordinate the limits term holds.
+    pub(super) limits: Vec<[f64; 2]>,
+    pub(super) is_root: Vec<bool>,
+    pub(super) frames: Mutex<Vec<FrameSlot>>,
+    pub(super) pool: Option<rayon::ThreadPool>,
+    x0: DVector<f64>,
+    scaling: DVector<f64>,
+}
+
+impl std::fmt::Debug for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Problem")
+            .field("frames", &self.phases.len())
+            .field("n_control", &self.n_control)
+            .field("duration0", &self.duration0)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The reference sampled at the problem's frames.
+struct Samples {
+    phases: Vec<f64>,
+    times: Vec<f64>,
+    q: Vec<Vec<f64>>,
+    spans: usize,
+}
+
+impl Problem {
+    /// Sets up the problem: `reference` is both the start and the motion to track; the
+    /// contact plan is detected on it (`options.thresholds`).
+    ///
+    /// # Errors
+    /// [`SpacetimeError`] for a model without contact points, a motion of another model, a
+    /// motion too short for the spline at `options.spacing`, or options out of range.
+    pub fn new(
+        model: Arc<Model>,
+        world: World,
+        reference: &Motion,
+        options: SpacetimeOptions,
+    ) -> Result<Self, SpacetimeError> {
+        Self::with_plan(model, world, reference, None, options)
+    }
+
+    /// As [`Problem::new`] with an explicit contact plan (`plan[frame][point]`), e.g. the
+    /// first pass's, or `None` to detect it on `reference`.
+    ///
+    /// # Errors
+    /// As [`Problem::new`]; a plan of the wrong shape.
+    pub fn with_plan(
+        model: Arc<Model>,
+        world: World,
+        reference: &Motion,
+        plan: Option<Vec<Vec<bool>>>,
+        options: SpacetimeOptions,
+    ) -> Result<Self, SpacetimeError> {
+        validate(&model, &world, reference, &options)?;
+        let samples = sample_reference(reference, &options)?;
+        let start = starting_motion(reference, &samples, &options)?;
+        let n_frames = samples.phases.len();
+        let plan = match plan {
+            Some(p) => {
+                if p.len() != n_frames || p.iter().any(|f| f.len() != model.contact_points().len()) {
+                    return Err(SpacetimeError::Motion(format!(
+                        "contact plan has {} frames, the problem {n_frames}",
+                        p.len()
+                    )));
+                }
+                p
+            }
+            None => detect_plan(&model, reference, &samples.times, &options.thresholds),
+        };
+        let plant_height = planted_heights(&model, &samples.q);
+        let nq = model.nq();
+        let so = options.frame_options(&world);
+        let frames = (0..n_frames)
+            .map(|_| FrameSlot {
+                q: vec![0.0; nq],
+                v: vec![0.0; nq],
+                a: vec![0.0; nq],
+                problem: FrameProblem::new(&model, so.clone()),
+            })
+            .collect();
+        let pool = if options.threads > 0 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(options.threads)
+                    .build()
+                    .map_err(|e| SpacetimeError::Motion(format!("thread pool: {e}")))?,
+            )
+        } else {
+            None
+        };
+        let n_control = start.n_control();
+        let mut x0 = DVector::zeros(n_control * nq + usize::from(options.optimize_duration));
+        x0.rows_mut(0, n_control * nq).copy_from_slice(start.control.as_slice());
+        let scaling = diagonal_scaling(&model, &world, &start, &samples.phases, &options);
+        Ok(Self {
+            limits: limits(&model),
+            is_root: (0..nq).map(|c| model.is_root_coordinate(c)).collect(),
+            model,
+            world,
+            options,
+            n_control,
+            duration0: reference.duration,
+            phases: samples.phases,
+            reference: samples.q,
+            plan,
+            plant_height,
+            frames: Mutex::new(frames),
+            pool,
+            x0,
+            scaling,
+        })
+    }
+
+    /// The starting point (the reference refitted).
+    #[must_use]
+    pub fn start(&self) -> &DVector<f64> {
+        &self.x0
+    }
+
+    /// The optimizer's variable scaling `s` (it works on `y = x / s`): a diagonal
+    /// Gauss–Newton estimate (masses from the motion's middle frame, the foot terms, tracking).
+    #[must_use]
+    pub fn scaling(&self) -> &DVector<f64> {
+        &self.scaling
+    }
+
+    /// Number of frames.
+    #[must_use]
+    pub fn n_frames(&self) -> usize {
+        self.phases.len()
+    }
+
+    /// The model.
+    #[must_use]
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// The world.
+    #[must_use]
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Replaces the per-muscle strength factors (fatigue between repetitions).
+    ///
+    /// # Errors
+    /// A vector of the wrong length or with a negative or non-finite factor.
+    pub fn set_strength(&mut self, strength: &[f64]) -> Result<(), SpacetimeError> {
+        if strength.len() != self.model.nmuscles() {
+            return Err(SpacetimeError::Motion(format!(
+                "{} strength factors for {} muscles",
+                strength.len(),
+                self.model.nmuscles()
+            )));
+        }
+        if let Some(s) = strength.iter().find(|s| !(s.is_finite() && **s >= 0.0)) {
+            return Err(SpacetimeError::Options { field: "strength", value: *s, expected: "finite factors >= 0" });
+        }
+        self.world.strength.copy_from_slice(strength);
+        Ok(())
+    }
+
+    /// The contact plan (`plan[frame][point]`).
+    #[must_use]
+    pub fn plan(&self) -> &[Vec<bool>] {
+        &self.plan
+    }
+
+    /// The motion encoded by `x`.
+    ///
+    /// # Errors
+    /// A non-finite `x`.
+    pub fn motion(&self, x: &DVector<f64>) -> Result<Motion, SpacetimeError> {
+        let nq = self.model.nq();
+        let control = DMatrix::from_column_slice(self.n_control, nq, &x.as_slice()[..self.n_control * nq]);
+        let duration = if self.options.optimize_duration {
+            self.duration0 * (DURATION_RANGE * x[self.n_control * nq].tanh()).exp()
+        } else {
+            self.duration0
+        };
+        Ok(Motion::new(duration, control)?)
+    }
+
+    /// The variables of `motion` (same control-point count as this problem).
+    ///
+    /// # Errors
+    /// A motion of another shape.
+    pub fn variables(&self, motion: &Motion) -> Result<DVector<f64>, SpacetimeError> {
+        let nq = self.model.nq();
+        if motion.n_control() != self.n_control || motion.n_coordinates() != nq {
+            return Err(SpacetimeError::Motion(format!(
+                "{} × {} control points, the problem has {} × {nq}",
+                motion.n_control(),
+                motion.n_coordinates(),
+                self.n_control
+            )));
+        }
+        let mut x = self.x0.clone();
+        x.rows_mut(0, self.n_control * nq).copy_from_slice(motion.control.as_slice());
+        if self.options.optimize_duration {
+            let r = ((motion.duration / self.duration0).ln() / DURATION_RANGE).clamp(-0.999_999, 0.999_999);
+            x[self.n_control * nq] = r.atanh();
+        }
+        Ok(x)
+    }
+}
+
+/// Options in range, a model with feet, a reference and a strength vector of its shape.
+fn validate(
+    model: &Model,
+    world: &World,
+    reference: &Motion,
+    options: &SpacetimeOptions,
+) -> Result<(), SpacetimeError> {
+    let bad = |field, value, expected| Err(SpacetimeError::Options { field, value, expected });
+    if !(options.sample_rate.is_finite() && options.sample_rate > 0.0) {
+        return bad("sample_rate", options.sample_rate, "a rate > 0 Hz");
+    }
+    if !(options.spacing.is_finite() && options.spacing > 0.0) {
+        return bad("spacing", options.spacing, "a spacing > 0 s");
+    }
+    if model.contact_points().is_empty() {
+        return Err(SpacetimeError::NoContactPoints);
+    }
+    if reference.n_coordinates() != model.nq() {
+        return Err(SpacetimeError::Motion(format!(
+            "{} coordinates, the model has {}",
+            reference.n_coordinates(),
+            model.nq()
+        )));
+    }
+    if world.strength.len() != model.nmuscles() {
+        return Err(SpacetimeError::Motion(format!(
+            "{} strength factors for {} muscles",
+            world.strength.len(),
+            model.nmuscles()
+        )));
+    }
+    Ok(())
+}
+
+/// The frames' phases and times, the reference's coordinates there, and the spline spans.
+fn sample_reference(reference: &Motion, options: &SpacetimeOptions) -> Result<Samples, SpacetimeError> {
+    let t = reference.duration;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n_frames = (t * options.sample_rate).round() as usize + 1;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let spans = (t / options.spacing).round() as usize;
+    if n_frames < 8 || spans < 2 {
+        return Err(SpacetimeError::Motion(format!(
+            "{t:.3} s is too short: {n_frames} frames at {} Hz and {spans} spline spans of {} s (need 8 frames and 2 spans)",
+            options.sample_rate, options.spacing
+        )));
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let phases: Vec<f64> = (0..n_frames).map(|i| i as f64 / (n_frames - 1) as f64).collect();
+    let nq = reference.n_coordinates();
+    let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+    let times: Vec<f64> = phases.iter().map(|p| p * t).collect();
+    let mut samples = Vec::with_capacity(n_frames);
+    for &ti in &times {
+        reference.eval(ti, &mut q, &mut v, &mut a);
+        samples.push(q.clone());
+    }
+    Ok(Samples { phases, times, q: samples, spans })
+}
+
+/// The start: the reference itself when its knots are about the requested spacing (a previous
+/// pass's result), else refitted at the optimization's spacing.
+fn starting_motion(
+    reference: &Motion,
+    samples: &Samples,
+    options: &SpacetimeOptions,
+) -> Result<Motion, SpacetimeError> {
+    let t = reference.duration;
+    #[allow(clippy::cast_precision_loss)]
+    let ref_spacing = t / (reference.n_control() - 3) as f64;
+    if (ref_spacing / options.spacing - 1.0).abs() < 0.25 {
+        return Ok(reference.clone());
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let spacing = t / samples.spans as f64;
+    Ok(fit(&samples.times, &samples.q, &FitOptions { spacing, smoothing: 1e-6 })?.0)
+}
+
+/// Height of every contact point in the reference per frame \[m\] (at least 0): where a
+/// planted point must stay.
+fn planted_heights(model: &Model, samples: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let mut kin = sinew_model::Data::new(model);
+    samples
+        .iter()
+        .map(|s| {
+            sinew_model::forward_kinematics(model, &mut kin, s);
+            model
+                .contact_points()
+                .iter()
+                .map(|cp| sinew_model::kinematics::body_point_in_world(&kin, cp.body, &cp.location).y.max(0.0))
+                .collect()
+        })
+        .collect()
+}
+
+/// The range the limits term holds per coordinate: rotations and short translations their
+/// model range, long translations (the root's) none.
+fn limits(model: &Model) -> Vec<[f64; 2]> {
+    model
+        .coordinates()
+        .iter()
+        .map(|c| {
+            if c.motion_type == MotionType::Rotational || c.range[1] - c.range[0] < 5.0 { c.range } else { [-1e9, 1e9] }
+        })
+        .collect()
+}
+
+/// Which contact points touch at each frame of `motion` (height and speed thresholds).
+fn detect_plan(model: &Model, motion: &Motion, times: &[f64], thresholds: &ContactThresholds) -> Vec<Vec<bool>> {
+    let nq = model.nq();
+    let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+    let mut kin = sinew_model::Data::new(model);
+    let mut states = Vec::new();
+    times
+        .iter()
+        .map(|&t| {
+            motion.eval(t, &mut q, &mut v, &mut a);
+            sinew_model::forward_kinematics(model, &mut kin, &q);
+            sinew_dynamics::contact::contact_states(model, &kin, &v, thresholds, &mut states);
+            states.iter().map(|s| s.touching).collect()
+        })
+        .collect()
+}

@@ -1,0 +1,329 @@
+//! Motion transformation end to end (the paper's two passes, fatigue over repetitions):
+//!
+//! 1. **First pass**: the captured motion made feasible for the default body (the motion's own
+//!    model, its gravity, full strength).
+//! 2. **Second pass**: the body and world of the [`Conditions`] (scaled, weakened or trained,
+//!    tilted gravity, bands), starting from the first pass's result and tracking it. A changed
+//!    height first retargets the reference: root translations scale with the height and the
+//!    duration with its square root (equal Froude number, dynamic similarity).
+//! 3. **Repetitions**: with [`Conditions::repetitions`], the second pass runs once per
+//!    repetition; between them each muscle's fatigue state integrates the activations the
+//!    per-frame problem chose, then the rest with zero activation, and scales the muscle's
+//!    active capacity for the next repetition, which starts from the previous result.
+
+pub mod conditions;
+mod fatigue;
+mod report;
+mod signature;
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use sinew_model::fatigue::{FatigueModel, FatigueState, PhParams};
+use sinew_model::{Model, ModelSpec};
+use sinew_solver::motion::Motion;
+
+pub use conditions::{Conditions, ConditionsError, Gravity, Repetitions};
+pub use fatigue::fatigue_params;
+pub use report::{PassReport, TransformReport};
+pub use signature::{Signature, kick_window, signature};
+
+use crate::spacetime::{
+    Control, FrameResults, Iterate, Problem, SpacetimeError, SpacetimeOptions, Status, World, optimize,
+};
+use report::pass_report;
+
+/// Settings of a transformation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransformOptions {
+    /// Frames per second of the objective \[Hz\].
+    pub sample_rate: f64,
+    /// Control-point spacing \[s\].
+    pub spacing: f64,
+    /// L-BFGS iterations of the first pass.
+    pub first_pass_iterations: usize,
+    /// L-BFGS iterations of each second pass (per repetition).
+    pub iterations: usize,
+    /// Term weights.
+    pub weights: crate::spacetime::Weights,
+    /// The balance term of `J` (the root residual, or the paper's ZMP `τ₊`).
+    pub balance: crate::spacetime::BalanceTerm,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    /// Skip the first pass (the input is already feasible for the default body).
+    pub skip_first_pass: bool,
+    /// Fatigue state to start the repetitions from (`None`: rested), one per muscle.
+    pub initial_fatigue: Option<Vec<FatigueState>>,
+}
+
+impl Default for TransformOptions {
+    fn default() -> Self {
+        Self {
+            sample_rate: 60.0,
+            spacing: 0.05,
+            first_pass_iterations: 400,
+            iterations: 400,
+            weights: crate::spacetime::Weights::default(),
+            balance: crate::spacetime::BalanceTerm::RootResidual,
+            threads: 0,
+            skip_first_pass: false,
+            initial_fatigue: None,
+        }
+    }
+}
+
+/// Why a transformation could not run.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum TransformError {
+    /// Conditions out of range or naming what the model lacks.
+    #[error(transparent)]
+    Conditions(#[from] ConditionsError),
+    /// The problem could not be set up.
+    #[error(transparent)]
+    Spacetime(#[from] SpacetimeError),
+    /// A model that does not compile.
+    #[error("model: {0}")]
+    Model(String),
+    /// An initial fatigue state of the wrong length.
+    #[error("initial fatigue has {found} states, the model has {expected} muscles")]
+    FatigueLength {
+        /// Given.
+        found: usize,
+        /// Needed.
+        expected: usize,
+    },
+}
+
+/// The result of a transformation.
+#[derive(Debug, Clone)]
+pub struct Transformed {
+    /// The report.
+    pub report: TransformReport,
+    /// The model of the changed body.
+    pub model: Arc<Model>,
+    /// The first pass's motion (on the default body's model, `reference_model`).
+    pub first_pass: Motion,
+    /// The default body's model.
+    pub reference_model: Arc<Model>,
+    /// The transformed motion (on `model`).
+    pub motion: Motion,
+    /// Per-frame results of the transformed motion.
+    pub frames: FrameResults,
+    /// Per-frame results of the first pass.
+    pub first_frames: FrameResults,
+    /// Fatigue states at the end (one per muscle; rested when no repetitions ran).
+    pub fatigue: Vec<FatigueState>,
+}
+
+/// Progress of a transformation, as its observer sees it: which pass and the iterate.
+#[derive(Debug, Clone)]
+pub struct Progress<'a> {
+    /// Pass index (0 = first pass) and its name.
+    pub pass: usize,
+    /// Pass name.
+    pub name: &'a str,
+    /// Number of passes planned.
+    pub passes: usize,
+    /// The iterate.
+    pub iterate: &'a Iterate,
+}
+
+/// Transforms `motion` (coordinates of `base`'s model, for which it was captured) under
+/// `conditions`. `observer` sees every iterate of every pass and may stop the run (the best
+/// iterate so far is then the result).
+///
+/// ```no_run
+/// use sinew::transform::{Conditions, TransformOptions, transform};
+/// let base = sinew::gait2392();
+/// let walk = sinew::input::open_motion("walk", &base, "gait2392", &Default::default()).unwrap();
+/// let window = sinew::input::crop(&walk.motion, 0.0, 1.6).unwrap();
+/// let mut limp = Conditions::default();
+/// limp.strength.push(("right_leg".into(), 0.2));
+/// let result = transform(&walk.spec, &window, &limp, &TransformOptions::default(), &mut |_| {
+///     sinew::spacetime::Control::Continue
+/// })
+/// .unwrap();
+/// println!("J after: {:.3}", result.report.last().unwrap().after.j);
+/// ```
+///
+/// # Errors
+/// Bad conditions, a model without contact points, a motion too short.
+pub fn transform(
+    base: &ModelSpec,
+    motion: &Motion,
+    conditions: &Conditions,
+    options: &TransformOptions,
+    observer: &mut dyn FnMut(&Progress) -> Control,
+) -> Result<Transformed, TransformError> {
+    let start = Instant::now();
+    conditions.validate()?;
+    let model0 = Arc::new(base.compile().map_err(|e| TransformError::Model(e.to_string()))?);
+    let n_second = conditions.repetitions.as_ref().map_or(1, |r| r.count);
+    let n_passes = n_second + usize::from(!options.skip_first_pass);
+    let input = signature(&model0, motion, &problem_options(&model0, options, options.first_pass_iterations))?;
+    // Resolved before any pass runs, so that bad conditions cost nothing.
+    let resolved = conditions.resolve(base)?;
+    let mut passes = Vec::new();
+    let first = first_pass(&model0, motion, options, n_passes, &mut passes, observer)?;
+    let second = second_passes(
+        resolved,
+        &model0,
+        &first.motion,
+        conditions,
+        options,
+        n_passes,
+        &mut passes,
+        first.stopped,
+        observer,
+    )?;
+    Ok(Transformed {
+        report: TransformReport {
+            conditions: conditions.clone(),
+            input,
+            passes,
+            seconds: start.elapsed().as_secs_f64(),
+        },
+        model: second.model,
+        first_pass: first.motion,
+        reference_model: model0,
+        motion: second.motion,
+        frames: second.frames,
+        first_frames: first.frames,
+        fatigue: second.fatigue,
+    })
+}
+
+/// The first pass's outcome.
+struct FirstPass {
+    motion: Motion,
+    frames: FrameResults,
+    stopped: bool,
+}
+
+/// The capture made feasible for the default body (or, with `skip_first_pass`, taken as is).
+fn first_pass(
+    model0: &Arc<Model>,
+    motion: &Motion,
+    options: &TransformOptions,
+    n_passes: usize,
+    passes: &mut Vec<PassReport>,
+    observer: &mut dyn FnMut(&Progress) -> Control,
+) -> Result<FirstPass, TransformError> {
+    let opts = problem_options(model0, options, options.first_pass_iterations);
+    let problem = Problem::new(model0.clone(), World::default_for(model0), motion, opts.clone())?;
+    if options.skip_first_pass {
+        let x = problem.start().clone();
+        let (_, frames) = problem.frame_results(&x)?;
+        return Ok(FirstPass { motion: problem.motion(&x)?, frames, stopped: false });
+    }
+    let name = "first pass";
+    let mut obs = |it: &Iterate| observer(&Progress { pass: 0, name, passes: n_passes, iterate: it });
+    let sol = optimize(&problem, problem.start(), &mut obs)?;
+    let (_, frames) = problem.frame_results(&sol.x)?;
+    let sig = signature(model0, &sol.motion, &opts)?;
+    passes.push(pass_report(name, &sol, sig, 1.0, 1.0));
+    Ok(FirstPass { stopped: sol.status == Status::Cancelled, motion: sol.motion, frames })
+}
+
+/// The second passes' outcome: the changed body, its motion and frames, the fatigue left.
+struct SecondPasses {
+    model: Arc<Model>,
+    motion: Motion,
+    frames: FrameResults,
+    fatigue: Vec<FatigueState>,
+}
+
+/// The changed body tracks the (retargeted) first pass, once, or once per repetition with the
+/// fatigue of the repetitions before.
+#[allow(clippy::too_many_arguments)]
+fn second_passes(
+    resolved: conditions::Resolved,
+    model0: &Model,
+    first: &Motion,
+    conditions: &Conditions,
+    options: &TransformOptions,
+    n_passes: usize,
+    passes: &mut Vec<PassReport>,
+    mut stopped: bool,
+    observer: &mut dyn FnMut(&Progress) -> Control,
+) -> Result<SecondPasses, TransformError> {
+    let model = Arc::new(resolved.model);
+    let nm = model.nmuscles();
+    let reps = conditions.repetitions.as_ref();
+    let n_second = reps.map_or(1, |r| r.count);
+    let reference = retarget(model0, first, conditions.height_factor);
+    let opts = problem_options(&model, options, options.iterations);
+    let world =
+        World { gravity: resolved.gravity, bands: resolved.bands, strength: resolved.strength.factors().to_vec() };
+    let mut problem = Problem::new(model.clone(), world.clone(), &reference, opts.clone())?;
+    let ph = PhParams::default();
+    let fatigue_model = reps.map_or(FatigueModel::ThreeCompartment, |r| r.model);
+    let mut fatigue = match &options.initial_fatigue {
+        Some(f) if f.len() != nm => return Err(TransformError::FatigueLength { found: f.len(), expected: nm }),
+        Some(f) => f.clone(),
+        None => vec![FatigueState::fresh(fatigue_model, &ph); nm],
+    };
+    let params = fatigue_params(&model);
+    let mut x = problem.start().clone();
+    let mut result = (problem.motion(&x)?, None::<FrameResults>);
+    for k in 0..n_second {
+        if stopped {
+            break;
+        }
+        // The strength left after the repetitions before.
+        let caps: Vec<f64> = fatigue.iter().map(|s| s.capacity(&ph)).collect();
+        let strength: Vec<f64> = world.strength.iter().zip(&caps).map(|(s, c)| s * c).collect();
+        problem.set_strength(&strength)?;
+        let name = if reps.is_some() { format!("repetition {}", k + 1) } else { "second pass".to_string() };
+        let pass = passes.len();
+        let mut obs = |it: &Iterate| observer(&Progress { pass, name: &name, passes: n_passes, iterate: it });
+        let sol = optimize(&problem, &x, &mut obs)?;
+        stopped |= sol.status == Status::Cancelled;
+        let (_, frames) = problem.frame_results(&sol.x)?;
+        let sig = signature(&model, &sol.motion, &opts)?;
+        #[allow(clippy::cast_precision_loss)]
+        let mean_cap = caps.iter().sum::<f64>() / nm.max(1) as f64;
+        let min_cap = caps.iter().copied().fold(1.0, f64::min);
+        passes.push(pass_report(&name, &sol, sig, mean_cap, min_cap));
+        if let Some(r) = reps {
+            fatigue::integrate_repetition(&mut fatigue, &params, &ph, r, &frames, sol.motion.duration);
+        }
+        x = sol.x.clone();
+        result = (sol.motion, Some(frames));
+    }
+    let frames = match result.1 {
+        Some(f) => f,
+        None => problem.frame_results(&x)?.1,
+    };
+    Ok(SecondPasses { model, motion: result.0, frames, fatigue })
+}
+
+fn problem_options(model: &Model, options: &TransformOptions, iterations: usize) -> SpacetimeOptions {
+    let mut o = SpacetimeOptions::new(model);
+    o.sample_rate = options.sample_rate;
+    o.spacing = options.spacing;
+    o.weights = options.weights;
+    o.balance = options.balance;
+    o.max_iterations = iterations;
+    o.threads = options.threads;
+    o
+}
+
+/// The first pass's motion for a body `factor` times as tall: root translations scaled by
+/// `factor`, duration by `√factor` (same Froude number); joint angles unchanged.
+#[must_use]
+pub fn retarget(model: &Model, motion: &Motion, factor: f64) -> Motion {
+    if factor == 1.0 {
+        return motion.clone();
+    }
+    let mut m = motion.clone();
+    for (c, coord) in model.coordinates().iter().enumerate() {
+        let root = model.is_root_coordinate(c);
+        if root && coord.motion_type == sinew_model::spec::MotionType::Translational {
+            m.control.column_mut(c).scale_mut(factor);
+        }
+    }
+    m.duration *= factor.sqrt();
+    m
+}
