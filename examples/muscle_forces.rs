@@ -11,7 +11,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (model, states, out) = if let [osim, mot, out] = args.as_slice() {
         let model = sinew::load_model(osim)?.compile()?;
         let path = std::path::Path::new(mot);
-        let states = sinew::states::motion_states(&model, &sinew::io::read_storage(path)?, path, Some(6.0), None, None)?;
+        let states =
+            sinew::states::motion_states(&model, &sinew::io::read_storage(path)?, path, Some(6.0), None, None)?;
         (model, states, std::path::PathBuf::from(out))
     } else {
         let base = sinew::gait2392();

@@ -702,6 +702,9 @@ mod tests {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
         let ik = root.join("../shared/data/opensim/subject01_walk1/subject01_walk1_ik.mot");
         if !ik.exists() {
+            // In CI the shared data must be there (the same rule as tests/support/shared_data.rs).
+            let ci = std::env::var("CI").unwrap_or_default();
+            assert!(ci.is_empty(), "{} is absent, but CI={ci:?} is set: CI must have ../shared", ik.display());
             println!("SKIPPED golden_subject01_walk_states_match_opensim: {} is absent", ik.display());
             return;
         }

@@ -10,16 +10,10 @@ pub fn golden(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(name)
 }
 
-/// `../shared/data/<rel>` if the shared data is present (CI), otherwise `None` after printing
-/// that the test is skipped (a user's fresh clone).
+/// `../shared/data/<rel>` if the shared data is present, otherwise `None` after printing that
+/// the test is skipped (a user's fresh clone) — or a panic when `CI` is set (CI must have it).
 pub fn shared(rel: &str, test: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!("SKIPPED {test}: {} is absent (it is present in CI)", p.display());
-        None
-    }
+    crate::shared_data::require_shared(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel), test)
 }
 
 pub fn table(name: &str) -> Table {
@@ -81,5 +75,5 @@ impl Residual {
 
 /// Poses `pose_id,<coordinates...>` from a golden file.
 pub fn poses(model: &Model, name: &str) -> Vec<(String, Vec<f64>)> {
-    sinew::report::read_poses(model, &table(name)).unwrap_or_else(|e| panic!("{e}"))
+    sinew::output::tables::read_poses(model, &table(name)).unwrap_or_else(|e| panic!("{e}"))
 }

@@ -49,8 +49,11 @@ fn rnea_is_linear_in_acceleration_and_the_mass_matrix_is_symmetric() {
         m.set_column(k, &rnea(&model, &mut d, &q, &vec![0.0; n], &e, &none).clone());
     }
     let ma = &m * nalgebra::DVector::from_column_slice(&a);
-    assert!((&tau - &nle - ma).amax() < 1e-9);
-    assert!((&m - m.transpose()).amax() < 1e-12);
+    let (linear, symmetric) = ((&tau - &nle - ma).amax(), (&m - m.transpose()).amax());
+    println!("rnea − nle − M a: {linear:.2e}; M − Mᵀ: {symmetric:.2e}");
+    // Measured 2.3e-13 N·m and 7.1e-15; ~20× those.
+    assert!(linear < 5e-12, "{linear:e}");
+    assert!(symmetric < 2e-13, "{symmetric:e}");
     assert!(m.clone().cholesky().is_some(), "M is positive definite");
 }
 
@@ -77,7 +80,9 @@ fn power_balance_without_external_forces() {
         };
         let h = 1e-5;
         let de = (energy(h, &mut d) - energy(-h, &mut d)) / (2.0 * h);
-        assert!((power - de).abs() < 1e-6 * (1.0 + de.abs()), "power {power} vs dE/dt {de}");
+        println!("power τ·v {power:.6e} vs dE/dt {de:.6e}: relative {:.2e}", (power - de).abs() / (1.0 + de.abs()));
+        // Measured 3.5e-10 relative (the central difference's truncation); ~30× that.
+        assert!((power - de).abs() < 1e-8 * (1.0 + de.abs()), "power {power} vs dE/dt {de}");
     }
 }
 
@@ -95,9 +100,17 @@ fn zmp_of_a_static_pose_is_the_centre_of_mass_projected_along_gravity() {
         let p = zmp(&d.root_wrench(&model)).expect("the ground pushes up");
         let s = -m.com.y / gravity.y;
         let expected = m.com + gravity * s;
-        assert!((p - expected).norm() < 1e-12, "{p} vs {expected}");
+        let weight = (d.root_wrench(&model).f + gravity * m.mass).norm();
+        println!(
+            "static ZMP vs projected CoM {:.2e} m; root force + weight {weight:.2e} N; momentum rates {:.2e}, {:.2e}",
+            (p - expected).norm(),
+            m.linear_rate.norm(),
+            m.angular_rate.norm()
+        );
+        // Measured 5.0e-16 m and 3.4e-13 N; ~20–30× those.
+        assert!((p - expected).norm() < 1e-14, "{p} vs {expected}");
         // Momentum balance: the root wrench carries the weight.
-        assert!((d.root_wrench(&model).f + gravity * m.mass).norm() < 1e-9);
+        assert!(weight < 1e-11, "{weight:e}");
         assert!(m.linear_rate.norm() < 1e-12 && m.angular_rate.norm() < 1e-12);
     }
 }
@@ -119,9 +132,13 @@ fn momentum_rate_equals_the_applied_wrench() {
     let m = momentum(&model, &d, &G);
     let w = d.root_wrench(&model);
     let total_f = w.f + load.force + G * m.mass;
-    assert!((m.linear_rate - total_f).norm() < 1e-9 * (1.0 + total_f.norm()));
+    let ef = (m.linear_rate - total_f).norm() / (1.0 + total_f.norm());
     let total_n = w.moment_about(&m.com) + (load.point - m.com).cross(&load.force) + load.torque;
-    assert!((m.angular_rate - total_n).norm() < 1e-8 * (1.0 + total_n.norm()));
+    let en = (m.angular_rate - total_n).norm() / (1.0 + total_n.norm());
+    println!("momentum rates vs applied wrench: force {ef:.2e}, moment {en:.2e} (relative)");
+    // Measured 3.4e-16 and 2.3e-15; ~25× those.
+    assert!(ef < 1e-14, "{ef:e}");
+    assert!(en < 5e-14, "{en:e}");
 }
 
 #[test]
@@ -144,7 +161,10 @@ fn a_band_equals_a_point_load_of_its_force() {
     assert!(f.norm() > 10.0);
     let load = PointLoad { body, point: p, force: f, torque: Vector3::zeros() };
     let with_load = rnea(&model, &mut d, &q, &v, &a, &Environment { gravity: G, loads: &[load], bands: &[] }).clone();
-    assert!((with_band - with_load).amax() < 1e-10);
+    let d = (&with_band - &with_load).amax();
+    println!("band vs point load: {d:.2e}");
+    // Measured bit for bit; ~10 roundings of the generalized forces (~1e3).
+    assert!(d < 1e-12, "{d:e}");
 }
 
 #[test]
@@ -157,17 +177,19 @@ fn contact_jacobian_and_its_force_derivative_match_finite_differences() {
     let n = model.nv();
     let f = Vector3::new(40.0, 600.0, -25.0);
     let h = 1e-6;
+    let (mut worst_v, mut worst_jc, mut worst_dj) = (0.0_f64, 0.0_f64, 0.0_f64);
     for cp in model.contact_points() {
         sinew::model::forward_kinematics(&model, &mut d, &q);
         let p = sinew::model::kinematics::body_point_in_world(&d, cp.body, &cp.location);
         let mut jac = DMatrix::zeros(3, n);
         point_jacobian(&model, &d, cp.body, &p, &mut jac, 0);
         let vel = point_velocity(&model, &d, cp.body, &p, &v);
-        assert!(
-            (&jac * nalgebra::DVector::from_column_slice(&v) - nalgebra::DVector::from_column_slice(vel.as_slice()))
-                .amax()
-                < 1e-12
-        );
+        let ev = (&jac * nalgebra::DVector::from_column_slice(&v)
+            - nalgebra::DVector::from_column_slice(vel.as_slice()))
+        .amax();
+        worst_v = worst_v.max(ev);
+        // Measured bit for bit; ~20 roundings of a few m/s.
+        assert!(ev < 1e-14, "{ev:e}");
         let mut djtf = DMatrix::zeros(n, n);
         add_contact_force_derivative(&model, &d, cp.body, &p, &f, &mut djtf);
         let position_and_jtf = |qq: &[f64], data: &mut sinew::model::Data| {
@@ -194,9 +216,14 @@ fn contact_jacobian_and_its_force_derivative_match_finite_differences() {
                 worst_d = worst_d.max((djtf[(r, k)] - col[r]).abs() / (1.0 + col[r].abs()));
             }
         }
+        worst_jc = worst_jc.max(worst_j);
+        worst_dj = worst_dj.max(worst_d);
         assert!(worst_j < 1e-8, "{}: J_c error {worst_j}", cp.name);
         assert!(worst_d < 1e-6, "{}: d(J_c^T f)/dq error {worst_d}", cp.name);
     }
+    println!(
+        "J_c v vs point velocity {worst_v:.2e}; J_c vs FD {worst_jc:.2e}; d(J_cᵀ f)/dq vs FD {worst_dj:.2e} (relative)"
+    );
 }
 
 #[test]
@@ -222,7 +249,13 @@ fn standing_still_is_balanced_and_a_fall_is_not() {
     let b2 = balance(&d.root_wrench(&model), &poly);
     assert!(!b2.supported, "{b2:?}");
     let weight = model.total_mass() * 9.80665;
-    assert!((b2.tau_plus.norm() - weight * b2.distance).abs() < 1e-9 * weight, "{b2:?}");
+    println!(
+        "fall: |τ₊| − W·distance = {:.2e} N·m (W = {weight:.1} N, distance {:.3} m)",
+        (b2.tau_plus.norm() - weight * b2.distance).abs(),
+        b2.distance
+    );
+    // Measured 8.5e-14 N·m (1.2e-16 W); ~25× that.
+    assert!((b2.tau_plus.norm() - weight * b2.distance).abs() < 3e-15 * weight, "{b2:?}");
     assert!(b2.distance > 0.1, "{b2:?}");
     let _ = BodyId::GROUND;
 }

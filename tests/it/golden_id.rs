@@ -1,8 +1,9 @@
 //! Inverse dynamics against OpenSim 4.6's `InverseDynamicsSolver` (fixtures from
 //! `tools/golden/gen_id_golden.py`): random states with upright and 30°-tilted gravity, states
 //! with external forces on both feet, and the subject01 walk from the ID tool's own filtered
-//! states and ground reactions. Targets: 1e-8 relative (1e-6 N·m absolute) on random states,
-//! 1e-6 N·m on the walk from the same states.
+//! states and ground reactions. The targets are 1e-8 relative (1e-6 N·m absolute) on
+//! random states and 1e-6 N·m on the walk from the same states; the fixtures are fixed numbers,
+//! so the tests hold each comparison to ~20× its measured residual (docs/validation.md).
 
 use std::collections::BTreeMap;
 
@@ -98,7 +99,8 @@ fn generic_random_states_match_opensim_inverse_dynamics() {
     add_forces(&model, &mut s, "golden_id_forces_generic.csv");
     assert!(s.values().any(|st| st.gravity.x != 0.0), "tilted gravity states present");
     assert_eq!(s.values().filter(|st| !st.loads.is_empty()).count(), 5);
-    check_tau(&model, &s, "golden_id_tau_generic.csv", 1e-6, 1e-8);
+    // Measured 5.1e-13 N·m absolute, 8.5e-14 relative.
+    check_tau(&model, &s, "golden_id_tau_generic.csv", 1e-11, 2e-12);
 }
 
 #[test]
@@ -107,7 +109,8 @@ fn subject01_random_states_match_opensim_inverse_dynamics() {
     let model = sinew::io::read_osim(&path).unwrap().spec.compile().unwrap();
     let mut s = states(&model, "golden_id_states_subject01.csv");
     add_gravity(&mut s, "golden_id_gravity_subject01.csv");
-    check_tau(&model, &s, "golden_id_tau_subject01.csv", 1e-6, 1e-8);
+    // Measured 4.8e-13 N·m absolute, 2.8e-14 relative.
+    check_tau(&model, &s, "golden_id_tau_subject01.csv", 1e-11, 5e-13);
 }
 
 #[test]
@@ -118,7 +121,8 @@ fn subject01_walk_from_opensims_filtered_states_matches_the_id_tool() {
     let model = sinew::io::read_osim(&path).unwrap().spec.compile().unwrap();
     let mut s = states(&model, "golden_id_walk_states.csv");
     add_forces(&model, &mut s, "golden_id_walk_forces.csv");
-    check_tau(&model, &s, "golden_id_walk_tau.csv", 1e-6, 1e-8);
+    // Measured 1.0e-12 N·m absolute, 1.7e-13 relative.
+    check_tau(&model, &s, "golden_id_walk_tau.csv", 2e-11, 3e-12);
 }
 
 #[test]
@@ -126,25 +130,25 @@ fn subject01_walk_end_to_end_from_the_ik_motion_matches_opensim_4_6() {
     // The ID tool's setup (subject01_Setup_InverseDynamics.xml): model subject01_simbody.osim,
     // coordinates subject01_walk1_ik.mot low-pass filtered at 6 Hz, measured ground reactions
     // from subject01_walk1_grf.xml, muscles excluded, t = 0.4 … 1.6 s. The target is
-    // 1 N·m; our processing reproduces OpenSim's exactly, so we hold it to 1e-6 N·m (the
-    // fixture .sto prints 8 decimals).
+    // 1 N·m; our processing reproduces OpenSim's exactly, so we hold it to 5e-8 N·m: the
+    // fixture .sto prints 8 decimals, so the measured 5.0e-9 N·m is its rounding (times:
+    // measured 1.0e-13 s).
     let Some(dir) = shared("opensim/subject01_walk1", "subject01 walk end-to-end ID") else { return };
     let model = sinew::io::read_osim(&dir.join("subject01_simbody.osim")).unwrap().spec.compile().unwrap();
     let motion_path = dir.join("subject01_walk1_ik.mot");
     let motion = sinew::io::read_storage(&motion_path).unwrap();
     let loads = sinew::io::read_external_loads(&dir.join("subject01_walk1_grf.xml")).unwrap();
-    let states =
-        sinew::pipeline::motion_states(&model, &motion, &motion_path, Some(6.0), Some(0.4), Some(1.6)).unwrap();
-    let tau = sinew::pipeline::inverse_dynamics(&model, &states, Some(&loads), &model.gravity).unwrap();
-    let ours = sinew::pipeline::generalized_forces_storage(&model, &states.time, &tau);
+    let states = sinew::states::motion_states(&model, &motion, &motion_path, Some(6.0), Some(0.4), Some(1.6)).unwrap();
+    let tau = sinew::states::inverse_dynamics(&model, &states, Some(&loads), &model.gravity).unwrap();
+    let ours = sinew::states::generalized_forces_storage(&model, &states.time, &tau);
     let theirs = sinew::io::read_storage(&crate::common::golden("golden_id_subject01_walk.sto")).unwrap();
     assert_eq!(ours.nrows(), theirs.nrows(), "same output frames as the ID tool");
-    let mut time = Residual::new("walk end-to-end: output times [s]", 1e-7);
+    let mut time = Residual::new("walk end-to-end: output times [s]", 2e-12);
     for (a, b) in ours.time().iter().zip(theirs.time()) {
         time.add(*a, *b, || format!("t = {b}"));
     }
     time.check();
-    let mut res = Residual::new("walk end-to-end from the .mot: generalized force [N·m or N]", 1e-6);
+    let mut res = Residual::new("walk end-to-end from the .mot: generalized force [N·m or N]", 5e-8);
     for label in theirs.labels() {
         let (a, b) = (ours.column(label).unwrap_or_else(|| panic!("{label}")), theirs.column(label).unwrap());
         for (k, (x, y)) in a.iter().zip(b).enumerate() {
@@ -165,8 +169,7 @@ fn subject01_walk_zmp_from_kinematics_tracks_the_measured_centre_of_pressure() {
     let motion_path = dir.join("subject01_walk1_ik.mot");
     let motion = sinew::io::read_storage(&motion_path).unwrap();
     let loads = sinew::io::read_external_loads(&dir.join("subject01_walk1_grf.xml")).unwrap();
-    let states =
-        sinew::pipeline::motion_states(&model, &motion, &motion_path, Some(6.0), Some(0.5), Some(2.0)).unwrap();
+    let states = sinew::states::motion_states(&model, &motion, &motion_path, Some(6.0), Some(0.5), Some(2.0)).unwrap();
     let mut data = Data::new(&model);
     let (mut sum2, mut n, mut worst) = (0.0, 0, 0.0_f64);
     let (mut fy_err2, mut fy2) = (0.0, 0.0);

@@ -1,7 +1,9 @@
 //! Kinematics and muscle geometry against OpenSim 4.6 (fixtures from
 //! `tools/golden/gen_model_golden.py`): spline functions, body transforms, musculotendon
 //! lengths and speeds, moment arms, on the generic gait2392 (the embedded asset) and the
-//! scaled subject01 model. Targets: transforms 1e-9, lengths 1e-7 m, moment arms 1e-6 m.
+//! scaled subject01 model. The targets are transforms 1e-9, lengths 1e-7 m, moment arms
+//! 1e-6 m; the fixtures are fixed numbers, so each comparison is held to ~10–30× its measured
+//! residual (docs/validation.md), leaving room for other platforms' libm.
 
 use std::collections::HashMap;
 
@@ -15,14 +17,15 @@ fn subject01() -> Option<ModelSpec> {
     Some(sinew::io::read_osim(&path).unwrap_or_else(|e| panic!("{e}")).spec)
 }
 
-fn check_functions(spec: &ModelSpec, file: &str) {
+/// `tol`: value, first and second derivative.
+fn check_functions(spec: &ModelSpec, file: &str, tol: [f64; 3]) {
     let t = table(file);
     let [owner, element, x, value, d1, d2] =
         ["owner", "element", "x", "value", "d1", "d2"].map(|c| t.require_column(c).unwrap());
     let mut compiled = HashMap::new();
-    let mut rv = Residual::new(&format!("{file} value"), 1e-12);
-    let mut r1 = Residual::new(&format!("{file} d1"), 1e-10);
-    let mut r2 = Residual::new(&format!("{file} d2"), 1e-8);
+    let mut rv = Residual::new(&format!("{file} value"), tol[0]);
+    let mut r1 = Residual::new(&format!("{file} d1"), tol[1]);
+    let mut r2 = Residual::new(&format!("{file} d2"), tol[2]);
     for (r, row) in t.rows.iter().enumerate() {
         let key = (row[owner].clone(), row[element].clone());
         let f = compiled.entry(key.clone()).or_insert_with(|| {
@@ -63,8 +66,9 @@ pub(crate) fn check_bodies(model: &Model, poses_file: &str, bodies_file: &str) {
         .map(|c| t.require_column(c).unwrap())
         .collect();
     let mut data = Data::new(model);
-    let mut rp = Residual::new(&format!("{bodies_file} position [m]"), 1e-9);
-    let mut rr = Residual::new(&format!("{bodies_file} rotation"), 1e-9);
+    // Measured (generic, subject01, scaled): positions 4.4e-16 m at most, rotations 8.9e-16.
+    let mut rp = Residual::new(&format!("{bodies_file} position [m]"), 1e-14);
+    let mut rr = Residual::new(&format!("{bodies_file} rotation"), 2e-14);
     for (r, row) in t.rows.iter().enumerate() {
         let q = &poses.iter().find(|(id, _)| *id == row[pid]).expect("pose").1;
         sinew::model::forward_kinematics(model, &mut data, q);
@@ -85,7 +89,14 @@ pub(crate) fn check_bodies(model: &Model, poses_file: &str, bodies_file: &str) {
     rr.check();
 }
 
-pub(crate) fn check_kinematics(model: &Model, poses_file: &str, speeds_file: Option<&str>, kin_file: &str) {
+/// `moment_arm_tol` [m]: the measured residual differs between the models (see the callers).
+pub(crate) fn check_kinematics(
+    model: &Model,
+    poses_file: &str,
+    speeds_file: Option<&str>,
+    kin_file: &str,
+    moment_arm_tol: f64,
+) {
     let poses = poses(model, poses_file);
     let speeds = speeds_file.map(|f| {
         // Speeds share the poses' layout; missing columns are zero.
@@ -109,9 +120,10 @@ pub(crate) fn check_kinematics(model: &Model, poses_file: &str, speeds_file: Opt
     let [pid, mcol, qcol, ccol, vcol] =
         ["pose_id", "muscle", "quantity", "coordinate", "value"].map(|c| t.require_column(c).unwrap());
     let mut data = Data::new(model);
-    let mut rl = Residual::new(&format!("{kin_file} mt_length [m]"), 1e-7);
-    let mut rs = Residual::new(&format!("{kin_file} mt_speed [m/s]"), 1e-7);
-    let mut rm = Residual::new(&format!("{kin_file} moment_arm [m]"), 1e-6);
+    // Measured (generic, subject01, scaled): lengths 6.1e-16 m at most, speeds 3.7e-15 m/s.
+    let mut rl = Residual::new(&format!("{kin_file} mt_length [m]"), 1e-14);
+    let mut rs = Residual::new(&format!("{kin_file} mt_speed [m/s]"), 1e-13);
+    let mut rm = Residual::new(&format!("{kin_file} moment_arm [m]"), moment_arm_tol);
     let mut current = String::new();
     let mut crossed_rows = 0;
     for (r, row) in t.rows.iter().enumerate() {
@@ -149,7 +161,8 @@ pub(crate) fn check_kinematics(model: &Model, poses_file: &str, speeds_file: Opt
 
 #[test]
 fn generic_gait2392_functions_match_opensim() {
-    check_functions(&sinew::gait2392(), "golden_functions_generic.csv");
+    // Measured 5.6e-17, 1.4e-16, 8.9e-16.
+    check_functions(&sinew::gait2392(), "golden_functions_generic.csv", [1e-15, 3e-15, 2e-14]);
 }
 
 #[test]
@@ -166,13 +179,16 @@ fn generic_gait2392_muscle_geometry_matches_opensim() {
         "golden_poses_generic.csv",
         Some("golden_speeds_generic.csv"),
         "golden_kinematics_generic.csv",
+        2e-14, // measured 8.0e-16 m
     );
 }
 
 #[test]
 fn subject01_functions_match_opensim() {
     let Some(spec) = subject01() else { return };
-    check_functions(&spec, "golden_functions_subject01.csv");
+    // Measured 9.4e-16, 3.5e-14, 2.2e-10 (the second derivative next to a knot of vas_lat_r's
+    // path spline; its 1e-8 is ~45× that).
+    check_functions(&spec, "golden_functions_subject01.csv", [2e-14, 1e-12, 1e-8]);
 }
 
 #[test]
@@ -189,6 +205,7 @@ fn subject01_muscle_geometry_matches_opensim() {
         "golden_poses_subject01.csv",
         Some("golden_speeds_subject01.csv"),
         "golden_kinematics_subject01.csv",
+        3e-13, // measured 1.4e-14 m
     );
 }
 

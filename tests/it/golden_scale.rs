@@ -25,9 +25,11 @@ fn scale_set(mass_file: &str) -> ScaleSet {
 
 fn check_scaled_bodies(spec: &ModelSpec, file: &str) {
     let t = table(file);
-    let mut rm = Residual::new(&format!("{file} mass [kg]"), 1e-12);
-    let mut rc = Residual::new(&format!("{file} mass centre [m]"), 1e-14);
-    let mut ri = Residual::new(&format!("{file} inertia [kg m^2]"), 1e-14);
+    // Measured: masses and mass centres bit for bit, inertias 8.7e-19 (one rounding of a small
+    // one). The tolerances are ~15 roundings of the largest value (37 kg, 0.31 m, 1.65 kg·m²).
+    let mut rm = Residual::new(&format!("{file} mass [kg]"), 1e-13);
+    let mut rc = Residual::new(&format!("{file} mass centre [m]"), 1e-15);
+    let mut ri = Residual::new(&format!("{file} inertia [kg m^2]"), 4e-15);
     for (r, row) in t.rows.iter().enumerate() {
         let b = spec.bodies.iter().find(|b| b.name == row[0]).unwrap();
         let at = || row[0].clone();
@@ -49,6 +51,7 @@ fn scaling_matches_opensim_scale_tool() {
     let generic = sinew::gait2392();
     let spec = generic.scaled(&scale_set("golden_scaled_mass.csv")).unwrap();
     check_scaled_bodies(&spec, "golden_scaled_bodies.csv");
+    println!("scaled total mass − 80 kg: {:.2e} kg", (spec.total_mass() - 80.0).abs());
     assert!((spec.total_mass() - 80.0).abs() < 1e-12);
 
     // Joint offset frames.
@@ -66,7 +69,8 @@ fn scaling_matches_opensim_scale_tool() {
 
     // Muscle parameters.
     let t = table("golden_scaled_muscles.csv");
-    let mut rl = Residual::new("golden_scaled_muscles.csv fiber and tendon lengths [m]", 1e-14);
+    // Measured bit for bit; ~20 roundings of the longest (0.59 m).
+    let mut rl = Residual::new("golden_scaled_muscles.csv fiber and tendon lengths [m]", 2e-15);
     for (r, row) in t.rows.iter().enumerate() {
         let m = spec.muscles.iter().find(|m| m.name == row[0]).unwrap();
         rl.add(m.optimal_fiber_length, t.number(r, 1).unwrap(), || row[0].clone());
@@ -99,7 +103,7 @@ fn scaling_matches_opensim_scale_tool() {
 
     // Kinematics of the scaled model at random poses.
     check_bodies(&model, "golden_scaled_poses.csv", "golden_scaled_bodies_pose.csv");
-    check_kinematics(&model, "golden_scaled_poses.csv", None, "golden_scaled_kinematics.csv");
+    check_kinematics(&model, "golden_scaled_poses.csv", None, "golden_scaled_kinematics.csv", 5e-13); // measured 2.1e-14 m
 }
 
 #[test]

@@ -2,7 +2,8 @@
 //!
 //! Golden fixtures live in `tests/golden/` (made by `tools/golden/*.py` with OpenSim 4.6).
 //! `SINEW_TOL_SCALE` multiplies every tolerance; `SINEW_TOL_SCALE=0` prints the residuals
-//! without failing.
+//! without failing. Tests that read `../shared/data` go through `shared_data::require_shared`:
+//! skipped with a printed `SKIPPED` line on a fresh clone, failed when `CI` is set.
 
 mod cli_transform;
 mod common;
@@ -14,5 +15,7 @@ mod golden_scale;
 mod mocap;
 mod model_checks;
 mod pipeline_errors;
+#[path = "../support/shared_data.rs"]
+mod shared_data;
 mod spacetime;
 mod static_opt;

@@ -1,10 +1,10 @@
 //! The CMU clips mapped onto gait2392 by inverse kinematics.
 
-use sinew::mocap::{BvhImportOptions, import_bvh};
+use sinew::input::bvh::{BvhImportOptions, import_bvh};
 
 use crate::common::shared;
 
-fn import(file: &str) -> Option<sinew::mocap::BvhImport> {
+fn import(file: &str) -> Option<sinew::input::bvh::BvhImport> {
     let path = shared(&format!("mocap/{file}"), "BVH import")?;
     let bvh = sinew::io::bvh::read_bvh(&path).unwrap();
     Some(import_bvh(&bvh, &sinew::gait2392(), &BvhImportOptions::cmu()).unwrap())
@@ -44,12 +44,12 @@ fn the_cmu_kicks_map_onto_gait2392() {
 }
 
 /// The embedded walk as model states at 120 Hz (from its spline).
-fn embedded_walk() -> (sinew::model::Model, sinew::pipeline::MotionStates) {
-    let file = sinew::motion_file::embedded("walk").expect("embedded walk");
+fn embedded_walk() -> (sinew::model::Model, sinew::states::MotionStates) {
+    let file = sinew::input::motion_file::embedded("walk").expect("embedded walk");
     let model = file.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap();
     let motion = file.motion_for(&model, std::path::Path::new("walk")).unwrap();
     let nc = model.nq();
-    let mut st = sinew::pipeline::MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
+    let mut st = sinew::states::MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
     let n = (motion.duration * 120.0).round() as usize;
     for k in 0..=n {
         let t = motion.duration * k as f64 / n as f64;
@@ -65,13 +65,13 @@ fn embedded_walk() -> (sinew::model::Model, sinew::pipeline::MotionStates) {
 
 #[test]
 fn the_embedded_walk_loads_without_shared_data_and_has_alternating_stance_phases() {
-    let file = sinew::motion_file::embedded("walk").unwrap();
+    let file = sinew::input::motion_file::embedded("walk").unwrap();
     assert!(file.credits.contains("mocap.cs.cmu.edu"));
     for name in ["kick_front", "kick_side"] {
-        assert!(sinew::motion_file::embedded(name).is_some());
+        assert!(sinew::input::motion_file::embedded(name).is_some());
     }
     let (model, st) = embedded_walk();
-    let phases = sinew::pipeline::contact_phases(&model, &st, &Default::default());
+    let phases = sinew::states::contact_phases(&model, &st, &Default::default());
     // A foot is in stance when any of its points touches.
     let foot = |side: &str| -> Vec<bool> {
         let idx: Vec<usize> =
@@ -103,14 +103,17 @@ fn export_writes_an_opensim_motion_in_degrees() {
     let dir = std::env::temp_dir().join(format!("sinew-export-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (model, st) = embedded_walk();
-    let storage = sinew::motion_file::mot_storage(&model, "walk", &st.time, &st.q);
+    let storage = sinew::input::motion_file::mot_storage(&model, "walk", &st.time, &st.q);
     let path = dir.join("walk.mot");
     sinew::io::write_storage(&storage, &path).unwrap();
     let back = sinew::io::read_storage(&path).unwrap();
     assert!(back.in_degrees());
     let knee = back.column("knee_angle_r").unwrap();
     let k = model.coordinate_id("knee_angle_r").unwrap().index();
-    assert!((knee[10] - st.q[10][k].to_degrees()).abs() < 1e-12);
+    let worst = knee.iter().zip(&st.q).map(|(d, q)| (d - q[k].to_degrees()).abs()).fold(0.0, f64::max);
+    println!("written knee angle vs the states: {worst:.2e}° over {} frames", knee.len());
+    // Measured bit for bit (the .mot keeps every digit); ~10 roundings of 70°.
+    assert!(worst < 1e-13, "{worst:e}");
     // Knee flexion during the walk reaches 50–75° (negative in gait2392's convention).
     let min = knee.iter().fold(f64::INFINITY, |a, &b| a.min(b));
     println!("right knee flexion peak {min:.1}°");
@@ -126,11 +129,12 @@ fn an_edit_carries_back_to_the_bvh_rig() {
     let imp = import_bvh(&bvh, &sinew::gait2392(), &options).unwrap();
     let model = imp.model.compile().unwrap();
     // No edit: the clip comes back unchanged.
-    let same = sinew::mocap::transfer_edit(&bvh, &options, &model, &imp.q, &imp.q).unwrap();
+    let same = sinew::input::bvh::transfer_edit(&bvh, &options, &model, &imp.q, &imp.q).unwrap();
     let worst =
         bvh.frames.iter().flatten().zip(same.frames.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     println!("identity edit: largest channel change {worst:.2e}");
-    assert!(worst < 1e-9, "{worst}");
+    // Measured 5.3e-14 (two roundings of the largest channels, ~100); ~20× that.
+    assert!(worst < 1e-12, "{worst}");
     // Bend the right knee 15° more and lift the pelvis 5 cm.
     let knee = model.coordinate_id("knee_angle_r").unwrap().index();
     let ty = model.coordinate_id("pelvis_ty").unwrap().index();
@@ -144,7 +148,7 @@ fn an_edit_carries_back_to_the_bvh_rig() {
             e
         })
         .collect();
-    let out = sinew::mocap::transfer_edit(&bvh, &options, &model, &imp.q, &edited).unwrap();
+    let out = sinew::input::bvh::transfer_edit(&bvh, &options, &model, &imp.q, &edited).unwrap();
     // The re-imported edited clip reproduces the edit.
     let back = import_bvh(&out, &sinew::gait2392(), &options).unwrap();
     let mut dk: f64 = 0.0;
@@ -212,7 +216,8 @@ fn the_glb_export_reproduces_forward_kinematics() {
         worst = worst.max((world.translation.vector - fk.translation.vector).norm());
     }
     println!("glb: {} bytes; node origins vs forward kinematics: {worst:.2e} m", bytes.len());
-    assert!(worst < 1e-5, "{worst}");
+    // Measured 2.3e-8 m (the glTF's f32 values: half a rounding at 1 m is 6e-8 m); ~20× that.
+    assert!(worst < 5e-7, "{worst}");
 }
 
 #[test]
@@ -221,7 +226,7 @@ fn a_skeleton_without_legs_is_a_clear_error() {
     let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n JOINT Spine1\n {\n  OFFSET 0 5 0\n  CHANNELS 3 Zrotation Yrotation Xrotation\n  End Site\n  {\n   OFFSET 0 3 0\n  }\n }\n}\nMOTION\nFrames: 3\nFrame Time: 0.0083333\n0 17 0 0 0 0 0 0 0\n0 17 0 0 0 0 0 0 0\n0 17 1 0 0 0 0 0 0\n";
     let bvh = sinew::io::bvh::parse_bvh(text, std::path::Path::new("torso_only.bvh")).unwrap();
     match import_bvh(&bvh, &sinew::gait2392(), &BvhImportOptions::cmu()) {
-        Err(sinew::mocap::MocapError::MissingJoint { joint, role }) => {
+        Err(sinew::input::bvh::MocapError::MissingJoint { joint, role }) => {
             assert_eq!(joint, "RightUpLeg");
             assert_eq!(role, "hip");
         }

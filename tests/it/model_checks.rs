@@ -76,9 +76,13 @@ fn speed_is_moment_arms_times_velocity() {
     muscle_kinematics(&model, &mut data, &qm, &v);
     let lm = data.mt_length.clone();
     muscle_kinematics(&model, &mut data, &q, &v);
+    let worst =
+        (0..model.nmuscles()).map(|m| (data.mt_speed[m] - (lp[m] - lm[m]) / (2.0 * h)).abs()).fold(0.0, f64::max);
+    println!("lengthening speed vs FD along v: {worst:.2e} m/s");
     for m in 0..model.nmuscles() {
         let fd = (lp[m] - lm[m]) / (2.0 * h);
-        assert!((data.mt_speed[m] - fd).abs() < 1e-7, "{}: {} vs {fd}", model.muscles()[m].name, data.mt_speed[m]);
+        // Measured 2.1e-10 m/s (the central difference's); ~25× that.
+        assert!((data.mt_speed[m] - fd).abs() < 5e-9, "{}: {} vs {fd}", model.muscles()[m].name, data.mt_speed[m]);
     }
 }
 
@@ -109,11 +113,16 @@ fn standard_groups_and_strength() {
     let v = vec![0.0; model.nv()];
     muscle_capacity(&model, &mut full, q.as_slice(), &v, None);
     muscle_capacity(&model, &mut weak, q.as_slice(), &v, Some(s.factors()));
+    let worst = (0..model.nmuscles())
+        .map(|m| (weak.f_max[m] - (full.f_min[m] + s.factors()[m] * (full.f_max[m] - full.f_min[m]))).abs())
+        .fold(0.0, f64::max);
+    println!("weakened capacity vs f_min + s (f_max − f_min): {worst:.2e} N");
     for m in 0..model.nmuscles() {
         assert!(full.f_max[m] >= full.f_min[m] && full.f_min[m] >= 0.0);
         assert_eq!(weak.f_min[m], full.f_min[m]);
         let expect = full.f_min[m] + s.factors()[m] * (full.f_max[m] - full.f_min[m]);
-        assert!((weak.f_max[m] - expect).abs() < 1e-9);
+        // Measured bit for bit; ~20 roundings of a few thousand N.
+        assert!((weak.f_max[m] - expect).abs() < 1e-11);
     }
     let m = soleus_r.index();
     assert!(full.f_max[m] > 1000.0, "soleus capacity {}", full.f_max[m]);
@@ -123,7 +132,9 @@ fn standard_groups_and_strength() {
 fn uniform_scaling_scales_lengths_and_keeps_moment_arm_ratios() {
     let spec = sinew::gait2392();
     let big = spec.scaled(&ScaleSet::uniform(1.2, None)).unwrap();
-    assert!((big.total_mass() - spec.total_mass()).abs() < 1e-12);
+    println!("uniform 1.2 scaling: total mass change {:.2e} kg", (big.total_mass() - spec.total_mass()).abs());
+    // Measured bit for bit; ~10 roundings of 75 kg.
+    assert!((big.total_mass() - spec.total_mass()).abs() < 1e-13);
     let (a, b) = (spec.compile().unwrap(), big.compile().unwrap());
     let (mut da, mut db) = (Data::new(&a), Data::new(&b));
     let mut q = a.default_q();
@@ -132,8 +143,18 @@ fn uniform_scaling_scales_lengths_and_keeps_moment_arm_ratios() {
     let v = vec![0.0; a.nv()];
     muscle_kinematics(&a, &mut da, q.as_slice(), &v);
     muscle_kinematics(&b, &mut db, q.as_slice(), &v);
+    let (mut wl, mut wr, mut wf) = (0.0_f64, 0.0_f64, 0.0_f64);
     for m in 0..a.nmuscles() {
-        assert!((db.mt_length[m] - 1.2 * da.mt_length[m]).abs() < 1e-12, "{}", a.muscles()[m].name);
+        wl = wl.max((db.mt_length[m] - 1.2 * da.mt_length[m]).abs());
+        for c in a.crossed_coordinates(MuscleId(m)) {
+            wr = wr.max((db.moment_arm[(c.index(), m)] - 1.2 * da.moment_arm[(c.index(), m)]).abs());
+        }
+        wf = wf.max((b.muscles()[m].hill.optimal_fiber_length - 1.2 * a.muscles()[m].hill.optimal_fiber_length).abs());
+    }
+    println!("uniform 1.2 scaling: lengths {wl:.2e} m, moment arms {wr:.2e} m, optimal fiber lengths {wf:.2e} m");
+    for m in 0..a.nmuscles() {
+        // Measured 3.3e-16 m; ~30× that.
+        assert!((db.mt_length[m] - 1.2 * da.mt_length[m]).abs() < 1e-14, "{}", a.muscles()[m].name);
         for c in a.crossed_coordinates(MuscleId(m)) {
             let ra = da.moment_arm[(c.index(), m)];
             assert!((db.moment_arm[(c.index(), m)] - 1.2 * ra).abs() < 1e-12);

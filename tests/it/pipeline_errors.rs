@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use sinew::io::{ImportError, Storage};
-use sinew::pipeline::{PipelineError, inverse_dynamics, motion_states};
+use sinew::states::{StatesError, inverse_dynamics, motion_states};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("sinew-test-{}-{name}", std::process::id()));
@@ -32,7 +32,7 @@ fn a_motion_missing_coordinates_names_them_and_the_file() {
     let motion = standing(&model, Some("knee_angle_r"));
     let path = PathBuf::from("standing.mot");
     match motion_states(&model, &motion, &path, None, None, None).unwrap_err() {
-        PipelineError::MissingCoordinates { path: p, missing } => {
+        StatesError::MissingCoordinates { path: p, missing } => {
             assert_eq!(p, path);
             assert_eq!(missing, vec!["knee_angle_r".to_owned()]);
         }
@@ -79,7 +79,7 @@ fn loads_on_unknown_bodies_and_frames_outside_the_load_data_are_errors() {
 
     let bad = sinew::io::read_external_loads(&dir.join("bad_body.xml")).unwrap();
     match inverse_dynamics(&model, &states, Some(&bad), &model.gravity).unwrap_err() {
-        PipelineError::UnknownLoadBody { body, load, path } => {
+        StatesError::UnknownLoadBody { body, load, path } => {
             assert_eq!((body.as_str(), load.as_str()), ("calcaneus_r", "right"));
             assert!(path.ends_with("bad_body.xml"));
         }
@@ -88,8 +88,10 @@ fn loads_on_unknown_bodies_and_frames_outside_the_load_data_are_errors() {
     // The motion runs to 0.19 s, the load data stop at 0.1 s.
     let good = sinew::io::read_external_loads(&dir.join("good.xml")).unwrap();
     match inverse_dynamics(&model, &states, Some(&good), &model.gravity).unwrap_err() {
-        PipelineError::Import(ImportError::OutOfRange { time, last, path, .. }) => {
-            assert!(time > 0.1 && (last - 0.1).abs() < 1e-12, "{time} {last}");
+        StatesError::Import(ImportError::OutOfRange { time, last, path, .. }) => {
+            println!("out of range: time {time}, last {last} (|last − 0.1| {:.1e})", (last - 0.1).abs());
+            // `last` is the file's 0.1, measured bit for bit.
+            assert!(time > 0.1 && (last - 0.1).abs() < 1e-15, "{time} {last}");
             assert!(path.ends_with("grf.mot"));
         }
         e => panic!("{e}"),

@@ -6,12 +6,13 @@ use std::sync::Arc;
 
 use nalgebra::{DVector, Vector3};
 use sinew::dynamics::Band;
+use sinew::input::crop;
 use sinew::model::Model;
 use sinew::solver::motion::Motion;
-use sinew::spacetime::{Control, Iterate, Problem, SpacetimeError, SpacetimeOptions, Status, World, crop, optimize};
+use sinew::spacetime::{Control, Iterate, Problem, SpacetimeError, SpacetimeOptions, Status, World, optimize};
 
 fn walk(t1: f64) -> (Arc<Model>, Motion) {
-    let mf = sinew::motion_file::embedded("walk").unwrap();
+    let mf = sinew::input::motion_file::embedded("walk").unwrap();
     let model = Arc::new(mf.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap());
     let motion = mf.motion_for(&model, Path::new("walk")).unwrap();
     // Start off the default pose's spline knots (knee angle 0 is a knot of gait2392's
@@ -94,7 +95,8 @@ fn spacetime_gradient_matches_finite_differences() {
             worst = worst.max(e);
         }
     }
-    assert!(worst < 1e-6, "gradient error {worst:.3e}");
+    // Measured 1.7e-10 at worst (the passive case; docs/validation.md: 2.0e-10); ~20× that.
+    assert!(worst < 3e-9, "gradient error {worst:.3e}");
 }
 
 #[test]
@@ -135,7 +137,8 @@ fn spacetime_makes_the_capture_feasible_and_the_observer_sees_every_iterate() {
         "first pass on 0.8 s of the walk: J {:.3e} -> {:.3e}, total {:.3e} -> {:.3e}, {} iterations, {:?}",
         sol.before.j, sol.after.j, sol.before.total, sol.after.total, sol.iterations, sol.status
     );
-    assert!(sol.after.j < 0.01 * sol.before.j);
+    // Measured J 1.9e3 -> 4.8e-3 (a factor 2.5e-6); 1e-4 leaves room for another platform's path.
+    assert!(sol.after.j < 1e-4 * sol.before.j, "J {:e} -> {:e}", sol.before.j, sol.after.j);
     assert!(sol.after.total < sol.before.total);
     // The start and every iteration, in order, with the terms reported apart.
     println!("iterations seen: {:?}", seen.iter().map(|s| s.0).collect::<Vec<_>>());
@@ -146,7 +149,10 @@ fn spacetime_makes_the_capture_feasible_and_the_observer_sees_every_iterate() {
     assert!(seen.iter().all(|s| s.1 <= s.2 && s.3.is_finite()));
     // The best iterate is returned: its terms are the recomputed ones.
     let again = problem.evaluate(&sol.x, None).unwrap();
-    assert!((again.total - sol.after.total).abs() <= 1e-9 * sol.after.total);
+    let change = (again.total - sol.after.total).abs() / sol.after.total;
+    println!("recomputed total of the best iterate: relative change {change:.2e}");
+    // Measured 1.4e-16 (one rounding); ~20× that.
+    assert!(change <= 3e-15, "{change:e}");
 }
 
 #[test]
@@ -167,7 +173,7 @@ fn spacetime_observer_can_stop_the_run() {
 fn spacetime_rejects_bad_input() {
     let (model, motion) = walk(0.6);
     // A model without contact points.
-    let mut spec = sinew::motion_file::embedded("walk").unwrap().scaled_model(&sinew::gait2392()).unwrap();
+    let mut spec = sinew::input::motion_file::embedded("walk").unwrap().scaled_model(&sinew::gait2392()).unwrap();
     spec.contact_points.clear();
     let bare = Arc::new(spec.compile().unwrap());
     let e = Problem::new(bare.clone(), World::default_for(&bare), &motion, options(&bare, 40.0)).unwrap_err();

@@ -2,8 +2,9 @@
 //! OpenSim's Static Optimization) and without them (the ground reactions the problem chooses
 //! against the measured ones — what every BVH clip relies on).
 
-use sinew::pipeline::{MotionStates, motion_states};
-use sinew::static_opt::{SoOptions, SoRun, static_optimization};
+use sinew::frame::FrameOptions;
+use sinew::states::{MotionStates, motion_states};
+use sinew::static_opt::{SoRun, static_optimization};
 
 use crate::common::shared;
 
@@ -42,11 +43,12 @@ fn worst_joint_reserve(model: &sinew::model::Model, run: &SoRun) -> f64 {
 #[test]
 fn subject01_walk_with_force_plates_is_feasible_for_the_muscles() {
     let Some((model, states, loads)) = subject01_so_inputs("static optimization with force plates") else { return };
-    let run = static_optimization(&model, &states, Some(&loads), SoOptions::new(&model), None).unwrap();
+    let run = static_optimization(&model, &states, Some(&loads), FrameOptions::new(&model), None).unwrap();
     assert!(run.frames.iter().all(|f| f.optimal));
     let worst = worst_joint_reserve(&model, &run);
     println!("{} frames in {:.1} ms; worst joint reserve torque {worst:.4} N·m", run.frames.len(), run.seconds * 1e3);
-    // The muscles make every joint torque (the effort term leaves a few hundredths of N·m).
+    // The muscles make every joint torque (the effort term leaves a few tenths of N·m:
+    // measured 0.21 N·m).
     assert!(worst < 0.5, "{worst}");
     // The root residual is the kinematics/force-plate inconsistency; OpenSim's SO with the
     // same inputs reports an RMS pelvis MZ of about 27 N·m (shared/data/opensim/SOURCES.md).
@@ -60,7 +62,7 @@ fn subject01_walk_with_force_plates_is_feasible_for_the_muscles() {
 #[test]
 fn subject01_walk_without_force_plates_chooses_ground_reactions_like_the_measured_ones() {
     let Some((model, states, loads)) = subject01_so_inputs("static optimization without force plates") else { return };
-    let mut options = SoOptions::new(&model);
+    let mut options = FrameOptions::new(&model);
     // Treadmill walking: a planted foot moves backwards with the belt at ~1.1 m/s, and the IK
     // puts the feet 2–4 cm above the plate surface.
     options.thresholds = sinew::dynamics::ContactThresholds { max_height: 0.06, max_speed: 1.6 };
@@ -90,17 +92,26 @@ fn subject01_walk_without_force_plates_chooses_ground_reactions_like_the_measure
         assert!(r < 80.0, "{r}");
         assert!(rc < 0.08, "{rc}");
     }
-    // Without plates the root residual is far smaller: the ground supplies what the motion needs.
-    let worst_root =
-        run.frames.iter().map(|f| f.residuals[..6].iter().map(|r| r.abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
-    println!("largest root residual without plates {worst_root:.2}");
+    // Without plates the root residual is far smaller: the ground supplies what the motion needs
+    // (measured: largest 12.0 against 62.9 with the plates, RMS 1.9 against 12.1).
+    let plates = static_optimization(&model, &states, Some(&loads), FrameOptions::new(&model), None).unwrap();
+    let root = |run: &SoRun| -> (f64, f64) {
+        let all: Vec<f64> = run.frames.iter().flat_map(|f| f.residuals[..6].iter().copied()).collect();
+        (all.iter().fold(0.0_f64, |m, r| m.max(r.abs())), rms(&all, &vec![0.0; all.len()]))
+    };
+    let ((worst_root, rms_root), (worst_plates, rms_plates)) = (root(&run), root(&plates));
+    println!(
+        "root residual [N or N·m]: without plates largest {worst_root:.2}, RMS {rms_root:.2}; with the plates largest {worst_plates:.2}, RMS {rms_plates:.2}"
+    );
+    assert!(worst_root < 0.25 * worst_plates, "largest root residual {worst_root} vs {worst_plates} with the plates");
+    assert!(rms_root < 0.25 * rms_plates, "RMS root residual {rms_root} vs {rms_plates} with the plates");
 }
 
 /// OpenSim's SO kinematics (its exact q, q̇, q̈ per frame) from the committed fixture.
 fn fixture_states(model: &sinew::model::Model) -> MotionStates {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/golden_so_kinematics.csv");
     let t = sinew::io::table::read_csv(&path).unwrap();
-    sinew::pipeline::states_from_long_table(model, &t, "frame", "time").unwrap()
+    sinew::states::states_from_long_table(model, &t, "frame", "time").unwrap()
 }
 
 #[test]
@@ -113,7 +124,7 @@ fn subject01_walk_activations_agree_with_opensim_static_optimization() {
     let model = sinew::io::read_osim(&dir.join("subject01_simbody_adjusted.osim")).unwrap().spec.compile().unwrap();
     let loads = sinew::io::read_external_loads(&dir.join("subject01_walk1_grf.xml")).unwrap();
     let states = fixture_states(&model);
-    let run = static_optimization(&model, &states, Some(&loads), SoOptions::new(&model), None).unwrap();
+    let run = static_optimization(&model, &states, Some(&loads), FrameOptions::new(&model), None).unwrap();
     let theirs = sinew::io::read_storage(&crate::common::golden("golden_so_activations.sto")).unwrap();
     assert_eq!(theirs.nrows(), run.frames.len());
     let mut correlations = Vec::new();

@@ -1,110 +1,24 @@
-//! The application: persisted [`Settings`], runtime state ([`Runtime`]), the panels' read-only
-//! [`ViewCtx`] and the [`Command`]s they return, applied in one place ([`App::apply`]).
+//! The application: persisted [`Settings`] and the runtime state ([`Runtime`]); the panels
+//! read a [`ViewCtx`] and return [`Command`]s, applied in one place ([`App::apply`]).
 
-use std::path::PathBuf;
+use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use anyhow::Context;
 use nalgebra::Vector3;
 
-use crate::data::{
-    ExportKind, Input, Track, export, input_track, is_model, load_model_spec, make_input, read_motion_source,
-};
-use crate::job::{Job, JobInput, JobMsg, Outcome, ProgressMsg};
+use crate::command::{Command, ViewCtx};
+use crate::data::{Input, Track, export, input_track, is_model, load_model_spec, open_input};
+use crate::job::{Job, JobInput, JobMsg, Outcome};
 use crate::panels;
-use crate::render::{SceneGpu, Uniforms};
+use crate::render::SceneGpu;
 use crate::scene::{SceneBuffers, SkeletonScene, add_grid, add_overlay};
-use crate::settings::{ConditionsUi, GhostMode, JobSettings, SESSION_FORMAT, Session, Settings, ViewSettings};
+use crate::settings::{ConditionsUi, GhostMode, SESSION_FORMAT, Session, Settings, ViewSettings};
+use crate::state::Runtime;
 
 /// Key of the persisted settings in eframe's storage.
 pub const SETTINGS_KEY: &str = "sinew-viewer-settings";
-
-/// Runtime state: what is open, the result, the job, playback, messages.
-pub struct Runtime {
-    /// The opened motion on its model.
-    pub input: Option<Input>,
-    /// Its playback track.
-    pub input_track: Option<Arc<Track>>,
-    /// The latest transformation (stays until a new one arrives).
-    pub result: Option<Arc<Outcome>>,
-    /// The running job.
-    pub job: Option<Job>,
-    /// The job's latest iterate.
-    pub progress: Option<ProgressMsg>,
-    /// `J` of every iterate the job reported: `(iterate count, J)`.
-    pub j_live: Vec<[f64; 2]>,
-    /// Playback time \[s\].
-    pub time: f64,
-    /// Playing.
-    pub playing: bool,
-    /// Messages for the user (errors), newest last.
-    pub errors: Vec<String>,
-    /// A one-line status ("opened walk", "exported ...").
-    pub status: String,
-    /// Muscle activations over time as an image (rows muscles, columns frames).
-    pub heatmap: Option<egui::TextureHandle>,
-    /// Whether a wgpu render state exists (the 3D view is drawn).
-    pub has_gpu: bool,
-    /// Name or path of the opened motion.
-    pub motion_name: String,
-    repaint: Option<egui::Context>,
-}
-
-/// Read-only view of the app for the panels.
-pub struct ViewCtx<'a> {
-    /// Settings.
-    pub settings: &'a Settings,
-    /// Runtime state.
-    pub state: &'a Runtime,
-    /// The frame's 3D scene (when the GPU is available), filled in place every frame and shared
-    /// with the paint callback (no per-frame allocation once the buffers have grown).
-    pub scene: Option<Arc<Mutex<SceneBuffers>>>,
-    /// The frame's camera target \[m\].
-    pub target: glam::Vec3,
-}
-
-impl ViewCtx<'_> {
-    /// The track shown (the result if any, else the input).
-    #[must_use]
-    pub fn shown(&self) -> Option<&Track> {
-        self.state.shown()
-    }
-}
-
-/// What the panels ask for.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Command {
-    /// Open a motion or model by name or path.
-    Open(String),
-    /// New conditions from the panel.
-    SetConditions(ConditionsUi),
-    /// New optimizer settings.
-    SetJob(JobSettings),
-    /// New view settings (camera, overlays, ghost, plotted joint).
-    SetView(ViewSettings),
-    /// Playback speed and loop.
-    SetPlayback(crate::settings::Playback),
-    /// Start the transformation.
-    Transform,
-    /// Cancel it.
-    Cancel,
-    /// Play or pause.
-    TogglePlay,
-    /// Go to a time \[s\].
-    Seek(f64),
-    /// Step by frames.
-    Step(i64),
-    /// Camera back to its default.
-    ResetView,
-    /// Export the shown motion.
-    Export(ExportKind, PathBuf),
-    /// Save the session (motion, model, conditions) as JSON.
-    SaveSession(PathBuf),
-    /// Load a session.
-    LoadSession(PathBuf),
-    /// Clear the error messages.
-    DismissErrors,
-}
 
 /// The viewer.
 pub struct App {
@@ -115,27 +29,6 @@ pub struct App {
     main_scene: Option<SkeletonScene>,
     ghost_scene: Option<SkeletonScene>,
     buffers: Arc<Mutex<SceneBuffers>>,
-}
-
-impl Runtime {
-    /// The track shown: the result if any, else the input.
-    #[must_use]
-    pub fn shown(&self) -> Option<&Track> {
-        self.result.as_ref().map(|r| &r.track).or(self.input_track.as_deref())
-    }
-
-    /// Whether a job runs.
-    #[must_use]
-    pub fn busy(&self) -> bool {
-        self.job.is_some()
-    }
-
-    fn error(&mut self, e: impl std::fmt::Display) {
-        self.errors.push(e.to_string());
-        if self.errors.len() > 8 {
-            self.errors.remove(0);
-        }
-    }
 }
 
 impl App {
@@ -156,22 +49,7 @@ impl App {
     /// The app without a window (no GPU): for tests of the logic and for `--screenshot`.
     #[must_use]
     pub fn with_settings(settings: Settings, ctx: Option<egui::Context>) -> Self {
-        let state = Runtime {
-            input: None,
-            input_track: None,
-            result: None,
-            job: None,
-            progress: None,
-            j_live: Vec::new(),
-            time: 0.0,
-            playing: false,
-            errors: Vec::new(),
-            status: String::new(),
-            heatmap: None,
-            has_gpu: false,
-            motion_name: String::new(),
-            repaint: ctx,
-        };
+        let state = Runtime::new(ctx);
         let mut app = Self {
             settings,
             state,
@@ -185,48 +63,50 @@ impl App {
 
     /// Opens a motion on a model (names or paths); errors go to the message list.
     pub fn open_motion(&mut self, motion: &str, model: &str) {
-        let result = load_model_spec(model).and_then(|spec| {
-            let source = read_motion_source(motion)?;
-            make_input(&spec, model, source)
-        });
-        match result {
+        match load_model_spec(model).and_then(|spec| open_input(motion, &spec, model)) {
+            Ok(input) => self.show_input(input, motion),
+            Err(e) => self.state.error(format!("{e:#}")),
+        }
+    }
+
+    /// Maps the open motion onto another model (the motion's file is not read again); without
+    /// an open motion, opens the walk on it.
+    fn open_model(&mut self, model: &str) {
+        let Some(input) = &self.state.input else {
+            self.open_motion("walk", model);
+            return;
+        };
+        match load_model_spec(model).and_then(|spec| input.remap(&spec, model)) {
             Ok(input) => {
-                let track = Arc::new(input_track(&input));
-                self.state.status = format!("opened {} ({:.2} s) on {}", input.name, input.motion.duration, model);
-                self.main_scene = Some(SkeletonScene::new(input.model.clone()));
-                self.ghost_scene = Some(SkeletonScene::new(input.model.clone()));
-                self.state.input = Some(input);
-                self.state.input_track = Some(track);
-                self.state.result = None;
-                self.state.heatmap = None;
-                self.state.j_live.clear();
-                self.state.job = None;
-                self.state.progress = None;
-                self.state.time = 0.0;
-                self.state.motion_name = motion.to_owned();
+                let motion = self.state.motion_name.clone();
+                self.show_input(input, &motion);
             }
             Err(e) => self.state.error(format!("{e:#}")),
         }
     }
 
+    /// Shows a newly opened input (named `motion`): its track and scenes; the previous result,
+    /// job and progress go.
+    fn show_input(&mut self, input: Input, motion: &str) {
+        let track = Arc::new(input_track(&input));
+        self.state.status = format!("opened {} ({:.2} s) on {}", input.name(), input.motion.duration, input.model_name);
+        self.main_scene = Some(SkeletonScene::new(input.model.clone()));
+        self.ghost_scene = Some(SkeletonScene::new(input.model.clone()));
+        self.state.input = Some(input);
+        self.state.input_track = Some(track);
+        self.state.result = None;
+        self.state.heatmap = None;
+        self.state.j_live.clear();
+        self.state.job = None;
+        self.state.progress = None;
+        self.state.time = 0.0;
+        self.state.motion_name = motion.to_owned();
+    }
+
     /// Applies a command: the only place that changes the app.
     pub fn apply(&mut self, command: Command) {
         match command {
-            Command::Open(name) => {
-                let name = name.trim().to_owned();
-                if name.is_empty() {
-                    self.state.error("type a file path (or walk, kick_front, kick_side, gait2392) first");
-                } else if is_model(&name) {
-                    let motion = self.state.motion_name.clone();
-                    let motion = if motion.is_empty() { "walk".to_owned() } else { motion };
-                    self.open_motion(&motion, &name);
-                } else if !std::path::Path::new(&name).exists() && sinew::motion_file::embedded(&name).is_none() {
-                    self.state.error(format!("cannot open `{name}`: no such file"));
-                } else {
-                    let model = self.state.input.as_ref().map_or("gait2392".to_owned(), |i| i.model_name.clone());
-                    self.open_motion(&name, &model);
-                }
-            }
+            Command::Open(name) => self.open(name.trim()),
             Command::SetConditions(c) => self.settings.conditions = c,
             Command::SetJob(j) => self.settings.job = j,
             Command::SetView(v) => self.settings.view = v,
@@ -243,15 +123,7 @@ impl App {
                 let d = self.state.shown().map_or(0.0, Track::duration);
                 self.state.time = t.clamp(0.0, d);
             }
-            Command::Step(k) => {
-                if let Some(track) = self.state.shown() {
-                    let n = track.time.len();
-                    let f = track.frame_at(self.state.time) as i64 + k;
-                    let f = f.clamp(0, n as i64 - 1) as usize;
-                    self.state.time = track.time[f];
-                    self.state.playing = false;
-                }
-            }
+            Command::Step(k) => self.step(k),
             Command::ResetView => self.settings.view.camera = crate::camera::OrbitCamera::default(),
             Command::Export(kind, path) => {
                 let Some(input) = &self.state.input else { return };
@@ -261,20 +133,7 @@ impl App {
                     Err(e) => self.state.error(format!("export failed: {e:#}")),
                 }
             }
-            Command::SaveSession(path) => {
-                let session = Session {
-                    format: SESSION_FORMAT.into(),
-                    motion: self.state.motion_name.clone(),
-                    model: self.state.input.as_ref().map_or("gait2392".into(), |i| i.model_name.clone()),
-                    conditions: self.settings.conditions.to_conditions(),
-                    job: self.settings.job.clone(),
-                };
-                let text = serde_json::to_string_pretty(&session).expect("a session serializes") + "\n";
-                match std::fs::write(&path, text) {
-                    Ok(()) => self.state.status = format!("saved {}", path.display()),
-                    Err(e) => self.state.error(format!("cannot save {}: {e}", path.display())),
-                }
-            }
+            Command::SaveSession(path) => self.save_session(&path),
             Command::LoadSession(path) => match read_session(&path) {
                 Ok(s) => {
                     self.open_motion(&s.motion, &s.model);
@@ -285,6 +144,48 @@ impl App {
                 Err(e) => self.state.error(format!("{e:#}")),
             },
             Command::DismissErrors => self.state.errors.clear(),
+        }
+    }
+
+    /// Opens `name`: a model re-maps the open motion, anything else is opened as a motion on
+    /// the current model.
+    fn open(&mut self, name: &str) {
+        if name.is_empty() {
+            self.state.error("type a file path (or walk, kick_front, kick_side, gait2392) first");
+        } else if is_model(name) {
+            self.open_model(name);
+        } else if !Path::new(name).exists() && sinew::input::motion_file::embedded(name).is_none() {
+            self.state.error(format!("cannot open `{name}`: no such file"));
+        } else {
+            let model = self.state.input.as_ref().map_or("gait2392".to_owned(), |i| i.model_name.clone());
+            self.open_motion(name, &model);
+        }
+    }
+
+    /// Moves `k` frames along the shown track and pauses.
+    fn step(&mut self, k: i64) {
+        if let Some(track) = self.state.shown() {
+            let n = track.time.len();
+            let f = track.frame_at(self.state.time) as i64 + k;
+            let f = f.clamp(0, n as i64 - 1) as usize;
+            self.state.time = track.time[f];
+            self.state.playing = false;
+        }
+    }
+
+    /// Writes the session (motion, model, conditions, optimizer settings) to `path`.
+    fn save_session(&mut self, path: &Path) {
+        let session = Session {
+            format: SESSION_FORMAT.into(),
+            motion: self.state.motion_name.clone(),
+            model: self.state.input.as_ref().map_or("gait2392".into(), |i| i.model_name.clone()),
+            conditions: self.settings.conditions.to_conditions(),
+            job: self.settings.job.clone(),
+        };
+        let text = serde_json::to_string_pretty(&session).expect("a session serializes") + "\n";
+        match std::fs::write(path, text) {
+            Ok(()) => self.state.status = format!("saved {}", path.display()),
+            Err(e) => self.state.error(format!("cannot save {}: {e}", path.display())),
         }
     }
 
@@ -299,7 +200,7 @@ impl App {
             return;
         }
         let motion = match self.settings.job.crop {
-            Some(t) if t < input.motion.duration => match sinew::spacetime::crop(&input.motion, 0.0, t) {
+            Some(t) if t < input.motion.duration => match sinew::input::crop(&input.motion, 0.0, t) {
                 Ok(m) => m,
                 Err(e) => {
                     self.state.error(format!("cropping the motion: {e}"));
@@ -309,12 +210,7 @@ impl App {
             _ => (*input.motion).clone(),
         };
         let job_input = JobInput { base: input.base.clone(), motion, conditions, options: self.settings.job.options() };
-        let ctx = self.state.repaint.clone();
-        let repaint: Arc<dyn Fn() + Send + Sync> = Arc::new(move || {
-            if let Some(c) = &ctx {
-                c.request_repaint();
-            }
-        });
+        let repaint = self.state.repaint_callback();
         // Starting a new job drops (and cancels) the old one; the old result stays on screen.
         self.state.job = None;
         match Job::spawn(job_input, repaint) {
@@ -475,8 +371,7 @@ impl eframe::App for App {
     }
 }
 
-fn read_session(path: &std::path::Path) -> anyhow::Result<Session> {
-    use anyhow::Context;
+fn read_session(path: &Path) -> anyhow::Result<Session> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let s: Session =
         serde_json::from_str(&text).with_context(|| format!("{} is not a Sinew session", path.display()))?;
@@ -577,10 +472,4 @@ pub fn build_frame(
         target = glam::Vec3::new(root.x as f32, 0.9, root.z as f32);
     }
     target
-}
-
-/// The uniforms for a camera, target and aspect ratio.
-#[must_use]
-pub fn uniforms(camera: &crate::camera::OrbitCamera, target: glam::Vec3, aspect: f32) -> Uniforms {
-    Uniforms { view_proj: camera.view_proj(target, aspect).to_cols_array_2d(), light: [0.35, 0.9, 0.45, 0.0] }
 }

@@ -1,53 +1,95 @@
 //! What the viewer shows, computed by the facade: the opened motion and model, playback tracks
 //! (poses, activations, balance overlay per frame) and the exports.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use nalgebra::Vector3;
-use sinew::conditions::Conditions;
 use sinew::dynamics::{Band, ContactThresholds};
+use sinew::input::bvh::BvhImport;
+use sinew::input::motion_file::MotionFile;
+use sinew::input::{InputError, OpenOptions, Source, map_source, read_source};
 use sinew::model::{Model, ModelSpec};
-use sinew::motion_file::MotionFile;
-use sinew::pipeline::MotionStates;
-use sinew::solver::motion::{FitOptions, Motion};
-use sinew::transform::Transformed;
+use sinew::output::{Export, Format, Rig, export_motion};
+use sinew::solver::motion::Motion;
+use sinew::states::{MotionStates, states_of_motion};
+use sinew::transform::{Conditions, Transformed};
 
 use crate::scene::Overlay;
 
-/// Where the opened motion came from (kept so that opening another model re-maps it).
-#[derive(Debug, Clone)]
-pub enum MotionSource {
-    /// A Sinew motion (embedded or `.json`), with the name or path it was opened by.
-    Sinew(Box<MotionFile>, String),
-    /// A BVH clip, fitted to the model by IK on opening.
-    Bvh(Box<sinew::io::bvh::Bvh>, PathBuf),
-    /// An OpenSim `.mot`/`.sto` of the model's coordinates.
-    Mot(Box<sinew::io::Storage>, PathBuf),
-}
-
-/// The opened motion on its model: the transformation's input.
+/// The opened motion on its model: the transformation's input, built from the facade's
+/// [`OpenedMotion`](sinew::input::OpenedMotion). The [`Source`] stays with it, so that another
+/// model re-maps the motion ([`Input::remap`]) without reading the file again.
 #[derive(Debug, Clone)]
 pub struct Input {
-    /// Display name.
-    pub name: String,
-    /// The model as opened (unscaled), named `model_name`.
-    pub model_spec: ModelSpec,
-    /// Name or path of the model.
+    /// Name or path of the model the motion is mapped onto.
     pub model_name: String,
+    /// The motion as read.
+    pub source: Arc<Source>,
+    /// How it was opened (BVH import settings, `.mot` low-pass, spline fit).
+    pub options: OpenOptions,
+    /// Provenance (name, credits, scale set, the source's sampling rate).
+    pub file: MotionFile,
     /// The motion's own model (the opened model scaled to the motion): the transformation's base.
     pub base: ModelSpec,
     /// `base` compiled.
     pub model: Arc<Model>,
     /// The motion (B-spline).
     pub motion: Arc<Motion>,
-    /// The source.
-    pub source: MotionSource,
     /// For BVH sources: the import (rig fit) that BVH export carries the edit back through.
-    pub bvh_import: Option<Arc<sinew::mocap::BvhImport>>,
+    pub bvh_import: Option<Arc<BvhImport>>,
+}
+
+impl Input {
+    /// Maps `source` onto the model `model_spec` (named `model_name`) with `options`.
+    ///
+    /// # Errors
+    /// A motion that does not fit the model, a failed IK or spline fit.
+    pub fn new(source: Arc<Source>, model_spec: &ModelSpec, model_name: &str, options: OpenOptions) -> Result<Self> {
+        let opened = map_source(&source, model_spec, model_name, &options)
+            .with_context(|| format!("mapping {} onto {model_name}", source_name(&source)))?;
+        let model = Arc::new(opened.spec.compile().with_context(|| format!("compiling {model_name}"))?);
+        Ok(Self {
+            model_name: model_name.to_owned(),
+            source,
+            options,
+            file: opened.file,
+            base: opened.spec,
+            model,
+            motion: Arc::new(opened.motion),
+            bvh_import: opened.bvh.map(Arc::new),
+        })
+    }
+
+    /// The same motion on another model (the source is not read again).
+    ///
+    /// # Errors
+    /// As [`Input::new`].
+    pub fn remap(&self, model_spec: &ModelSpec, model_name: &str) -> Result<Self> {
+        Self::new(self.source.clone(), model_spec, model_name, self.options.clone())
+    }
+
+    /// Display name.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.file.name
+    }
+
     /// Sampling rate of the source \[Hz\].
-    pub sample_rate: f64,
+    #[must_use]
+    pub fn sample_rate(&self) -> f64 {
+        self.file.sample_rate
+    }
+
+    /// The clip's rig, for BVH sources.
+    #[must_use]
+    pub fn rig(&self) -> Option<Rig<'_>> {
+        match (&*self.source, &self.bvh_import) {
+            (Source::Bvh(clip, _), Some(import)) => Some(Rig { clip, options: &self.options.bvh, import }),
+            _ => None,
+        }
+    }
 }
 
 /// Loads a model by name (`gait2392`) or path (`.osim`, Sinew `.json`).
@@ -75,82 +117,37 @@ fn extension(path: &Path) -> Option<String> {
     path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase)
 }
 
-/// Reads a motion source by embedded name (`walk`, `kick_front`, `kick_side`) or path
-/// (`.json`, `.bvh`, `.mot`, `.sto`).
+/// Reads a motion by embedded name (`walk`, `kick_front`, `kick_side`) or path (`.json`,
+/// `.bvh`, `.mot`, `.sto`) with the facade's [`read_source`], without mapping it.
 ///
 /// # Errors
-/// An unknown name or extension, unreadable or malformed files.
-pub fn read_motion_source(name: &str) -> Result<MotionSource> {
-    if let Some(f) = sinew::motion_file::embedded(name) {
-        return Ok(MotionSource::Sinew(Box::new(f), name.to_owned()));
-    }
-    let path = Path::new(name);
-    match extension(path).as_deref() {
-        Some("json") => {
-            let f = MotionFile::read(path).with_context(|| format!("opening motion {name}"))?;
-            Ok(MotionSource::Sinew(Box::new(f), name.to_owned()))
-        }
-        Some("bvh") => {
-            let clip = sinew::io::bvh::read_bvh(path).with_context(|| format!("opening BVH {name}"))?;
-            Ok(MotionSource::Bvh(Box::new(clip), path.to_owned()))
-        }
-        Some("mot" | "sto") => {
-            let st = sinew::io::read_storage(path).with_context(|| format!("opening {name}"))?;
-            Ok(MotionSource::Mot(Box::new(st), path.to_owned()))
-        }
-        _ => {
-            bail!("`{name}`: unknown motion; expected walk, kick_front, kick_side, or a .json, .bvh, .mot or .sto file")
+/// An unknown name or extension, unreadable or malformed files (naming the file).
+pub fn read_motion(name: &str) -> Result<Source> {
+    match read_source(name) {
+        Ok(source) => Ok(source),
+        Err(e @ InputError::Unknown { .. }) => Err(e.into()),
+        Err(e) => {
+            let kind = if extension(Path::new(name)).as_deref() == Some("bvh") { "BVH" } else { "motion" };
+            Err(anyhow::Error::new(e).context(format!("opening {kind} {name}")))
         }
     }
 }
 
-/// Maps `source` onto the model `model_spec` (named `model_name`).
+/// Opens `motion` (a name or path) on the model `model_spec` (named `model_name`) with the
+/// facade's default [`OpenOptions`] (as the command line: `.mot`/`.sto` low-passed at 6 Hz).
 ///
 /// # Errors
-/// A motion that does not fit the model, a failed IK or spline fit.
-pub fn make_input(model_spec: &ModelSpec, model_name: &str, source: MotionSource) -> Result<Input> {
-    let fit = FitOptions { spacing: 0.02, smoothing: 1e-4 };
-    let (name, base, motion, import, rate) = match &source {
-        MotionSource::Sinew(file, name) => {
-            let base = file.scaled_model(model_spec).context("scaling the model to the motion")?;
-            let model = base.compile()?;
-            let motion = file.motion_for(&model, Path::new(name))?;
-            (file.name.clone(), base, motion, None, file.sample_rate)
-        }
-        MotionSource::Bvh(clip, path) => {
-            let options = sinew::mocap::BvhImportOptions::cmu();
-            let imp = sinew::mocap::import_bvh(clip, model_spec, &options)
-                .with_context(|| format!("fitting {} to the model", path.display()))?;
-            let (motion, _) = sinew::solver::motion::fit(&imp.time, &imp.q, &fit).context("fitting a spline")?;
-            let rate = (imp.time.len().max(2) - 1) as f64 / imp.time.last().copied().unwrap_or(1.0).max(1e-9);
-            (stem(path), imp.model.clone(), motion, Some(Arc::new(imp)), rate)
-        }
-        MotionSource::Mot(st, path) => {
-            let model = model_spec.compile()?;
-            let states = sinew::pipeline::motion_states(&model, st, path, None, None, None)?;
-            let t0 = states.time.first().copied().unwrap_or(0.0);
-            let time: Vec<f64> = states.time.iter().map(|t| t - t0).collect();
-            let (motion, _) = sinew::solver::motion::fit(&time, &states.q, &fit).context("fitting a spline")?;
-            let rate = (time.len().max(2) - 1) as f64 / time.last().copied().unwrap_or(1.0).max(1e-9);
-            (stem(path), model_spec.clone(), motion, None, rate)
-        }
-    };
-    let model = Arc::new(base.compile()?);
-    Ok(Input {
-        name,
-        model_spec: model_spec.clone(),
-        model_name: model_name.to_owned(),
-        base,
-        model,
-        motion: Arc::new(motion),
-        source,
-        bvh_import: import,
-        sample_rate: rate,
-    })
+/// As [`read_motion`] and [`Input::new`].
+pub fn open_input(motion: &str, model_spec: &ModelSpec, model_name: &str) -> Result<Input> {
+    Input::new(Arc::new(read_motion(motion)?), model_spec, model_name, OpenOptions::default())
 }
 
-fn stem(path: &Path) -> String {
-    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+/// The name or path a source was read from.
+fn source_name(source: &Source) -> String {
+    match source {
+        Source::Sinew(_, name) => name.clone(),
+        Source::Bvh(_, path) | Source::Mot(_, path) => path.display().to_string(),
+    }
 }
 
 /// A motion ready to play: the model, the motion, and per-frame data at `time`.
@@ -190,23 +187,6 @@ impl Track {
     }
 }
 
-/// States of `motion` at `rate` Hz (0 to T).
-fn states(motion: &Motion, rate: f64) -> MotionStates {
-    let nq = motion.n_coordinates();
-    let n = (motion.duration * rate).round().max(2.0) as usize;
-    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
-    for k in 0..=n {
-        let t = motion.duration * k as f64 / n as f64;
-        let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
-        motion.eval(t, &mut q, &mut v, &mut a);
-        st.time.push(t);
-        st.q.push(q);
-        st.v.push(v);
-        st.a.push(a);
-    }
-    st
-}
-
 /// Balance overlay per frame of `states`: support polygon, ZMP and CoM from the facade's
 /// `balance_over_motion` (gravity `gravity`), band forces, and the ground reaction (`grf`
 /// per frame when given, else the vertical force the ground must supply).
@@ -220,7 +200,7 @@ fn overlays(
     if model.contact_points().is_empty() {
         return vec![Overlay::default(); states.time.len()];
     }
-    let frames = sinew::pipeline::balance_over_motion(model, states, gravity, &ContactThresholds::default());
+    let frames = sinew::states::balance_over_motion(model, states, gravity, &ContactThresholds::default());
     let mut polygon = sinew::dynamics::SupportPolygon::default();
     let mut kin = sinew::model::Data::new(model);
     frames
@@ -259,7 +239,7 @@ fn overlays(
 /// The track of an opened motion (60 Hz, the model's gravity, no activations).
 #[must_use]
 pub fn input_track(input: &Input) -> Track {
-    let st = states(&input.motion, 60.0);
+    let st = states_of_motion(&input.motion, 0.0, input.motion.duration, 60.0);
     let overlay = overlays(&input.model, &st, &input.model.gravity, &[], None);
     Track {
         model: input.model.clone(),
@@ -271,6 +251,21 @@ pub fn input_track(input: &Input) -> Track {
     }
 }
 
+/// States of `motion` at the times `time` \[s\] (clamped to the motion).
+fn states_at(motion: &Motion, time: &[f64]) -> MotionStates {
+    let nq = motion.n_coordinates();
+    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
+    for &t in time {
+        let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+        motion.eval(t.clamp(0.0, motion.duration), &mut q, &mut v, &mut a);
+        st.time.push(t);
+        st.q.push(q);
+        st.v.push(v);
+        st.a.push(a);
+    }
+    st
+}
+
 /// The track of a transformation's result: its frames (activations, ground reactions) and the
 /// balance overlay under the conditions' gravity and bands.
 ///
@@ -280,17 +275,7 @@ pub fn result_track(base: &ModelSpec, conditions: &Conditions, result: &Transfor
     let resolved = conditions.resolve(base)?;
     let motion = Arc::new(result.motion.clone());
     let frames = &result.frames;
-    let nq = motion.n_coordinates();
-    // States at the result's frame times.
-    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
-    for &t in &frames.time {
-        let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
-        motion.eval(t.clamp(0.0, motion.duration), &mut q, &mut v, &mut a);
-        st.time.push(t);
-        st.q.push(q);
-        st.v.push(v);
-        st.a.push(a);
-    }
+    let st = states_at(&motion, &frames.time);
     let overlay = overlays(&result.model, &st, &resolved.gravity, &resolved.bands, Some(frames.grf.as_slice()));
     Ok(Track {
         model: result.model.clone(),
@@ -326,45 +311,53 @@ impl ExportKind {
             Self::ForcesCsv => "csv",
         }
     }
-}
 
-/// Exports the shown motion (the result when there is one, else the input) to `path`.
-///
-/// # Errors
-/// BVH without a BVH source, forces without a result, I/O errors.
-pub fn export(kind: ExportKind, path: &Path, input: &Input, result: Option<&Transformed>) -> Result<()> {
-    let (model, motion) = match result {
-        Some(r) => (r.model.clone(), r.motion.clone()),
-        None => (input.model.clone(), (*input.motion).clone()),
-    };
-    let name = if result.is_some() { format!("{} (transformed)", input.name) } else { input.name.clone() };
-    let rate = input.sample_rate.clamp(10.0, 240.0);
-    match kind {
-        ExportKind::Glb => {
-            let (time, q) = motion.resample(rate)?;
-            let bytes = sinew::io::glb::glb_bytes(&model, &name, &time, &q);
-            std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))?;
-        }
-        ExportKind::Mot => {
-            let (time, q) = motion.resample(rate)?;
-            sinew::io::write_storage(&sinew::motion_file::mot_storage(&model, &name, &time, &q), path)?;
-        }
-        ExportKind::Bvh => {
-            let (MotionSource::Bvh(clip, _), Some(imp)) = (&input.source, &input.bvh_import) else {
-                bail!("BVH export needs a motion opened from a .bvh file (its rig carries the edit)");
-            };
-            let options = sinew::mocap::BvhImportOptions::cmu();
-            let edited = motion.sample_at(&imp.time);
-            let out = sinew::mocap::transfer_edit(clip, &options, &imp.model.compile()?, &imp.q, &edited)?;
-            sinew::io::bvh::write_bvh(&out, path)?;
-        }
-        ExportKind::ForcesCsv => {
-            let Some(r) = result else { bail!("no muscle forces yet: press Transform first") };
-            std::fs::write(path, forces_csv(&r.model, &r.frames.time, &r.frames.forces))
-                .with_context(|| format!("writing {}", path.display()))?;
+    /// The facade's output format (`None`: the forces table, which the viewer writes itself).
+    #[must_use]
+    pub fn format(self) -> Option<Format> {
+        match self {
+            Self::Glb => Some(Format::Glb),
+            Self::Bvh => Some(Format::Bvh),
+            Self::Mot => Some(Format::Mot),
+            Self::ForcesCsv => None,
         }
     }
-    Ok(())
+}
+
+/// Exports the shown motion (the result when there is one, else the input) to `path`: the
+/// motion through the facade's [`export_motion`] (at the source's rate, 10 to 240 Hz; BVH on
+/// the clip's rig), the muscle forces as CSV.
+///
+/// # Errors
+/// A path whose extension is not the kind's, BVH without a BVH source, forces without a
+/// result, write errors.
+pub fn export(kind: ExportKind, path: &Path, input: &Input, result: Option<&Transformed>) -> Result<()> {
+    let Some(format) = kind.format() else {
+        let Some(r) = result else { bail!("no muscle forces yet: press Transform first") };
+        return std::fs::write(path, forces_csv(&r.model, &r.frames.time, &r.frames.forces))
+            .with_context(|| format!("writing {}", path.display()));
+    };
+    if Format::of(path).ok() != Some(format) {
+        bail!("{}: a .{} export needs a path ending in .{}", path.display(), kind.extension(), kind.extension());
+    }
+    let rig = input.rig();
+    if format == Format::Bvh && rig.is_none() {
+        bail!("BVH export needs a motion opened from a .bvh file (its rig carries the edit)");
+    }
+    let (model, motion) = match result {
+        Some(r) => (&*r.model, &r.motion),
+        None => (&*input.model, &*input.motion),
+    };
+    let name = if result.is_some() { format!("{} (transformed)", input.name()) } else { input.name().to_owned() };
+    let export = Export {
+        model,
+        motion,
+        name: &name,
+        rate: input.sample_rate().clamp(10.0, 240.0),
+        provenance: Some(&input.file),
+        rig,
+    };
+    export_motion(path, &export).with_context(|| format!("exporting {}", path.display()))
 }
 
 /// CSV `time,<muscle names>` with one row of forces \[N\] per frame.

@@ -7,11 +7,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
-use sinew::conditions::Conditions;
 use sinew::model::ModelSpec;
 use sinew::solver::motion::Motion;
 use sinew::spacetime::{Control, Terms};
-use sinew::transform::{TransformOptions, Transformed};
+use sinew::transform::{Conditions, TransformOptions, Transformed};
 
 use crate::data::{Track, result_track};
 

@@ -3,9 +3,9 @@
 use egui::{Color32, RichText, Sense};
 use egui_plot::{Legend, Line, Plot, Points};
 
-use crate::app::{Command, ViewCtx, uniforms};
+use crate::command::{Command, ViewCtx};
 use crate::data::ExportKind;
-use crate::render::ViewportCallback;
+use crate::render::{ViewportCallback, uniforms};
 use crate::scene::activation_color;
 use crate::settings::{GhostMode, Playback};
 
@@ -46,7 +46,7 @@ pub fn file_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         }
         ui.separator();
         if let Some(input) = &ctx.state.input {
-            ui.label(format!("{} on {}", input.name, input.model_name));
+            ui.label(format!("{} on {}", input.name(), input.model_name));
         }
         ui.separator();
         ui.label(&ctx.state.status);
@@ -67,6 +67,17 @@ pub fn file_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
 /// Conditions, Transform/Cancel with progress, optimizer settings, export and sessions.
 pub fn conditions_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     let mut out = Vec::new();
+    let released = condition_sliders(ui, ctx, &mut out);
+    ui.separator();
+    job_ui(ui, ctx, released, &mut out);
+    optimizer_ui(ui, ctx, &mut out);
+    export_ui(ui, &mut out);
+    out
+}
+
+/// The conditions' sliders (strength, gravity, height, repetitions, band); returns whether a
+/// slider was released this frame.
+fn condition_sliders(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, out: &mut Vec<Command>) -> bool {
     let mut c = ctx.settings.conditions.clone();
     let mut released = false;
     ui.heading("Conditions");
@@ -112,9 +123,12 @@ pub fn conditions_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     if c != ctx.settings.conditions {
         out.push(Command::SetConditions(c));
     }
-    ui.separator();
+    released
+}
 
-    // The job.
+/// Transform and Cancel (a released slider re-runs when asked), the progress of the running
+/// job or the passes of the last result.
+fn job_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, released: bool, out: &mut Vec<Command>) {
     ui.horizontal(|ui| {
         if ui.add_enabled(!ctx.state.busy(), egui::Button::new("Transform")).clicked() {
             out.push(Command::Transform);
@@ -165,7 +179,10 @@ pub fn conditions_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
             ));
         }
     }
+}
 
+/// Optimizer settings: frame rate, iterations, crop, auto re-run, balance term.
+fn optimizer_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, out: &mut Vec<Command>) {
     ui.collapsing("Optimizer", |ui| {
         let mut j = ctx.settings.job.clone();
         ui.add(egui::Slider::new(&mut j.sample_rate, 15.0..=120.0).suffix(" Hz").text("frame rate"));
@@ -182,7 +199,10 @@ pub fn conditions_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
             out.push(Command::SetJob(j));
         }
     });
+}
 
+/// Exports (`.glb`, `.bvh`, `.mot`, forces `.csv`) and session save/load.
+fn export_ui(ui: &mut egui::Ui, out: &mut Vec<Command>) {
     ui.collapsing("Export and session", |ui| {
         let base = path_field(ui, "Export to", "sinew_result", 180.0);
         ui.horizontal_wrapped(|ui| {
@@ -212,7 +232,6 @@ pub fn conditions_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
             }
         });
     });
-    out
 }
 
 /// Play, pause, scrub, speed, loop; frame and time.
@@ -431,7 +450,15 @@ pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
             Color32::GRAY,
         );
     }
-    // Legend.
+    legend(ui, rect);
+    if view != ctx.settings.view {
+        out.push(Command::SetView(view));
+    }
+    out
+}
+
+/// The viewport's legend: the overlay colours and the activation scale, top left of `rect`.
+fn legend(ui: &egui::Ui, rect: egui::Rect) {
     let painter = ui.painter_at(rect);
     let mut y = rect.top() + 8.0;
     for (label, c) in [
@@ -472,8 +499,4 @@ pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         egui::FontId::proportional(12.0),
         Color32::LIGHT_GRAY,
     );
-    if view != ctx.settings.view {
-        out.push(Command::SetView(view));
-    }
-    out
 }

@@ -9,6 +9,7 @@
 use egui_wgpu::wgpu;
 use wgpu::util::DeviceExt;
 
+use crate::camera::OrbitCamera;
 use crate::scene::{SceneBuffers, Vertex};
 
 /// Colour format of the offscreen target (values are gamma-space colours, stored as is).
@@ -66,6 +67,12 @@ pub struct Uniforms {
     pub light: [f32; 4],
 }
 
+/// The uniforms for a camera looking at `target` \[m\] with the viewport's `aspect` ratio.
+#[must_use]
+pub fn uniforms(camera: &OrbitCamera, target: glam::Vec3, aspect: f32) -> Uniforms {
+    Uniforms { view_proj: camera.view_proj(target, aspect).to_cols_array_2d(), light: [0.35, 0.9, 0.45, 0.0] }
+}
+
 struct Target {
     size: [u32; 2],
     color: wgpu::Texture,
@@ -95,11 +102,47 @@ impl SceneGpu {
     /// (`None`: offscreen only, as for `--screenshot`).
     #[must_use]
     pub fn new(device: &wgpu::Device, output_format: Option<wgpu::TextureFormat>) -> Self {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("sinew scene"),
-            source: wgpu::ShaderSource::Wgsl(SCENE_SHADER.into()),
+        let bgl = Self::uniform_layout(device);
+        let [opaque, translucent, lines] = Self::scene_pipelines(device, &bgl);
+        let blit_layout = Self::blit_layout(device);
+        let blit = output_format.map(|format| Self::blit_pipeline(device, &blit_layout, format));
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("sinew blit"),
+            mag_filter: wgpu::FilterMode::Nearest,
+            min_filter: wgpu::FilterMode::Nearest,
+            ..Default::default()
         });
-        let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sinew uniforms"),
+            contents: bytemuck::bytes_of(&Uniforms { view_proj: [[0.0; 4]; 4], light: [0.0; 4] }),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sinew uniforms"),
+            layout: &bgl,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() }],
+        });
+        let capacity = 1 << 16;
+        let vertices = Self::vertex_buffer(device, capacity);
+        Self {
+            opaque,
+            translucent,
+            lines,
+            blit,
+            blit_layout,
+            sampler,
+            uniforms,
+            bind_group,
+            vertices,
+            capacity,
+            counts: [0; 3],
+            target: None,
+        }
+    }
+
+    /// The scene pass's bind group layout: the uniforms at binding 0.
+    fn uniform_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("sinew scene uniforms"),
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
@@ -111,10 +154,19 @@ impl SceneGpu {
                 },
                 count: None,
             }],
+        })
+    }
+
+    /// The scene's pipelines into the offscreen target: opaque triangles, translucent (ghost)
+    /// triangles without depth writes, lines.
+    fn scene_pipelines(device: &wgpu::Device, bgl: &wgpu::BindGroupLayout) -> [wgpu::RenderPipeline; 3] {
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("sinew scene"),
+            source: wgpu::ShaderSource::Wgsl(SCENE_SHADER.into()),
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("sinew scene"),
-            bind_group_layouts: &[Some(&bgl)],
+            bind_group_layouts: &[Some(bgl)],
             immediate_size: 0,
         });
         let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
@@ -156,12 +208,16 @@ impl SceneGpu {
                 cache: None,
             })
         };
-        let opaque = pipeline("sinew opaque", wgpu::PrimitiveTopology::TriangleList, false);
-        let translucent = pipeline("sinew ghost", wgpu::PrimitiveTopology::TriangleList, true);
-        let lines = pipeline("sinew lines", wgpu::PrimitiveTopology::LineList, false);
+        [
+            pipeline("sinew opaque", wgpu::PrimitiveTopology::TriangleList, false),
+            pipeline("sinew ghost", wgpu::PrimitiveTopology::TriangleList, true),
+            pipeline("sinew lines", wgpu::PrimitiveTopology::LineList, false),
+        ]
+    }
 
-        // The blit into egui's pass.
-        let blit_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+    /// The blit's bind group layout: the offscreen colour (binding 0) and its sampler (1).
+    fn blit_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("sinew blit"),
             entries: &[
                 wgpu::BindGroupLayoutEntry {
@@ -181,75 +237,46 @@ impl SceneGpu {
                     count: None,
                 },
             ],
-        });
-        let blit = output_format.map(|format| {
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("sinew blit"),
-                source: wgpu::ShaderSource::Wgsl(BLIT_SHADER.into()),
-            });
-            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("sinew blit"),
-                bind_group_layouts: &[Some(&blit_layout)],
-                immediate_size: 0,
-            });
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("sinew blit"),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs"),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    buffers: &[],
-                },
-                primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: None,
-                multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some(if format.is_srgb() { "fs_srgb" } else { "fs" }),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        })
+    }
+
+    /// The full-screen blit into egui's pass (`format`: egui's target; sRGB targets get the
+    /// gamma-space colours linearised).
+    fn blit_pipeline(
+        device: &wgpu::Device,
+        blit_layout: &wgpu::BindGroupLayout,
+        format: wgpu::TextureFormat,
+    ) -> wgpu::RenderPipeline {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("sinew blit"),
-            mag_filter: wgpu::FilterMode::Nearest,
-            min_filter: wgpu::FilterMode::Nearest,
-            ..Default::default()
+            source: wgpu::ShaderSource::Wgsl(BLIT_SHADER.into()),
         });
-        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("sinew uniforms"),
-            contents: bytemuck::bytes_of(&Uniforms { view_proj: [[0.0; 4]; 4], light: [0.0; 4] }),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("sinew blit"),
+            bind_group_layouts: &[Some(blit_layout)],
+            immediate_size: 0,
         });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("sinew uniforms"),
-            layout: &bgl,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() }],
-        });
-        let capacity = 1 << 16;
-        let vertices = Self::vertex_buffer(device, capacity);
-        Self {
-            opaque,
-            translucent,
-            lines,
-            blit,
-            blit_layout,
-            sampler,
-            uniforms,
-            bind_group,
-            vertices,
-            capacity,
-            counts: [0; 3],
-            target: None,
-        }
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("sinew blit"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some(if format.is_srgb() { "fs_srgb" } else { "fs" }),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
     }
 
     fn vertex_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {

@@ -5,7 +5,9 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 
-use crate::app::{App, Command, build_frame, uniforms};
+use crate::app::{App, build_frame};
+use crate::command::Command;
+use crate::render::uniforms;
 use crate::scene::{SceneBuffers, SkeletonScene};
 use crate::settings::Settings;
 
@@ -61,7 +63,7 @@ pub fn screenshot(options: &ScreenshotOptions) -> Result<image::RgbaImage> {
             }
         } else {
             let text = std::fs::read_to_string(conditions).with_context(|| format!("reading {conditions}"))?;
-            let parsed: sinew::conditions::Conditions =
+            let parsed: sinew::transform::Conditions =
                 serde_json::from_str(&text).with_context(|| format!("{conditions} is not a Conditions JSON"))?;
             c = crate::settings::ConditionsUi::from_conditions(&parsed);
         }

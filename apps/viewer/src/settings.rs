@@ -2,11 +2,10 @@
 //! playback and view options. Runtime state (models, results, the job) lives in `App`.
 
 use serde::{Deserialize, Serialize};
-use sinew::conditions::{Conditions, Gravity, Repetitions};
 use sinew::dynamics::ElasticBand;
 use sinew::model::fatigue::FatigueModel;
 use sinew::spacetime::BalanceTerm;
-use sinew::transform::TransformOptions;
+use sinew::transform::{Conditions, Gravity, Repetitions, TransformOptions};
 
 use crate::camera::OrbitCamera;
 

@@ -3,8 +3,10 @@
 //! `rnea` with a separate `Data`, at seeded random states, with and without point loads and
 //! elastic bands; `∂τ/∂a` against unit-acceleration RNEA calls and for symmetry.
 //!
-//! Tolerance: 1e-6 of each matrix's largest entry (at least 1). `SINEW_TOL_SCALE` multiplies
-//! it; `SINEW_TOL_SCALE=0` prints the errors without failing.
+//! Tolerances, relative to each matrix's largest entry (at least 1): ~20–35× the measured errors
+//! (∂τ/∂q 5.0e-9, limited by its 1e-6 step; ∂τ/∂v 3.9e-11; ∂τ/∂a 2.0e-11; M against unit
+//! accelerations 4.1e-14). `SINEW_TOL_SCALE` multiplies them; `SINEW_TOL_SCALE=0` prints the
+//! errors without failing.
 
 use nalgebra::{DMatrix, Vector3};
 use sinew_dynamics::{Band, Data, DerivativeData, Environment, PointLoad, rnea, rnea_derivatives};
@@ -26,9 +28,10 @@ impl Lcg {
     }
 }
 
-fn tolerance() -> f64 {
+/// Tolerances of (∂τ/∂q, ∂τ/∂v, ∂τ/∂a, M), scaled by `SINEW_TOL_SCALE`.
+fn tolerance() -> [f64; 4] {
     let scale = std::env::var("SINEW_TOL_SCALE").ok().and_then(|s| s.parse::<f64>().ok()).unwrap_or(1.0);
-    1e-6 * scale
+    [1e-7, 1e-9, 5e-10, 1e-12].map(|t| t * scale)
 }
 
 /// Largest entry error relative to the reference's largest entry (at least 1).
@@ -152,10 +155,10 @@ fn gait2392_derivatives_match_finite_differences() {
             for (w, x) in worst[i].iter_mut().zip(e) {
                 *w = w.max(x);
             }
-            if tol > 0.0 {
+            if tol[0] > 0.0 {
                 assert!(
-                    e.iter().all(|x| *x <= tol),
-                    "trial {trial}, {}: errors (dq, dv, da, M) = {e:?} > {tol}",
+                    e.iter().zip(&tol).all(|(x, t)| x <= t),
+                    "trial {trial}, {}: errors (dq, dv, da, M) = {e:?} > {tol:?}",
                     names[i]
                 );
             }

@@ -3,7 +3,7 @@
 //!
 //! The real-clip tests read the four CMU clips in `../shared/data/mocap/` (conventions and the
 //! reference figures are in its `SOURCES.md`); they are skipped, with a printed `SKIPPED` line,
-//! when the shared data are absent.
+//! when the shared data are absent, and fail instead when `CI` is set (CI must have them).
 
 use std::path::{Path, PathBuf};
 
@@ -158,15 +158,18 @@ fn reference_rotation(channels: &[(Channel, f64)]) -> Rotation3<f64> {
     })
 }
 
-fn assert_close(a: [f64; 3], b: Vector3<f64>, what: &str) {
+/// Asserts |a − b| < 5e-14 (measured 1.8e-15 on coordinates up to ~30) and returns it.
+fn assert_close(a: [f64; 3], b: Vector3<f64>, what: &str) -> f64 {
     let d = (Vector3::from(a) - b).norm();
-    assert!(d < 1e-12, "{what}: {a:?} vs {b:?} ({d:e})");
+    assert!(d < 5e-14, "{what}: {a:?} vs {b:?} ({d:e})");
+    d
 }
 
 #[test]
 fn forward_kinematics_follows_the_stated_convention() {
     let bvh = small();
     let mut poses = Vec::new();
+    let (mut worst_point, mut worst_rotation, mut worst_orthonormal) = (0.0_f64, 0.0_f64, 0.0_f64);
     for frame in 0..bvh.frames.len() {
         bvh.joint_transforms(frame, &mut poses);
         assert_eq!(poses.len(), bvh.joints.len());
@@ -179,31 +182,49 @@ fn forward_kinematics_follows_the_stated_convention() {
         // Root: T(position) · Rz·Ry·Rx.
         let r_hips = reference_rotation(&values(0));
         let hips = Vector3::new(row[0], row[1], row[2]);
-        assert_close(poses[0].origin, hips, "Hips origin");
-        assert!((poses[0].world_from_joint().rotation.matrix() - r_hips.matrix()).norm() < 1e-12);
+        worst_point = worst_point.max(assert_close(poses[0].origin, hips, "Hips origin"));
+        let dr = (poses[0].world_from_joint().rotation.matrix() - r_hips.matrix()).norm();
+        worst_rotation = worst_rotation.max(dr);
+        // Measured bit for bit; ~50 roundings of a rotation entry.
+        assert!(dr < 1e-14, "{dr:e}");
         // A zero-length joint without channels sits on its parent with its parent's axes.
-        assert_close(poses[1].origin, hips, "LHipJoint origin");
+        worst_point = worst_point.max(assert_close(poses[1].origin, hips, "LHipJoint origin"));
         assert_eq!(poses[1].rotation, poses[0].rotation);
         // G_joint = G_parent · T(offset) · R_local, with X Y Z order here.
         let r_leg = r_hips * reference_rotation(&values(2));
         let leg = hips + r_hips * Vector3::from(bvh.joints[2].offset);
-        assert_close(poses[2].origin, leg, "LeftUpLeg origin");
+        worst_point = worst_point.max(assert_close(poses[2].origin, leg, "LeftUpLeg origin"));
         let toe = leg + r_leg * Vector3::from(bvh.joints[2].end_site.unwrap());
-        assert_close(bvh.end_site_position(frame, 2).unwrap(), toe, "LeftUpLeg End Site");
-        assert_close(poses[2].transform_point(bvh.joints[2].end_site.unwrap()), toe, "transform_point");
+        worst_point =
+            worst_point.max(assert_close(bvh.end_site_position(frame, 2).unwrap(), toe, "LeftUpLeg End Site"));
+        worst_point = worst_point.max(assert_close(
+            poses[2].transform_point(bvh.joints[2].end_site.unwrap()),
+            toe,
+            "transform_point",
+        ));
         // A position channel on a non-root joint replaces that axis of the OFFSET.
         let arm = Vector3::new(0.0, 5.0, row[10]);
-        assert_close(poses[3].origin, hips + r_hips * arm, "Left Arm origin");
+        worst_point = worst_point.max(assert_close(poses[3].origin, hips + r_hips * arm, "Left Arm origin"));
         // The second root: offset x and z kept, y from its channel; no rotation.
-        assert_close(poses[4].origin, Vector3::new(10.0, row[11], 0.0), "Prop origin");
-        assert_close(bvh.end_site_position(frame, 4).unwrap(), Vector3::new(10.0, row[11] + 1.0, 0.0), "Prop tip");
+        worst_point = worst_point.max(assert_close(poses[4].origin, Vector3::new(10.0, row[11], 0.0), "Prop origin"));
+        worst_point = worst_point.max(assert_close(
+            bvh.end_site_position(frame, 4).unwrap(),
+            Vector3::new(10.0, row[11] + 1.0, 0.0),
+            "Prop tip",
+        ));
         assert_eq!(bvh.end_site_position(frame, 3), None);
         // Rotations stay orthonormal.
         for pose in &poses {
             let r = pose.world_from_joint().rotation;
-            assert!((r.matrix() * r.matrix().transpose() - nalgebra::Matrix3::identity()).norm() < 1e-12);
+            let e = (r.matrix() * r.matrix().transpose() - nalgebra::Matrix3::identity()).norm();
+            worst_orthonormal = worst_orthonormal.max(e);
+            // Measured 5.2e-16; ~20× that.
+            assert!(e < 1e-14, "{e:e}");
         }
     }
+    println!(
+        "forward kinematics vs the stated convention: points {worst_point:.2e}, root rotation {worst_rotation:.2e}, orthonormality {worst_orthonormal:.2e}"
+    );
 }
 
 #[test]
@@ -447,21 +468,23 @@ fn deep_hierarchies_do_not_overflow_the_stack() {
     assert_eq!(bvh.joints.len(), depth);
     let tip = bvh.end_site_position(0, depth - 1).unwrap();
     // `depth` unit segments rotated 90° about z: the tip is at x = −depth.
-    assert!((tip[0] + depth as f64).abs() < 1e-6 && tip[1].abs() < 1e-6, "{tip:?}");
+    println!("{depth} unit segments: tip {tip:?}, |x + depth| {:.2e}", (tip[0] + depth as f64).abs());
+    // Measured: x exact, y = depth · cos 90° = 6.1e-12 at the default depth; ~16× that.
+    let tol = 1e-15 * depth as f64;
+    assert!((tip[0] + depth as f64).abs() < tol && tip[1].abs() < tol, "{tip:?}");
     assert_eq!(parse_bvh(&bvh_to_string(&bvh), Path::new(FILE)).unwrap(), bvh);
 }
 
 // ---------------------------------------------------------------------------------------------
 // The CMU clips of ../shared/data/mocap (see its SOURCES.md).
 
+#[path = "../../../tests/support/shared_data.rs"]
+mod shared_data;
+
+/// A clip of `../shared/data/mocap/`; absent: skipped locally, a failure in CI.
 fn clip(file: &str, test: &str) -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/mocap").join(file);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!("SKIPPED {test}: {} is absent (it is present in CI)", p.display());
-        None
-    }
+    shared_data::require_shared(p, test)
 }
 
 const M: f64 = CMU_METRES_PER_UNIT;
@@ -539,7 +562,8 @@ fn cmu_clips_parse_with_the_documented_layout() {
         let bvh = read_bvh(&path).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!((bvh.joints.len(), bvh.channel_count(), bvh.frames.len()), (31, 96, frames), "{file}");
         assert_eq!(bvh.frame_time, 0.0083333, "{file}");
-        assert!((bvh.duration() - (frames - 1) as f64 / 120.0).abs() < 1e-4, "{file}: {}", bvh.duration());
+        let dt = (bvh.duration() - (frames - 1) as f64 / 120.0).abs();
+        assert!(dt < 1e-4, "{file}: {}", bvh.duration());
         let root = &bvh.joints[0];
         assert_eq!((root.name.as_str(), root.parent, root.offset), ("Hips", None, [0.0; 3]));
         let root_channels = [Channel::Xposition, Channel::Yposition, Channel::Zposition];
@@ -563,7 +587,12 @@ fn cmu_clips_parse_with_the_documented_layout() {
         // The text of the hierarchy plus all values round-trip exactly.
         let back = parse_bvh(&bvh_to_string(&bvh), Path::new("copy.bvh")).unwrap();
         assert!(back == bvh, "{file} does not round-trip");
-        println!("{file}: {} joints, {} channels, {frames} frames, {:.3} s", 31, 96, bvh.duration());
+        println!(
+            "{file}: {} joints, {} channels, {frames} frames, {:.3} s (|Δ| from 120 Hz {dt:.1e} s)",
+            31,
+            96,
+            bvh.duration()
+        );
     }
 }
 

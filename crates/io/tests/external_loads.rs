@@ -2,8 +2,9 @@
 //! and the ExternalLoads reproduce OpenSim 4.6's `ExternalForce` values
 //! (`tests/golden/golden_id_walk_forces.csv`, made by `tools/golden/gen_id_golden.py`).
 //!
-//! Skipped, with a printed `SKIPPED` line, when the shared data are absent. `SINEW_TOL_SCALE`
-//! scales the tolerances; `SINEW_TOL_SCALE=0` only prints the residuals.
+//! Skipped, with a printed `SKIPPED` line, when the shared data are absent (a failure when `CI`
+//! is set: CI must have them). `SINEW_TOL_SCALE` scales the tolerances; `SINEW_TOL_SCALE=0`
+//! only prints the residuals.
 
 use std::path::{Path, PathBuf};
 
@@ -11,14 +12,13 @@ use sinew_io::external_loads::Interpolation;
 use sinew_io::table::read_csv;
 use sinew_io::{ImportError, read_external_loads, read_storage};
 
+#[path = "../../../tests/support/shared_data.rs"]
+mod shared_data;
+
+/// A file of `../shared/data/opensim/subject01_walk1/`; absent: skipped locally, a failure in CI.
 fn subject01(file: &str, test: &str) -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/opensim/subject01_walk1").join(file);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!("SKIPPED {test}: {} is absent (it is present in CI)", p.display());
-        None
-    }
+    shared_data::require_shared(p, test)
 }
 
 fn golden(name: &str) -> PathBuf {

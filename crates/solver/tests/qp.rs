@@ -259,6 +259,7 @@ fn random_problems_match_clarabel() {
     let mut worst_value: f64 = 0.0;
     let mut worst_x: f64 = 0.0;
     let mut worst_kkt: f64 = 0.0;
+    let mut worst_excess: f64 = f64::NEG_INFINITY;
     for case in 0..40 {
         // Mix of feasible (small torques) and infeasible (large torques) problems.
         let scale = if case % 2 == 0 { 30.0 } else { 400.0 };
@@ -277,15 +278,18 @@ fn random_problems_match_clarabel() {
             worst_x = worst_x.max((sol.x[j] - x[j]).abs());
         }
         worst_kkt = worst_kkt.max(sol.kkt_residual);
-        // Clarabel can only be as good as ours (ours is a vertex-exact KKT point).
-        assert!(sol.value <= value * (1.0 + 1e-9) + 1e-12, "case {case}: ours {} clarabel {value}", sol.value);
+        worst_excess = worst_excess.max((sol.value - value) / value.abs().max(1e-12));
+        // Clarabel can only be as good as ours (ours is a vertex-exact KKT point); measured: ours
+        // above Clarabel's by 7.8e-16 relative at most.
+        assert!(sol.value <= value * (1.0 + 2e-14), "case {case}: ours {} clarabel {value}", sol.value);
     }
     println!(
-        "vs Clarabel (+ dense crossover), 40 random 23 x (92 + 16) problems: value rel {worst_value:.2e}, forces {worst_x:.2e} N, KKT {worst_kkt:.2e}"
+        "vs Clarabel (+ dense crossover), 40 random 23 x (92 + 16) problems: value rel {worst_value:.2e}, forces {worst_x:.2e} N, KKT {worst_kkt:.2e}; largest (ours − Clarabel) / Clarabel {worst_excess:.2e}"
     );
-    assert!(worst_value < 1e-9);
+    // Measured: value 7.8e-16, forces 2.8e-8 N, KKT 7.0e-12 (docs/validation.md: 4.9e-12).
+    assert!(worst_value < 2e-14);
     assert!(worst_x < 1e-6);
-    assert!(worst_kkt < 1e-9);
+    assert!(worst_kkt < 2e-10);
 }
 
 #[test]
@@ -294,6 +298,7 @@ fn warm_starts_give_the_cold_solution() {
     let mut warm = ActiveSetSolver::new(23, 108);
     let mut cold_iters = 0;
     let mut warm_iters = 0;
+    let (mut worst_dv, mut worst_dx) = (0.0_f64, 0.0_f64);
     let base = Problem::random(&mut rng, 23, 92, 16, 1e-2, 60.0);
     for step in 0..20 {
         // A slowly changing problem, like consecutive frames.
@@ -313,16 +318,21 @@ fn warm_starts_give_the_cold_solution() {
         let (wx, wv, wi) = (w.x.to_vec(), w.value, w.iterations);
         let mut cold = ActiveSetSolver::new(23, 108);
         let c = cold.solve(&p.view(), &QpOptions { warm_start: false, ..QpOptions::default() }).unwrap();
-        assert!((wv - c.value).abs() <= 1e-12 * c.value.abs().max(1.0));
+        worst_dv = worst_dv.max((wv - c.value).abs() / c.value.abs().max(1.0));
+        // Measured 8.3e-17 relative and 3.5e-12 N; ~25× those.
+        assert!((wv - c.value).abs() <= 2e-15 * c.value.abs().max(1.0));
         for j in 0..wx.len() {
-            assert!((wx[j] - c.x[j]).abs() < 1e-7, "step {step} var {j}");
+            worst_dx = worst_dx.max((wx[j] - c.x[j]).abs());
+            assert!((wx[j] - c.x[j]).abs() < 1e-10, "step {step} var {j}");
         }
         if step > 0 {
             warm_iters += wi;
             cold_iters += c.iterations;
         }
     }
-    println!("iterations over 19 frames: warm {warm_iters}, cold {cold_iters}");
+    println!(
+        "iterations over 19 frames: warm {warm_iters}, cold {cold_iters}; warm vs cold: value rel {worst_dv:.2e}, x {worst_dx:.2e} N"
+    );
     assert!(warm_iters * 2 < cold_iters);
 }
 
@@ -342,7 +352,10 @@ fn degenerate_cases() {
     assert_eq!(sol.bounds[3], BoundState::Fixed);
     // ε = 0: the optimal x is not unique; compare the optimal value with Clarabel's own.
     let (_, value) = clarabel_unscaled(&p);
-    assert!((sol.value - value).abs() <= 1e-8 * value.max(1.0), "ε = 0: ours {} clarabel {value}", sol.value);
+    let rel0 = (sol.value - value).abs() / value.max(1.0);
+    // Measured 1.3e-15; held to 1e-11 only: Clarabel's own value (no crossover here) is
+    // guaranteed to its gap tolerance, 1e-12 relative.
+    assert!(rel0 <= 1e-11, "ε = 0: ours {} clarabel {value}", sol.value);
 
     // All variables at a bound: torques far beyond capacity.
     let mut p = Problem::random(&mut rng, 6, 12, 0, 1e-2, 1e5);
@@ -351,10 +364,14 @@ fn degenerate_cases() {
     let (x, value) = clarabel(&p);
     assert!(sol.bounds.iter().filter(|b| **b != BoundState::Free).count() >= 10, "{:?}", sol.bounds);
     assert!(sol.residual.norm() > 1e4, "large reserve");
-    assert!((sol.value - value).abs() <= 1e-9 * value);
-    for j in 0..12 {
-        assert!((sol.x[j] - x[j]).abs() < 1e-6);
-    }
+    let rel_bound = (sol.value - value).abs() / value;
+    let dx_bound = (0..12).map(|j| (sol.x[j] - x[j]).abs()).fold(0.0, f64::max);
+    println!(
+        "degenerate: ε = 0 value vs Clarabel (no crossover) rel {rel0:.2e}; all at bounds: value rel {rel_bound:.2e}, x {dx_bound:.2e} N"
+    );
+    // Measured bit for bit (the crossover lands on the same vertex).
+    assert!(rel_bound <= 2e-14, "{rel_bound:e}");
+    assert!(dx_bound < 1e-9, "{dx_bound:e}");
 
     // Zero target: everything at its lower bound or zero.
     let mut p = Problem::random(&mut rng, 6, 12, 0, 1e-2, 1.0);
@@ -403,7 +420,13 @@ fn envelope_sensitivities_match_finite_differences() {
         upper: p.upper.clone(),
     };
     let h = 1e-6;
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * (1.0 + a.abs().max(b.abs()));
+    let worst = std::cell::Cell::new(0.0_f64);
+    let close = |a: f64, b: f64| {
+        let e = (a - b).abs() / (1.0 + a.abs().max(b.abs()));
+        worst.set(worst.get().max(e));
+        // Measured 2.6e-11 at worst; ~20× that.
+        e <= 5e-10
+    };
     for i in 0..m {
         let (mut a, mut b) = (clone(), clone());
         a.target[i] += h;
@@ -435,6 +458,7 @@ fn envelope_sensitivities_match_finite_differences() {
             assert!(close(du[j], fd), "dV/du[{j}]: {} vs {fd}", du[j]);
         }
     }
+    println!("envelope sensitivities vs central differences: max relative error {:.2e}", worst.get());
 }
 
 /// Real gait2392 frames (the generic model on OpenSim's SO kinematics of the subject01 walk,
@@ -488,7 +512,8 @@ fn real_gait2392_frames_match_clarabel() {
     println!(
         "real gait2392 frames (23 x 124) vs Clarabel + crossover: value rel {worst_value:.2e}, forces {worst_x:.2e} N, KKT {worst_kkt:.2e}"
     );
-    assert!(worst_value < 1e-9);
-    assert!(worst_x < 1e-6);
-    assert!(worst_kkt < 1e-9);
+    // Measured: value bit for bit, forces 2.5e-10 N, KKT 5.8e-18; ~20× those.
+    assert!(worst_value < 2e-14);
+    assert!(worst_x < 5e-9);
+    assert!(worst_kkt < 1e-16);
 }

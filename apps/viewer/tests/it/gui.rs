@@ -149,7 +149,7 @@ fn doc_screenshot() {
     h.run_steps(2);
     wait_for(&mut h, Duration::from_secs(1200), |app| app.state.result.is_some() || !app.state.errors.is_empty());
     assert!(h.state().state.result.is_some(), "{:?}", h.state().state.errors);
-    h.state_mut().apply(sinew_viewer::app::Command::Seek(0.9));
+    h.state_mut().apply(sinew_viewer::command::Command::Seek(0.9));
     h.run_steps(3);
     let image = h.render().expect("renders");
     let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/images/viewer.png");

@@ -1,7 +1,7 @@
 //! Exports and sessions through the app's commands (no window).
 
 use sinew_viewer::App;
-use sinew_viewer::app::Command;
+use sinew_viewer::command::Command;
 use sinew_viewer::data::ExportKind;
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
@@ -62,6 +62,30 @@ fn a_saved_session_restores_the_conditions() {
     std::fs::write(&path, "{ not json").unwrap();
     other.apply(Command::LoadSession(path));
     assert!(other.state.errors[0].contains("not a Sinew session"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_new_model_re_maps_the_open_motion_without_reading_it_again() {
+    let mut app = App::with_settings(Default::default(), None);
+    let source = app.state.input.as_ref().unwrap().source.clone();
+    app.apply(Command::Open("gait2392".into()));
+    assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
+    let input = app.state.input.as_ref().unwrap();
+    assert!(std::sync::Arc::ptr_eq(&source, &input.source), "the same source, mapped again");
+    assert_eq!(app.state.motion_name, "walk");
+    assert_eq!(input.model_name, "gait2392");
+    assert!(app.state.status.starts_with("opened walk"), "{}", app.state.status);
+}
+
+#[test]
+fn an_export_path_must_carry_the_kind_s_extension() {
+    let dir = temp_dir("extension");
+    let mut app = App::with_settings(Default::default(), None);
+    app.apply(Command::Export(ExportKind::Glb, dir.join("walk.mot")));
+    assert_eq!(app.state.errors.len(), 1, "{:?}", app.state.errors);
+    assert!(app.state.errors[0].contains("ending in .glb"), "{}", app.state.errors[0]);
+    assert!(!dir.join("walk.mot").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
 

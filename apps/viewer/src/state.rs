@@ -1,0 +1,97 @@
+//! The app's runtime state ([`Runtime`]): what is open, the result, the job, playback and the
+//! messages, apart from the persisted `Settings`. The panels read it through `ViewCtx`; only
+//! `App` changes it.
+
+use std::sync::Arc;
+
+use crate::data::{Input, Track};
+use crate::job::{Job, Outcome, ProgressMsg};
+
+/// How many error messages are kept (the oldest goes first).
+const MAX_ERRORS: usize = 8;
+
+/// Runtime state: what is open, the result, the job, playback, messages.
+pub struct Runtime {
+    /// The opened motion on its model.
+    pub input: Option<Input>,
+    /// Its playback track.
+    pub input_track: Option<Arc<Track>>,
+    /// The latest transformation (stays until a new one arrives).
+    pub result: Option<Arc<Outcome>>,
+    /// The running job.
+    pub job: Option<Job>,
+    /// The job's latest iterate.
+    pub progress: Option<ProgressMsg>,
+    /// `J` of every iterate the job reported: `(iterate count, J)`.
+    pub j_live: Vec<[f64; 2]>,
+    /// Playback time \[s\].
+    pub time: f64,
+    /// Playing.
+    pub playing: bool,
+    /// Messages for the user (errors), newest last.
+    pub errors: Vec<String>,
+    /// A one-line status ("opened walk", "exported ...").
+    pub status: String,
+    /// Muscle activations over time as an image (rows muscles, columns frames).
+    pub heatmap: Option<egui::TextureHandle>,
+    /// Whether a wgpu render state exists (the 3D view is drawn).
+    pub has_gpu: bool,
+    /// Name or path of the opened motion.
+    pub motion_name: String,
+    repaint: Option<egui::Context>,
+}
+
+impl Runtime {
+    /// Nothing open yet; `repaint` (when given) is woken by the job's messages.
+    #[must_use]
+    pub fn new(repaint: Option<egui::Context>) -> Self {
+        Self {
+            input: None,
+            input_track: None,
+            result: None,
+            job: None,
+            progress: None,
+            j_live: Vec::new(),
+            time: 0.0,
+            playing: false,
+            errors: Vec::new(),
+            status: String::new(),
+            heatmap: None,
+            has_gpu: false,
+            motion_name: String::new(),
+            repaint,
+        }
+    }
+
+    /// The track shown: the result if any, else the input.
+    #[must_use]
+    pub fn shown(&self) -> Option<&Track> {
+        self.result.as_ref().map(|r| &r.track).or(self.input_track.as_deref())
+    }
+
+    /// Whether a job runs.
+    #[must_use]
+    pub fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    /// Adds a message for the user (the last few are kept).
+    pub fn error(&mut self, e: impl std::fmt::Display) {
+        self.errors.push(e.to_string());
+        if self.errors.len() > MAX_ERRORS {
+            self.errors.remove(0);
+        }
+    }
+
+    /// A callback that wakes the UI (for the job's worker thread; does nothing without a
+    /// window).
+    #[must_use]
+    pub fn repaint_callback(&self) -> Arc<dyn Fn() + Send + Sync> {
+        let ctx = self.repaint.clone();
+        Arc::new(move || {
+            if let Some(c) = &ctx {
+                c.request_repaint();
+            }
+        })
+    }
+}
