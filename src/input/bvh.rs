@@ -173,9 +173,13 @@ pub fn import_bvh(bvh: &Bvh, base: &ModelSpec, options: &BvhImportOptions) -> Re
 
 /// [`import_bvh`], calling `progress(frames done, frames total)` after each fitted frame.
 ///
+/// The passes: check the options and find the mapped joints → scale the base model to the
+/// skeleton's calibration frame → the IK targets (joint centres, toe tips, pelvis and torso
+/// orientations) and their calibration offsets → a starting pose over the first frame → fit
+/// every frame and measure the errors.
+///
 /// # Errors
 /// As [`import_bvh`].
-#[allow(clippy::too_many_lines)]
 pub fn import_bvh_with_progress(
     bvh: &Bvh,
     base: &ModelSpec,
@@ -183,39 +187,93 @@ pub fn import_bvh_with_progress(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<BvhImport, MocapError> {
     let m = axes(options)?;
-    if !(options.scale.is_finite() && options.scale > 0.0) {
-        return Err(MocapError::Invalid(format!(
-            "scale {} must be a positive number of metres per unit",
-            options.scale
-        )));
-    }
-    if bvh.frames.len() <= options.first_frame.max(options.calibration_frame) {
-        return Err(MocapError::Invalid(format!(
-            "the clip has {} frames; it needs more than {}",
-            bvh.frames.len(),
-            options.first_frame.max(options.calibration_frame)
-        )));
-    }
-    let joint = |name: &str, role: &'static str| {
-        bvh.joint_index(name).ok_or_else(|| MocapError::MissingJoint { joint: name.to_owned(), role })
-    };
-    let names = &options.joints;
-    let hips = joint(&names.hips, "pelvis")?;
-    let spine = joint(&names.spine, "trunk")?;
-    let roles = ["hip", "knee", "ankle", "ball of the foot"];
-    let mut legs = [[0; 4]; 2];
-    for (side, list) in [(0, &names.right), (1, &names.left)] {
-        for k in 0..4 {
-            legs[side][k] = joint(&list[k], roles[k])?;
-        }
-    }
-    // Calibration frame: segment lengths.
+    let rig = RigJoints::find(bvh, options)?;
     let mut poses = Vec::with_capacity(bvh.joints.len());
     let cal = convert(bvh, options.calibration_frame, &m, options.scale, &mut poses);
+    let (scale, factors) = scale_to_skeleton(base, &rig, &cal)?;
+    let spec = base.scaled(&scale)?;
+    let model = spec.compile()?;
+    let targets = Targets::new(&model, &rig, &cal)?;
+    let mut solver = IkSolver::new(&model, targets.points.clone(), targets.orientations.clone());
+    for name in ["subtalar_angle_r", "subtalar_angle_l", "mtp_angle_r", "mtp_angle_l"] {
+        if let Some(c) = model.coordinate_id(name) {
+            solver.regularization[c.index()] = 1e-4;
+        }
+    }
+    let first = convert(bvh, options.first_frame, &m, options.scale, &mut poses);
+    let q = starting_pose(&model, &rig, &first, &targets);
+    let fitted = fit_frames(bvh, options, &m, &model, &rig, &targets, &mut solver, q, progress);
+    Ok(BvhImport {
+        scale,
+        model: spec,
+        time: fitted.time,
+        q: fitted.q,
+        report: ImportReport {
+            frames: fitted.report.frames,
+            rms_joint_error: fitted.report.rms_joint_error,
+            max_joint_error: fitted.report.max_joint_error,
+            per_joint_rms: fitted.report.per_joint_rms,
+            scale_factors: factors,
+        },
+    })
+}
+
+/// The clip's joints the import maps: hips, spine, and per leg (0 right, 1 left) hip, knee,
+/// ankle and ball of the foot.
+struct RigJoints {
+    hips: usize,
+    spine: usize,
+    legs: [[usize; 4]; 2],
+}
+
+impl RigJoints {
+    /// Checks the options and the frame count, and finds the joints by the options' names.
+    fn find(bvh: &Bvh, options: &BvhImportOptions) -> Result<Self, MocapError> {
+        if !(options.scale.is_finite() && options.scale > 0.0) {
+            return Err(MocapError::Invalid(format!(
+                "scale {} must be a positive number of metres per unit",
+                options.scale
+            )));
+        }
+        if bvh.frames.len() <= options.first_frame.max(options.calibration_frame) {
+            return Err(MocapError::Invalid(format!(
+                "the clip has {} frames; it needs more than {}",
+                bvh.frames.len(),
+                options.first_frame.max(options.calibration_frame)
+            )));
+        }
+        let joint = |name: &str, role: &'static str| {
+            bvh.joint_index(name).ok_or_else(|| MocapError::MissingJoint { joint: name.to_owned(), role })
+        };
+        let names = &options.joints;
+        let hips = joint(&names.hips, "pelvis")?;
+        let spine = joint(&names.spine, "trunk")?;
+        let roles = ["hip", "knee", "ankle", "ball of the foot"];
+        let mut legs = [[0; 4]; 2];
+        for (side, list) in [(0, &names.right), (1, &names.left)] {
+            for k in 0..4 {
+                legs[side][k] = joint(&list[k], roles[k])?;
+            }
+        }
+        Ok(Self { hips, spine, legs })
+    }
+}
+
+/// The leg bodies of gait2392 per side, in the order of [`RigJoints::legs`].
+const LEG_BODIES: [[&str; 4]; 2] =
+    [["femur_r", "tibia_r", "talus_r", "toes_r"], ["femur_l", "tibia_l", "talus_l", "toes_l"]];
+
+/// Segment scale factors from the calibration frame: pelvis by hip width, thigh, shank and foot
+/// by their joint-centre distances against the base model's, the torso by the legs' mean.
+fn scale_to_skeleton(
+    base: &ModelSpec,
+    rig: &RigJoints,
+    cal: &Converted,
+) -> Result<(ScaleSet, Vec<(String, f64)>), MocapError> {
+    let legs = &rig.legs;
     let dist = |a: usize, b: usize| (cal.positions[a] - cal.positions[b]).norm();
     let base_model = base.compile()?;
     let body = |n: &str| base_model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
-    let bodies = [["femur_r", "tibia_r", "talus_r", "toes_r"], ["femur_l", "tibia_l", "talus_l", "toes_l"]];
     let mut kin = sinew_model::Data::new(&base_model);
     sinew_model::forward_kinematics(&base_model, &mut kin, base_model.default_q().as_slice());
     let origin =
@@ -225,7 +283,7 @@ pub fn import_bvh_with_progress(
     factors.push(("pelvis".into(), hip_width));
     let mut leg_factors = Vec::new();
     for side in 0..2 {
-        let [femur, tibia, talus, toes] = bodies[side];
+        let [femur, tibia, talus, toes] = LEG_BODIES[side];
         let thigh = dist(legs[side][0], legs[side][1]) / (origin(femur)? - origin(tibia)?).norm();
         let shank = dist(legs[side][1], legs[side][2]) / (origin(tibia)? - origin(talus)?).norm();
         let foot = dist(legs[side][2], legs[side][3]) / (origin(talus)? - origin(toes)?).norm();
@@ -245,77 +303,116 @@ pub fn import_bvh_with_progress(
         final_mass: None,
         preserve_mass_distribution: true,
     };
-    let spec = base.scaled(&scale)?;
-    let model = spec.compile()?;
+    Ok((scale, factors))
+}
 
-    // Targets: joint centres (body origins), toe tips, pelvis and torso orientations.
-    let bid = |n: &str| model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
-    let mut points = Vec::new();
-    let mut sources = Vec::new();
-    let labels = ["hip", "knee", "ankle", "mtp"];
-    for side in 0..2 {
-        for k in 0..4 {
-            points.push(PointTarget { body: bid(bodies[side][k])?, local: Vector3::zeros(), weight: 1.0 });
-            sources.push((legs[side][k], false, format!("{}_{}", labels[k], if side == 0 { "r" } else { "l" })));
-        }
-        if let Some(tip) = cal.end_sites[legs[side][3]] {
-            let toe_length = (tip - cal.positions[legs[side][3]]).norm();
-            points.push(PointTarget {
-                body: bid(bodies[side][3])?,
-                local: Vector3::new(toe_length, 0.0, 0.0),
-                weight: 0.25,
-            });
-            sources.push((legs[side][3], true, format!("toe_tip_{}", if side == 0 { "r" } else { "l" })));
-        }
-    }
-    let pelvis = bid("pelvis")?;
-    let torso = bid("torso")?;
-    let orientations =
-        vec![OrientationTarget { body: pelvis, weight: 0.01 }, OrientationTarget { body: torso, weight: 0.01 }];
-    // Calibration: the model's default-pose orientations correspond to the calibration frame.
-    let mut kin = sinew_model::Data::new(&model);
-    let q0 = model.default_q();
-    sinew_model::forward_kinematics(&model, &mut kin, q0.as_slice());
-    let default_rot = |b: sinew_model::BodyId| *kin.world_from_body[b.index()].rotation.matrix();
-    let offsets =
-        [cal.rotations[hips].transpose() * default_rot(pelvis), cal.rotations[spine].transpose() * default_rot(torso)];
-    let mut solver = IkSolver::new(&model, points, orientations);
-    for name in ["subtalar_angle_r", "subtalar_angle_l", "mtp_angle_r", "mtp_angle_l"] {
-        if let Some(c) = model.coordinate_id(name) {
-            solver.regularization[c.index()] = 1e-4;
-        }
-    }
+/// The IK targets on the scaled model and where each comes from in the clip.
+struct Targets {
+    points: Vec<PointTarget>,
+    orientations: Vec<OrientationTarget>,
+    /// Per point target: the clip joint, whether it is that joint's end site, and its name.
+    sources: Vec<(usize, bool, String)>,
+    /// Rotations from the clip's hips and spine to the pelvis and torso (the calibration frame
+    /// is the model's default pose).
+    offsets: [Matrix3<f64>; 2],
+}
 
-    // First motion frame's start: the pelvis over the hip centres, facing the BVH root's yaw.
-    let mut q: Vec<f64> = q0.iter().copied().collect();
-    let first = convert(bvh, options.first_frame, &m, options.scale, &mut poses);
-    let mid = (first.positions[legs[0][0]] + first.positions[legs[1][0]]) / 2.0;
+impl Targets {
+    /// Joint centres (body origins), toe tips (from the end sites), pelvis and torso
+    /// orientations, with the calibration offsets.
+    fn new(model: &Model, rig: &RigJoints, cal: &Converted) -> Result<Self, MocapError> {
+        let legs = &rig.legs;
+        let bid = |n: &str| model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
+        let mut points = Vec::new();
+        let mut sources = Vec::new();
+        let labels = ["hip", "knee", "ankle", "mtp"];
+        for side in 0..2 {
+            for k in 0..4 {
+                points.push(PointTarget { body: bid(LEG_BODIES[side][k])?, local: Vector3::zeros(), weight: 1.0 });
+                sources.push((legs[side][k], false, format!("{}_{}", labels[k], if side == 0 { "r" } else { "l" })));
+            }
+            if let Some(tip) = cal.end_sites[legs[side][3]] {
+                let toe_length = (tip - cal.positions[legs[side][3]]).norm();
+                points.push(PointTarget {
+                    body: bid(LEG_BODIES[side][3])?,
+                    local: Vector3::new(toe_length, 0.0, 0.0),
+                    weight: 0.25,
+                });
+                sources.push((legs[side][3], true, format!("toe_tip_{}", if side == 0 { "r" } else { "l" })));
+            }
+        }
+        let pelvis = bid("pelvis")?;
+        let torso = bid("torso")?;
+        let orientations =
+            vec![OrientationTarget { body: pelvis, weight: 0.01 }, OrientationTarget { body: torso, weight: 0.01 }];
+        // Calibration: the model's default-pose orientations correspond to the calibration frame.
+        let mut kin = sinew_model::Data::new(model);
+        sinew_model::forward_kinematics(model, &mut kin, model.default_q().as_slice());
+        let default_rot = |b: sinew_model::BodyId| *kin.world_from_body[b.index()].rotation.matrix();
+        let offsets = [
+            cal.rotations[rig.hips].transpose() * default_rot(pelvis),
+            cal.rotations[rig.spine].transpose() * default_rot(torso),
+        ];
+        Ok(Self { points, orientations, sources, offsets })
+    }
+}
+
+/// The first frame's start: the default pose with the pelvis over the hip centres, facing the
+/// clip root's yaw.
+fn starting_pose(model: &Model, rig: &RigJoints, first: &Converted, targets: &Targets) -> Vec<f64> {
+    let mut q: Vec<f64> = model.default_q().iter().copied().collect();
+    let mid = (first.positions[rig.legs[0][0]] + first.positions[rig.legs[1][0]]) / 2.0;
     for (name, value) in [("pelvis_tx", mid.x), ("pelvis_ty", mid.y + 0.07), ("pelvis_tz", mid.z)] {
         if let Some(c) = model.coordinate_id(name) {
             q[c.index()] = value;
         }
     }
-    let r = first.rotations[hips] * offsets[0];
+    let r = first.rotations[rig.hips] * targets.offsets[0];
     if let Some(c) = model.coordinate_id("pelvis_rotation") {
         q[c.index()] = (-r[(2, 0)]).atan2(r[(0, 0)]);
     }
+    q
+}
 
+/// The fitted frames and their errors.
+struct Fitted {
+    time: Vec<f64>,
+    q: Vec<Vec<f64>>,
+    report: ImportReport,
+}
+
+/// Fits every motion frame by IK, each from the previous frame's pose, and measures the
+/// per-target errors.
+#[allow(clippy::too_many_arguments)]
+fn fit_frames(
+    bvh: &Bvh,
+    options: &BvhImportOptions,
+    m: &Matrix3<f64>,
+    model: &Model,
+    rig: &RigJoints,
+    targets: &Targets,
+    solver: &mut IkSolver,
+    mut q: Vec<f64>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Fitted {
+    let sources = &targets.sources;
     let nframes = bvh.frames.len() - options.first_frame;
+    let mut poses = Vec::with_capacity(bvh.joints.len());
     let mut time = Vec::with_capacity(nframes);
     let mut qs = Vec::with_capacity(nframes);
     let mut sum2 = vec![0.0; sources.len()];
     let mut max_err = 0.0_f64;
     let mut positions = vec![Vector3::zeros(); sources.len()];
-    let mut kin_err = sinew_model::Data::new(&model);
+    let mut kin_err = sinew_model::Data::new(model);
     for f in options.first_frame..bvh.frames.len() {
-        let c = convert(bvh, f, &m, options.scale, &mut poses);
+        let c = convert(bvh, f, m, options.scale, &mut poses);
         for (k, (j, tip, _)) in sources.iter().enumerate() {
             positions[k] = if *tip { c.end_sites[*j].unwrap_or(c.positions[*j]) } else { c.positions[*j] };
         }
-        let rotations = [c.rotations[hips] * offsets[0], c.rotations[spine] * offsets[1]];
-        solver.solve(&model, &mut q, &positions, &rotations);
+        let rotations = [c.rotations[rig.hips] * targets.offsets[0], c.rotations[rig.spine] * targets.offsets[1]];
+        solver.solve(model, &mut q, &positions, &rotations);
         // Per-target errors.
-        sinew_model::forward_kinematics(&model, &mut kin_err, &q);
+        sinew_model::forward_kinematics(model, &mut kin_err, &q);
         for (k, t) in solver.points.iter().enumerate() {
             let p = sinew_model::kinematics::body_point_in_world(&kin_err, t.body, &t.local);
             let e = (p - positions[k]).norm();
@@ -334,9 +431,7 @@ pub fn import_bvh_with_progress(
     #[allow(clippy::cast_precision_loss)]
     let rms = (joints.iter().map(|&k| sum2[k]).sum::<f64>() / (n * joints.len() as f64)).sqrt();
     let per_joint_rms = sources.iter().zip(&sum2).map(|((_, _, name), s)| (name.clone(), (s / n).sqrt())).collect();
-    Ok(BvhImport {
-        scale,
-        model: spec,
+    Fitted {
         time,
         q: qs,
         report: ImportReport {
@@ -344,9 +439,9 @@ pub fn import_bvh_with_progress(
             rms_joint_error: rms,
             max_joint_error: max_err,
             per_joint_rms,
-            scale_factors: factors,
+            scale_factors: Vec::new(),
         },
-    })
+    }
 }
 
 /// The imported coordinates as model states (q only; derivatives by fitting a spline).
