@@ -37,7 +37,7 @@ use sinew_dynamics::{
     rnea_derivatives,
 };
 use sinew_model::kinematics::body_point_in_world;
-use sinew_model::{Model, muscle_capacity};
+use sinew_model::{Model, muscle_capacity_posed};
 use sinew_solver::qp::{ActiveSetSolver, BoxLsq, QpError, QpOptions, QpStatus};
 
 use columns::{ContactColumns, fill_contact_columns, fill_muscle_columns};
@@ -398,10 +398,11 @@ impl FrameProblem {
         self.qp.target.copy_from_slice(self.deriv.dynamics.tau.as_slice());
     }
 
-    /// Moment arms, capacities (strength applied) and effort weights into the muscle columns.
+    /// Moment arms, capacities (strength applied) and effort weights into the muscle columns, on
+    /// the poses the inverse dynamics computed (forward kinematics runs once per frame).
     fn muscle_columns(&mut self, model: &Model, input: &FrameInput) {
         let kin = &mut self.deriv.dynamics.kin;
-        muscle_capacity(model, kin, input.q, input.v, Some(input.strength));
+        muscle_capacity_posed(model, kin, input.q, input.v, Some(input.strength));
         let qp = &mut self.qp;
         fill_muscle_columns(model, kin, &self.options, &mut qp.c, &mut qp.lower, &mut qp.upper, &mut qp.regularization);
     }

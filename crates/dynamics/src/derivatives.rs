@@ -47,7 +47,8 @@
 //! The cost is one RNEA plus O(nv · depth) six-vector products; nothing allocates.
 
 use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3, Vector6};
-use sinew_model::{Function, Model, model::AxisDriver};
+use sinew_model::model::{AxisDriver, Joint};
+use sinew_model::{Function, Model};
 
 use crate::loads::Environment;
 use crate::rnea::{Data, rnea};
@@ -220,6 +221,10 @@ fn band_stiffness(p: &Vector3<f64>, f: &Vector3<f64>, k: &Matrix3<f64>) -> Matri
 /// knots (its `f''` too at the end knots, where the linear extrapolation starts) and a band's
 /// stiffness at its rest length.
 ///
+/// Runs [`forward_kinematics`](sinew_model::forward_kinematics) once, inside [`rnea`], on
+/// `data.dynamics.kin`: the muscle functions that take a posed data
+/// ([`sinew_model::muscle_capacity_posed`]) can reuse it at the same `q`.
+///
 /// ```
 /// use nalgebra::Vector3;
 /// use sinew_dynamics::{DerivativeData, Environment, rnea_derivatives};
@@ -238,7 +243,6 @@ fn band_stiffness(p: &Vector3<f64>, f: &Vector3<f64>, k: &Matrix3<f64>) -> Matri
 ///
 /// # Panics
 /// On wrong lengths of `q`, `v`, `a` or a `data` of another model (broken invariants).
-#[allow(clippy::too_many_lines)]
 pub fn rnea_derivatives<'d>(
     model: &Model,
     data: &'d mut DerivativeData,
@@ -253,208 +257,281 @@ pub fn rnea_derivatives<'d>(
     );
     // Velocities, accelerations, poses, composite joint wrenches and external wrenches.
     rnea(model, &mut data.dynamics, q, v, a, env);
-    let joints = model.joints();
-    let dy = &data.dynamics;
-    let kin = &dy.kin;
+    data.body_terms(model);
+    data.elementary_chains(model, q, v, a);
+    data.band_stiffnesses(env);
+    data.subtree_composites(model);
+    data.coordinate_vectors(model);
+    data.fill_matrices(model);
+    (&data.dtau_dq, &data.dtau_dv, &data.dtau_da)
+}
 
-    // Forward: per-body inertia, its rate and momentum; per joint the elementary chain.
-    for (k, joint) in joints.iter().enumerate() {
-        let (p, b) = (joint.parent.index(), joint.child.index());
-        let body = &dy.inertia[b];
-        let (vb, wb) = (dy.velocity[b].v, dy.velocity[b].w);
-        let h = body.com * body.mass;
-        let io = body.inertia_com
-            + (Matrix3::identity() * body.com.norm_squared() - body.com * body.com.transpose()) * body.mass;
-        let inertia = SpatialSym { mass: body.mass, h, io };
-        // İ = V×* I − I V×: mass 0, ḣ = ω × h + m ν, İo = ω×Io − Io ω× − (h νᵀ + ν hᵀ) + 2 (ν·h) 1.
-        let wio = wb.cross_matrix() * io;
-        let hv = h * vb.transpose();
-        let rate = SpatialSym {
-            mass: 0.0,
-            h: wb.cross(&h) + vb * body.mass,
-            io: wio + wio.transpose() - hv - hv.transpose() + Matrix3::identity() * (2.0 * vb.dot(&h)),
-        };
-        data.momentum[b] = inertia.apply(&dy.velocity[b]);
-        data.inertia[b] = inertia;
-        data.inertia_rate[b] = rate;
-        data.external[b] = dy.external_force[b];
-        data.has_band[b] = false;
-
-        // Elementary chain: driven translations, then driven rotations.
-        let rf = kin.world_from_parent_frame[k].rotation;
-        let origin_m = kin.world_from_joint_frame[k].translation.vector;
-        for c in joint.q_start..joint.q_start + joint.nq {
-            data.s[c] = Motion { w: kin.coord_angular[c], v: kin.coord_linear0[c] };
-            data.u[c] = Motion::ZERO;
-            data.psi[c] = Motion::ZERO;
-        }
-        let mut vel = dy.velocity[p];
-        let mut acc = dy.acceleration[p];
-        let mut n = 0;
-        for i in [3, 4, 5, 0, 1, 2] {
-            let AxisDriver::Coordinate { coordinate, function } = &joint.axes[i].driver else { continue };
-            let c = coordinate.index();
-            let av = kin.axis_values[k][i];
-            let d3 = match function {
-                Function::Spline(spline) => spline.eval3(q[c]).3,
-                _ => 0.0,
+impl DerivativeData {
+    /// Per body (after [`rnea`]): its inertia at the origin, the inertia's rate and its
+    /// momentum, its external wrench, and no band stiffness yet.
+    fn body_terms(&mut self, model: &Model) {
+        let dy = &self.dynamics;
+        for joint in model.joints() {
+            let b = joint.child.index();
+            let body = &dy.inertia[b];
+            let (vb, wb) = (dy.velocity[b].v, dy.velocity[b].w);
+            let h = body.com * body.mass;
+            let io = body.inertia_com
+                + (Matrix3::identity() * body.com.norm_squared() - body.com * body.com.transpose()) * body.mass;
+            let inertia = SpatialSym { mass: body.mass, h, io };
+            // İ = V×* I − I V×: mass 0, ḣ = ω × h + m ν, İo = ω×Io − Io ω× − (h νᵀ + ν hᵀ) + 2 (ν·h) 1.
+            let wio = wb.cross_matrix() * io;
+            let hv = h * vb.transpose();
+            let rate = SpatialSym {
+                mass: 0.0,
+                h: wb.cross(&h) + vb * body.mass,
+                io: wio + wio.transpose() - hv - hv.transpose() + Matrix3::identity() * (2.0 * vb.dot(&h)),
             };
-            let s = if i < 3 {
-                let w = rf * kin.joint_rotation_axes[k][i];
-                Motion { w, v: origin_m.cross(&w) }
-            } else {
-                Motion { w: Vector3::zeros(), v: rf * joint.axes[i].direction }
-            };
-            let (qd, qdd) = (v[c], a[c]);
-            let theta_d = av.d1 * qd;
-            let theta_dd = av.d1 * qdd + av.d2 * qd * qd;
-            let u = vel.cross_motion(&s);
-            let psi = acc.cross_motion(&s) + vel.cross_motion(&u);
-            data.u[c] += u * av.d1 + s * (av.d2 * qd);
-            data.psi[c] += psi * av.d1 + u * (2.0 * av.d2 * qd) + s * (av.d2 * qdd + d3 * qd * qd);
-            acc += s * theta_dd + u * theta_d;
-            vel += s * theta_d;
-            data.elementary[k][n] = Elementary { coord: c, s, d1: av.d1, d2: av.d2 };
-            n += 1;
+            self.momentum[b] = inertia.apply(&dy.velocity[b]);
+            self.inertia[b] = inertia;
+            self.inertia_rate[b] = rate;
+            self.external[b] = dy.external_force[b];
+            self.has_band[b] = false;
         }
-        data.elementary_len[k] = n;
-        debug_assert!((to6(&(vel - dy.velocity[b]))).norm() <= 1e-9 * (1.0 + to6(&vel).norm()));
-        debug_assert!((to6(&(acc - dy.acceleration[b]))).norm() <= 1e-9 * (1.0 + to6(&acc).norm()));
     }
 
-    // Bands: the stiffness of their wrench with respect to the motion of their body.
-    for band in env.bands.iter().filter(|b| b.body.index() != 0) {
-        let p = sinew_model::kinematics::body_point_in_world(kin, band.body, &band.attachment);
-        let d = p - band.anchor;
-        let len = d.norm();
-        if len <= band.rest_length || len == 0.0 {
-            continue;
-        }
-        let f = band.force_at(&p);
-        let dh = d / len;
-        let ratio = band.rest_length / len;
-        let kmat = (Matrix3::identity() * (1.0 - ratio) + dh * dh.transpose() * ratio) * -band.stiffness;
-        let b = band.body.index();
-        if !data.has_band[b] {
-            data.band_stiffness[b] = Matrix6::zeros();
-            data.has_band[b] = true;
-        }
-        data.band_stiffness[b] += band_stiffness(&p, &f, &kmat);
-    }
-
-    // Backward: subtree composites.
-    for joint in joints.iter().rev() {
-        let (p, b) = (joint.parent.index(), joint.child.index());
-        if p == 0 {
-            continue;
-        }
-        let (ib, rb, mb, eb) = (data.inertia[b], data.inertia_rate[b], data.momentum[b], data.external[b]);
-        data.inertia[p].add(&ib);
-        data.inertia_rate[p].add(&rb);
-        data.momentum[p] += mb;
-        data.external[p] += eb;
-        if data.has_band[b] {
-            let g = data.band_stiffness[b];
-            if data.has_band[p] {
-                data.band_stiffness[p] += g;
-            } else {
-                data.band_stiffness[p] = g;
-                data.has_band[p] = true;
+    /// Per joint: its elementary chain (driven translations, then driven rotations) with each
+    /// axis's column, and per coordinate the sums `S`, `U` and `Ψ` over its axes.
+    fn elementary_chains(&mut self, model: &Model, q: &[f64], v: &[f64], a: &[f64]) {
+        let dy = &self.dynamics;
+        let kin = &dy.kin;
+        for (k, joint) in model.joints().iter().enumerate() {
+            let (p, b) = (joint.parent.index(), joint.child.index());
+            let rf = kin.world_from_parent_frame[k].rotation;
+            let origin_m = kin.world_from_joint_frame[k].translation.vector;
+            for c in joint.q_start..joint.q_start + joint.nq {
+                self.s[c] = Motion { w: kin.coord_angular[c], v: kin.coord_linear0[c] };
+                self.u[c] = Motion::ZERO;
+                self.psi[c] = Motion::ZERO;
             }
-        }
-    }
-
-    // Per coordinate: the row vectors of its body and its column forces.
-    for joint in joints {
-        let b = joint.child.index();
-        let (ic, rc, hc, xc, fb) =
-            (&data.inertia[b], &data.inertia_rate[b], &data.momentum[b], &data.external[b], &dy.joint_force[b]);
-        for c in joint.q_start..joint.q_start + joint.nq {
-            let (s, u, psi) = (data.s[c], data.u[c], data.psi[c]);
-            let row_a = ic.apply(&s);
-            let row_b = rc.apply(&s) - s.cross_force(hc);
-            let mut row_r = -s.cross_force(xc);
-            let mut phi = s.cross_force(&(*fb + *xc)) + ic.apply(&psi) + rc.apply(&u) + u.cross_force(hc);
-            if data.has_band[b] {
-                let g = &data.band_stiffness[b];
-                row_r -= force6(&(g.transpose() * to6(&s)));
-                phi -= force6(&(g * to6(&s)));
+            let mut vel = dy.velocity[p];
+            let mut acc = dy.acceleration[p];
+            let mut n = 0;
+            for i in [3, 4, 5, 0, 1, 2] {
+                let AxisDriver::Coordinate { coordinate, function } = &joint.axes[i].driver else { continue };
+                let c = coordinate.index();
+                let av = kin.axis_values[k][i];
+                let d3 = match function {
+                    Function::Spline(spline) => spline.eval3(q[c]).3,
+                    _ => 0.0,
+                };
+                let s = if i < 3 {
+                    let w = rf * kin.joint_rotation_axes[k][i];
+                    Motion { w, v: origin_m.cross(&w) }
+                } else {
+                    Motion { w: Vector3::zeros(), v: rf * joint.axes[i].direction }
+                };
+                let (qd, qdd) = (v[c], a[c]);
+                let theta_d = av.d1 * qd;
+                let theta_dd = av.d1 * qdd + av.d2 * qd * qd;
+                let u = vel.cross_motion(&s);
+                let psi = acc.cross_motion(&s) + vel.cross_motion(&u);
+                self.u[c] += u * av.d1 + s * (av.d2 * qd);
+                self.psi[c] += psi * av.d1 + u * (2.0 * av.d2 * qd) + s * (av.d2 * qdd + d3 * qd * qd);
+                acc += s * theta_dd + u * theta_d;
+                vel += s * theta_d;
+                self.elementary[k][n] = Elementary { coord: c, s, d1: av.d1, d2: av.d2 };
+                n += 1;
             }
-            let phi_v = ic.apply(&u) * 2.0 + rc.apply(&s) + s.cross_force(hc);
-            let col = &mut data.col[c];
-            put(&mut col[0..], &psi.w, &psi.v);
-            put(&mut col[6..], &u.w, &u.v);
-            put(&mut col[12..], &s.w, &s.v);
-            let row = &mut data.row[c];
-            put(&mut row[0..], &row_a.n, &row_a.f);
-            put(&mut row[6..], &row_b.n, &row_b.f);
-            put(&mut row[12..], &row_r.n, &row_r.f);
-            put(&mut row[18..], &(row_a.n * 2.0), &(row_a.f * 2.0));
-            put(&mut row[24..], &row_b.n, &row_b.f);
-            let up = &mut data.up[c];
-            put(&mut up[0..], &phi.n, &phi.f);
-            put(&mut up[6..], &phi_v.n, &phi_v.f);
+            self.elementary_len[k] = n;
+            debug_assert!((to6(&(vel - dy.velocity[b]))).norm() <= 1e-9 * (1.0 + to6(&vel).norm()));
+            debug_assert!((to6(&(acc - dy.acceleration[b]))).norm() <= 1e-9 * (1.0 + to6(&acc).norm()));
         }
     }
 
-    // Fill: each joint's own block, then its blocks with every joint above it. Column-major
-    // slices; entries of coordinates on different branches stay zero.
-    // (A slice fill is a memset; nalgebra's `fill` walks an iterator.)
-    let nv = data.nv;
-    let dq = data.dtau_dq.as_mut_slice();
-    let dv = data.dtau_dv.as_mut_slice();
-    let da = data.dtau_da.as_mut_slice();
-    dq.fill(0.0);
-    dv.fill(0.0);
-    da.fill(0.0);
-    for (k, joint) in joints.iter().enumerate() {
-        let coords = joint.q_start..joint.q_start + joint.nq;
-        for c in coords.clone() {
-            let row = &data.row[c];
-            for d in coords.clone() {
-                // dq = a·Ψ + b·U + r·S, dv = 2a·U + b·S, M = a·S (this body's composites).
-                let col = &data.col[d];
-                dq[c + d * nv] = dot::<18>(part::<0, 18, 30>(row), col);
-                dv[c + d * nv] = dot::<12>(part::<18, 12, 30>(row), part::<6, 12, 18>(col));
-                if d >= c {
-                    let m = dot::<6>(part::<0, 6, 30>(row), part::<12, 6, 18>(col));
-                    da[c + d * nv] = m;
-                    da[d + c * nv] = m;
+    /// Bands: the stiffness of their wrench with respect to the motion of their body.
+    fn band_stiffnesses(&mut self, env: &Environment) {
+        let kin = &self.dynamics.kin;
+        for band in env.bands.iter().filter(|b| b.body.index() != 0) {
+            let p = sinew_model::kinematics::body_point_in_world(kin, band.body, &band.attachment);
+            let d = p - band.anchor;
+            let len = d.norm();
+            if len <= band.rest_length || len == 0.0 {
+                continue;
+            }
+            let f = band.force_at(&p);
+            let dh = d / len;
+            let ratio = band.rest_length / len;
+            let kmat = (Matrix3::identity() * (1.0 - ratio) + dh * dh.transpose() * ratio) * -band.stiffness;
+            let b = band.body.index();
+            if !self.has_band[b] {
+                self.band_stiffness[b] = Matrix6::zeros();
+                self.has_band[b] = true;
+            }
+            self.band_stiffness[b] += band_stiffness(&p, &f, &kmat);
+        }
+    }
+
+    /// Backward over the joints: each body's terms summed over its subtree (the composites).
+    fn subtree_composites(&mut self, model: &Model) {
+        for joint in model.joints().iter().rev() {
+            let (p, b) = (joint.parent.index(), joint.child.index());
+            if p == 0 {
+                continue;
+            }
+            let (ib, rb, mb, eb) = (self.inertia[b], self.inertia_rate[b], self.momentum[b], self.external[b]);
+            self.inertia[p].add(&ib);
+            self.inertia_rate[p].add(&rb);
+            self.momentum[p] += mb;
+            self.external[p] += eb;
+            if self.has_band[b] {
+                let g = self.band_stiffness[b];
+                if self.has_band[p] {
+                    self.band_stiffness[p] += g;
+                } else {
+                    self.band_stiffness[p] = g;
+                    self.has_band[p] = true;
                 }
             }
         }
-        // Same joint: an elementary axis turns the ones before it in the chain (the wrench
-        // transported with it), and τ_c = Σ f' τ_e adds f'' τ_e on the diagonal.
-        let fb = &dy.joint_force[joint.child.index()];
-        let elems = &data.elementary[k][..data.elementary_len[k]];
-        for (i, e) in elems.iter().enumerate() {
-            dq[e.coord * (nv + 1)] += e.d2 * e.s.dot(fb);
-            for e2 in &elems[i + 1..] {
-                dq[e.coord + e2.coord * nv] += e.d1 * e2.d1 * e.s.cross_motion(&e2.s).dot(fb);
+    }
+
+    /// Per coordinate: the row vectors of its body's composites and its column forces, packed
+    /// into `col`, `row` and `up` for the fill.
+    fn coordinate_vectors(&mut self, model: &Model) {
+        let dy = &self.dynamics;
+        for joint in model.joints() {
+            let b = joint.child.index();
+            let (ic, rc, hc, xc, fb) =
+                (&self.inertia[b], &self.inertia_rate[b], &self.momentum[b], &self.external[b], &dy.joint_force[b]);
+            for c in joint.q_start..joint.q_start + joint.nq {
+                let (s, u, psi) = (self.s[c], self.u[c], self.psi[c]);
+                let row_a = ic.apply(&s);
+                let row_b = rc.apply(&s) - s.cross_force(hc);
+                let mut row_r = -s.cross_force(xc);
+                let mut phi = s.cross_force(&(*fb + *xc)) + ic.apply(&psi) + rc.apply(&u) + u.cross_force(hc);
+                if self.has_band[b] {
+                    let g = &self.band_stiffness[b];
+                    row_r -= force6(&(g.transpose() * to6(&s)));
+                    phi -= force6(&(g * to6(&s)));
+                }
+                let phi_v = ic.apply(&u) * 2.0 + rc.apply(&s) + s.cross_force(hc);
+                let col = &mut self.col[c];
+                put(&mut col[0..], &psi.w, &psi.v);
+                put(&mut col[6..], &u.w, &u.v);
+                put(&mut col[12..], &s.w, &s.v);
+                let row = &mut self.row[c];
+                put(&mut row[0..], &row_a.n, &row_a.f);
+                put(&mut row[6..], &row_b.n, &row_b.f);
+                put(&mut row[12..], &row_r.n, &row_r.f);
+                put(&mut row[18..], &(row_a.n * 2.0), &(row_a.f * 2.0));
+                put(&mut row[24..], &row_b.n, &row_b.f);
+                let up = &mut self.up[c];
+                put(&mut up[0..], &phi.n, &phi.f);
+                put(&mut up[6..], &phi_v.n, &phi_v.f);
             }
         }
-        // The joints above: c (this joint) is below d.
+    }
+
+    /// Fill: each joint's own block, then its blocks with every joint above it. Entries of
+    /// coordinates on different branches stay zero.
+    fn fill_matrices(&mut self, model: &Model) {
+        let joints = model.joints();
+        let mut blocks = Blocks {
+            nv: self.nv,
+            dq: self.dtau_dq.as_mut_slice(),
+            dv: self.dtau_dv.as_mut_slice(),
+            da: self.dtau_da.as_mut_slice(),
+        };
+        blocks.clear();
+        let (row, col, up) = (&self.row[..], &self.col[..], &self.up[..]);
+        for (k, joint) in joints.iter().enumerate() {
+            let coords = joint.q_start..joint.q_start + joint.nq;
+            blocks.own_block(coords.clone(), row, col);
+            let fb = &self.dynamics.joint_force[joint.child.index()];
+            blocks.within_joint(&self.elementary[k][..self.elementary_len[k]], fb);
+            blocks.with_joints_above(joints, joint, coords, row, col, up);
+        }
+    }
+}
+
+/// `∂τ/∂q`, `∂τ/∂v` and `M` as column-major slices (`nv × nv`), filled block by block.
+struct Blocks<'a> {
+    nv: usize,
+    dq: &'a mut [f64],
+    dv: &'a mut [f64],
+    da: &'a mut [f64],
+}
+
+impl Blocks<'_> {
+    /// All entries zero. (A slice fill is a memset; nalgebra's `fill` walks an iterator.)
+    #[inline]
+    fn clear(&mut self) {
+        self.dq.fill(0.0);
+        self.dv.fill(0.0);
+        self.da.fill(0.0);
+    }
+
+    /// A joint's block with itself (`coords` its coordinates): `dq = a·Ψ + b·U + r·S`,
+    /// `dv = 2a·U + b·S`, `M = a·S` of this body's composites.
+    #[inline]
+    fn own_block(&mut self, coords: std::ops::Range<usize>, row: &[[f64; 30]], col: &[[f64; 18]]) {
+        let nv = self.nv;
+        for c in coords.clone() {
+            let row = &row[c];
+            for d in coords.clone() {
+                let col = &col[d];
+                self.dq[c + d * nv] = dot::<18>(part::<0, 18, 30>(row), col);
+                self.dv[c + d * nv] = dot::<12>(part::<18, 12, 30>(row), part::<6, 12, 18>(col));
+                if d >= c {
+                    let m = dot::<6>(part::<0, 6, 30>(row), part::<12, 6, 18>(col));
+                    self.da[c + d * nv] = m;
+                    self.da[d + c * nv] = m;
+                }
+            }
+        }
+    }
+
+    /// Same joint: an elementary axis turns the ones before it in the chain (the wrench `fb`
+    /// transported with it), and `τ_c = Σ f' τ_e` adds `f'' τ_e` on the diagonal.
+    #[inline]
+    fn within_joint(&mut self, elems: &[Elementary], fb: &Force) {
+        let nv = self.nv;
+        for (i, e) in elems.iter().enumerate() {
+            self.dq[e.coord * (nv + 1)] += e.d2 * e.s.dot(fb);
+            for e2 in &elems[i + 1..] {
+                self.dq[e.coord + e2.coord * nv] += e.d1 * e2.d1 * e.s.cross_motion(&e2.s).dot(fb);
+            }
+        }
+    }
+
+    /// A joint's blocks with every joint above it (`c` of this joint is below `d`).
+    #[inline]
+    fn with_joints_above(
+        &mut self,
+        joints: &[Joint],
+        joint: &Joint,
+        coords: std::ops::Range<usize>,
+        row: &[[f64; 30]],
+        col: &[[f64; 18]],
+        up: &[[f64; 12]],
+    ) {
+        let nv = self.nv;
         let mut p = joint.parent.index();
         while p != 0 {
             let above = &joints[p - 1];
             for c in coords.clone() {
-                let (row, up) = (&data.row[c], &data.up[c]);
+                let (row, up) = (&row[c], &up[c]);
                 for d in above.q_start..above.q_start + above.nq {
-                    let col = &data.col[d];
+                    let col = &col[d];
                     let s = part::<12, 6, 18>(col);
-                    dq[c + d * nv] = dot::<18>(part::<0, 18, 30>(row), col);
-                    dq[d + c * nv] = dot::<6>(s, part::<0, 6, 12>(up));
-                    dv[c + d * nv] = dot::<12>(part::<18, 12, 30>(row), part::<6, 12, 18>(col));
-                    dv[d + c * nv] = dot::<6>(s, part::<6, 6, 12>(up));
+                    self.dq[c + d * nv] = dot::<18>(part::<0, 18, 30>(row), col);
+                    self.dq[d + c * nv] = dot::<6>(s, part::<0, 6, 12>(up));
+                    self.dv[c + d * nv] = dot::<12>(part::<18, 12, 30>(row), part::<6, 12, 18>(col));
+                    self.dv[d + c * nv] = dot::<6>(s, part::<6, 6, 12>(up));
                     let m = dot::<6>(part::<0, 6, 30>(row), s);
-                    da[c + d * nv] = m;
-                    da[d + c * nv] = m;
+                    self.da[c + d * nv] = m;
+                    self.da[d + c * nv] = m;
                 }
             }
             p = above.parent.index();
         }
     }
-    (&data.dtau_dq, &data.dtau_dv, &data.dtau_da)
 }
 
 #[cfg(test)]

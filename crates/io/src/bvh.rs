@@ -518,11 +518,30 @@ impl<'a> Lexer<'a> {
     }
 }
 
-/// A block being parsed: a joint (index into the joint list) or an End Site of a joint.
-enum Block {
-    Joint { index: usize, line: usize, has_offset: bool, has_channels: bool, has_children: bool },
-    EndSite { joint: usize, line: usize, offset: Option<[f64; 3]> },
+/// An open joint block: its joint (index into the joint list) and what it has had so far.
+struct JointBlock {
+    index: usize,
+    line: usize,
+    has_offset: bool,
+    has_channels: bool,
+    has_children: bool,
 }
+
+/// An open End Site block of joint `joint`.
+struct EndSiteBlock {
+    joint: usize,
+    line: usize,
+    offset: Option<[f64; 3]>,
+}
+
+/// A block being parsed: a joint or an End Site of a joint.
+enum Block {
+    Joint(JointBlock),
+    EndSite(EndSiteBlock),
+}
+
+/// How a message becomes an [`ImportError`] at a line of the file.
+type LineError<'e> = dyn Fn(usize, String) -> ImportError + 'e;
 
 /// Parses the text of a `.bvh` file; `path` is used in messages.
 ///
@@ -545,190 +564,320 @@ pub fn parse_bvh(text: &str, path: &Path) -> Result<Bvh, ImportError> {
     let err = |line: usize, message: String| ImportError::Bvh { path: path.to_owned(), line: line.max(1), message };
     let last_line = text.lines().count();
     let mut lex = Lexer::new(text);
+    expect_hierarchy(&mut lex, last_line, &err)?;
+    let (hierarchy, motion_line) = Hierarchy::parse(&mut lex, last_line, &err)?;
+    // After MOTION: whole lines (blank ones skipped, unless there are no channels and so frames
+    // are blank).
+    let channel_count = hierarchy.channel_count;
+    let mut lines = lex.lines.map(|(i, l)| (i + 1, l)).filter(|(_, l)| channel_count == 0 || !l.trim().is_empty());
+    let header = MotionHeader::parse(&mut lines, motion_line, last_line, &err)?;
+    let frames = frame_rows(lines, &hierarchy, &header, last_line, &err)?;
+    Ok(Bvh { joints: hierarchy.joints, frame_time: header.frame_time, frames })
+}
 
-    // HIERARCHY.
+/// The first token: `HIERARCHY`.
+fn expect_hierarchy(lex: &mut Lexer<'_>, last_line: usize, err: &LineError<'_>) -> Result<(), ImportError> {
     match lex.next() {
-        Some((_, t)) if t.eq_ignore_ascii_case("HIERARCHY") => {}
-        Some((line, t)) => return Err(err(line, format!("found `{t}`: a BVH file starts with `HIERARCHY`"))),
-        None => return Err(err(last_line, "empty file: a BVH file starts with `HIERARCHY`".to_owned())),
+        Some((_, t)) if t.eq_ignore_ascii_case("HIERARCHY") => Ok(()),
+        Some((line, t)) => Err(err(line, format!("found `{t}`: a BVH file starts with `HIERARCHY`"))),
+        None => Err(err(last_line, "empty file: a BVH file starts with `HIERARCHY`".to_owned())),
     }
+}
 
-    // The joint blocks, parsed with an explicit stack (no recursion on nesting depth).
-    let mut joints: Vec<BvhJoint> = Vec::new();
-    // Joint name → its line, for the duplicate check.
-    let mut names: HashMap<String, usize> = HashMap::new();
-    let mut stack: Vec<Block> = Vec::new();
-    let mut channel_count = 0usize;
-    let motion_line = loop {
-        let Some((line, tok)) = lex.next() else {
-            return Err(match stack.last() {
-                Some(Block::Joint { index, line, .. }) => {
-                    let name = &joints[*index].name;
-                    err(last_line, format!("the file ends inside joint `{name}` (line {line}): is it truncated?"))
+/// The joints of the `HIERARCHY` section, as parsed so far.
+struct Hierarchy {
+    joints: Vec<BvhJoint>,
+    /// Joint name → its line, for the duplicate check.
+    names: HashMap<String, usize>,
+    /// The channels of all joints so far (the length of a frame row).
+    channel_count: usize,
+}
+
+impl Hierarchy {
+    /// The joint blocks up to `MOTION`, parsed with an explicit stack (no recursion on nesting
+    /// depth). Returns them and the line of `MOTION`.
+    fn parse(lex: &mut Lexer<'_>, last_line: usize, err: &LineError<'_>) -> Result<(Self, usize), ImportError> {
+        let mut h = Hierarchy { joints: Vec::new(), names: HashMap::new(), channel_count: 0 };
+        let mut stack: Vec<Block> = Vec::new();
+        loop {
+            let Some((line, tok)) = lex.next() else {
+                return Err(h.truncated(stack.last(), last_line, err));
+            };
+            let keyword = tok.to_ascii_uppercase();
+            match (keyword.as_str(), stack.last_mut()) {
+                // A new joint: ROOT at the top level, JOINT inside a joint.
+                ("ROOT", None) => {
+                    let joint = h.open_joint(lex, None, line, tok, err)?;
+                    stack.push(Block::Joint(joint));
                 }
-                Some(Block::EndSite { joint, line, .. }) => {
-                    let name = &joints[*joint].name;
-                    err(
-                        last_line,
-                        format!("the file ends inside the End Site of `{name}` (line {line}): is it truncated?"),
-                    )
+                ("JOINT", Some(Block::Joint(parent))) => {
+                    let joint = h.open_joint(lex, Some(parent), line, tok, err)?;
+                    stack.push(Block::Joint(joint));
                 }
-                None if joints.is_empty() => {
-                    err(last_line, "no ROOT joint and no MOTION section (is the file truncated?)".to_owned())
+                ("END", Some(Block::Joint(joint))) => {
+                    let site = h.open_end_site(lex, joint, line, tok, err)?;
+                    stack.push(Block::EndSite(site));
                 }
-                None => err(last_line, "no MOTION section after the hierarchy (is the file truncated?)".to_owned()),
-            });
-        };
-        let keyword = tok.to_ascii_uppercase();
-        match (keyword.as_str(), stack.last_mut()) {
-            // A new joint: ROOT at the top level, JOINT inside a joint.
-            ("ROOT", None) | ("JOINT", Some(Block::Joint { .. })) => {
-                let parent = match stack.last_mut() {
-                    Some(Block::Joint { index, has_offset, has_channels, has_children, .. }) => {
-                        check_head(&joints[*index], *has_offset, *has_channels, line, &err)?;
-                        *has_children = true;
-                        Some(*index)
+                ("OFFSET", Some(Block::Joint(joint))) => h.joint_offset(lex, joint, line, err)?,
+                ("OFFSET", Some(Block::EndSite(site))) => h.end_site_offset(lex, site, line, err)?,
+                ("CHANNELS", Some(Block::Joint(joint))) => h.joint_channels(lex, joint, line, err)?,
+                // The end of a block.
+                ("}", Some(Block::Joint(joint))) => {
+                    check_head(&h.joints[joint.index], joint.has_offset, joint.has_channels, line, err)?;
+                    stack.pop();
+                }
+                ("}", Some(Block::EndSite(site))) => {
+                    let Some(offset) = site.offset else {
+                        return Err(err(
+                            line,
+                            format!("the End Site of `{}` has no OFFSET", h.joints[site.joint].name),
+                        ));
+                    };
+                    h.joints[site.joint].end_site = Some(offset);
+                    stack.pop();
+                }
+                ("MOTION", None) if !h.joints.is_empty() => {
+                    if let Some(t) = lex.peek_on_line() {
+                        return Err(err(line, format!("unexpected `{t}` after MOTION")));
                     }
-                    _ => None,
-                };
-                let name = block_name(&mut lex, line, tok, &err)?;
-                if let Some(&other) = names.get(&name) {
-                    return Err(err(
-                        line,
-                        format!("duplicate joint name `{name}` (also on line {other}): joint names must be unique"),
-                    ));
+                    return Ok((h, line));
                 }
-                open_block(&mut lex, line, tok, &name, &err)?;
-                names.insert(name.clone(), line);
-                joints.push(BvhJoint {
-                    name,
-                    parent,
-                    offset: [0.0; 3],
-                    channels: Vec::new(),
-                    first_channel: channel_count,
-                    end_site: None,
-                });
-                stack.push(Block::Joint {
-                    index: joints.len() - 1,
-                    line,
-                    has_offset: false,
-                    has_channels: false,
-                    has_children: false,
-                });
-            }
-            // An End Site inside a joint.
-            ("END", Some(Block::Joint { index, has_offset, has_channels, has_children, .. })) => {
-                let index = *index;
-                check_head(&joints[index], *has_offset, *has_channels, line, &err)?;
-                *has_children = true;
-                let name = block_name(&mut lex, line, tok, &err)?;
-                if !name.eq_ignore_ascii_case("Site") {
-                    return Err(err(line, format!("found `End {name}`: expected `End Site`")));
-                }
-                open_block(&mut lex, line, tok, &name, &err)?;
-                if joints[index].end_site.is_some() {
-                    return Err(err(line, format!("joint `{}` has a second End Site", joints[index].name)));
-                }
-                stack.push(Block::EndSite { joint: index, line, offset: None });
-            }
-            ("OFFSET", Some(Block::Joint { index, has_offset, has_children, .. })) => {
-                let joint = &mut joints[*index];
-                if *has_offset || *has_children {
-                    let what = if *has_children { "an OFFSET after its child joints" } else { "a second OFFSET" };
-                    return Err(err(line, format!("joint `{}` has {what}", joint.name)));
-                }
-                joint.offset = offset_values(&mut lex, line, &err)?;
-                *has_offset = true;
-            }
-            ("OFFSET", Some(Block::EndSite { joint, offset, .. })) => {
-                if offset.is_some() {
-                    return Err(err(line, format!("the End Site of `{}` has a second OFFSET", joints[*joint].name)));
-                }
-                *offset = Some(offset_values(&mut lex, line, &err)?);
-            }
-            ("CHANNELS", Some(Block::Joint { index, has_channels, has_children, .. })) => {
-                let joint = &mut joints[*index];
-                if *has_channels || *has_children {
-                    let what = if *has_children { "CHANNELS after its child joints" } else { "a second CHANNELS line" };
-                    return Err(err(line, format!("joint `{}` has {what}", joint.name)));
-                }
-                joint.channels = channel_list(&mut lex, line, &joint.name, &err)?;
-                joint.first_channel = channel_count;
-                channel_count += joint.channels.len();
-                *has_channels = true;
-            }
-            // The end of a block.
-            ("}", Some(Block::Joint { index, has_offset, has_channels, .. })) => {
-                check_head(&joints[*index], *has_offset, *has_channels, line, &err)?;
-                stack.pop();
-            }
-            ("}", Some(Block::EndSite { joint, offset, .. })) => {
-                let Some(offset) = *offset else {
-                    return Err(err(line, format!("the End Site of `{}` has no OFFSET", joints[*joint].name)));
-                };
-                joints[*joint].end_site = Some(offset);
-                stack.pop();
-            }
-            ("MOTION", None) if !joints.is_empty() => {
-                if let Some(t) = lex.peek_on_line() {
-                    return Err(err(line, format!("unexpected `{t}` after MOTION")));
-                }
-                break line;
-            }
-            // Everything else is misplaced or unknown.
-            (_, top) => {
-                let (expected, inside) = match top {
-                    None if joints.is_empty() => ("ROOT".to_owned(), String::new()),
-                    None => ("ROOT or MOTION".to_owned(), String::new()),
-                    Some(Block::Joint { index, line, .. }) => (
-                        "OFFSET, CHANNELS, JOINT, End Site or `}`".to_owned(),
-                        format!(" in joint `{}` (line {line})", joints[*index].name),
-                    ),
-                    Some(Block::EndSite { joint, line, .. }) => (
-                        "OFFSET or `}`".to_owned(),
-                        format!(" in the End Site of `{}` (line {line})", joints[*joint].name),
-                    ),
-                };
-                let hint = match keyword.as_str() {
-                    "MOTION" if !stack.is_empty() => " (a `}` is missing)",
-                    "{" => " (a `{` belongs right after ROOT/JOINT/End Site)",
-                    "}" => " (unmatched `}`)",
-                    _ => "",
-                };
-                return Err(err(line, format!("unexpected `{tok}`{inside}{hint}: expected {expected}")));
+                // Everything else is misplaced or unknown.
+                (_, top) => return Err(h.unexpected(top.map(|b| &*b), line, tok, &keyword, err)),
             }
         }
-    };
-
-    // MOTION: `Frames: N`, `Frame Time: dt`, then the frame lines.
-    let mut lines = lex.lines.map(|(i, l)| (i + 1, l)).filter(|(_, l)| channel_count == 0 || !l.trim().is_empty());
-    let Some((frames_line, text)) = lines.find(|(_, l)| !l.trim().is_empty()) else {
-        return Err(err(
-            last_line,
-            format!("no `Frames:` line after MOTION (line {motion_line}): is the file truncated?"),
-        ));
-    };
-    let Some(count) = header_value(text, &["Frames"]) else {
-        return Err(err(frames_line, format!("found `{}`: expected `Frames: N` after MOTION", text.trim())));
-    };
-    let Ok(nframes) = count.parse::<usize>() else {
-        return Err(err(frames_line, format!("Frames: `{count}` is not a whole number")));
-    };
-    let Some((time_line, text)) = lines.find(|(_, l)| !l.trim().is_empty()) else {
-        return Err(err(
-            last_line,
-            format!("no `Frame Time:` line after `Frames:` (line {frames_line}): is the file truncated?"),
-        ));
-    };
-    let Some(dt) = header_value(text, &["Frame", "Time"]) else {
-        return Err(err(time_line, format!("found `{}`: expected `Frame Time: seconds` after `Frames:`", text.trim())));
-    };
-    let frame_time = number(dt).map_err(|problem| err(time_line, format!("Frame Time `{dt}` {problem}")))?;
-    if frame_time <= 0.0 {
-        return Err(err(time_line, format!("Frame Time {frame_time} s: the time between frames must be positive")));
     }
 
-    // Frame lines (blank lines skipped, unless there are no channels and so frames are blank).
+    /// `ROOT name {` (no `parent`) or `JOINT name {` inside `parent`: checks the parent's head,
+    /// the name and the `{`, and adds the joint.
+    fn open_joint(
+        &mut self,
+        lex: &mut Lexer<'_>,
+        parent: Option<&mut JointBlock>,
+        line: usize,
+        tok: &str,
+        err: &LineError<'_>,
+    ) -> Result<JointBlock, ImportError> {
+        let parent = match parent {
+            Some(p) => {
+                check_head(&self.joints[p.index], p.has_offset, p.has_channels, line, err)?;
+                p.has_children = true;
+                Some(p.index)
+            }
+            None => None,
+        };
+        let name = block_name(lex, line, tok, err)?;
+        if let Some(&other) = self.names.get(&name) {
+            return Err(err(
+                line,
+                format!("duplicate joint name `{name}` (also on line {other}): joint names must be unique"),
+            ));
+        }
+        open_block(lex, line, tok, &name, err)?;
+        self.names.insert(name.clone(), line);
+        self.joints.push(BvhJoint {
+            name,
+            parent,
+            offset: [0.0; 3],
+            channels: Vec::new(),
+            first_channel: self.channel_count,
+            end_site: None,
+        });
+        Ok(JointBlock {
+            index: self.joints.len() - 1,
+            line,
+            has_offset: false,
+            has_channels: false,
+            has_children: false,
+        })
+    }
+
+    /// `End Site {` inside `joint` (after its head; at most one).
+    fn open_end_site(
+        &self,
+        lex: &mut Lexer<'_>,
+        joint: &mut JointBlock,
+        line: usize,
+        tok: &str,
+        err: &LineError<'_>,
+    ) -> Result<EndSiteBlock, ImportError> {
+        let index = joint.index;
+        check_head(&self.joints[index], joint.has_offset, joint.has_channels, line, err)?;
+        joint.has_children = true;
+        let name = block_name(lex, line, tok, err)?;
+        if !name.eq_ignore_ascii_case("Site") {
+            return Err(err(line, format!("found `End {name}`: expected `End Site`")));
+        }
+        open_block(lex, line, tok, &name, err)?;
+        if self.joints[index].end_site.is_some() {
+            return Err(err(line, format!("joint `{}` has a second End Site", self.joints[index].name)));
+        }
+        Ok(EndSiteBlock { joint: index, line, offset: None })
+    }
+
+    /// A joint's `OFFSET` line (once, before its children).
+    fn joint_offset(
+        &mut self,
+        lex: &mut Lexer<'_>,
+        block: &mut JointBlock,
+        line: usize,
+        err: &LineError<'_>,
+    ) -> Result<(), ImportError> {
+        let joint = &mut self.joints[block.index];
+        if block.has_offset || block.has_children {
+            let what = if block.has_children { "an OFFSET after its child joints" } else { "a second OFFSET" };
+            return Err(err(line, format!("joint `{}` has {what}", joint.name)));
+        }
+        joint.offset = offset_values(lex, line, err)?;
+        block.has_offset = true;
+        Ok(())
+    }
+
+    /// An End Site's `OFFSET` line (once).
+    fn end_site_offset(
+        &self,
+        lex: &mut Lexer<'_>,
+        site: &mut EndSiteBlock,
+        line: usize,
+        err: &LineError<'_>,
+    ) -> Result<(), ImportError> {
+        if site.offset.is_some() {
+            return Err(err(line, format!("the End Site of `{}` has a second OFFSET", self.joints[site.joint].name)));
+        }
+        site.offset = Some(offset_values(lex, line, err)?);
+        Ok(())
+    }
+
+    /// A joint's `CHANNELS` line (once, before its children): its channels and their place in
+    /// a frame row.
+    fn joint_channels(
+        &mut self,
+        lex: &mut Lexer<'_>,
+        block: &mut JointBlock,
+        line: usize,
+        err: &LineError<'_>,
+    ) -> Result<(), ImportError> {
+        let joint = &mut self.joints[block.index];
+        if block.has_channels || block.has_children {
+            let what = if block.has_children { "CHANNELS after its child joints" } else { "a second CHANNELS line" };
+            return Err(err(line, format!("joint `{}` has {what}", joint.name)));
+        }
+        joint.channels = channel_list(lex, line, &joint.name, err)?;
+        joint.first_channel = self.channel_count;
+        self.channel_count += joint.channels.len();
+        block.has_channels = true;
+        Ok(())
+    }
+
+    /// The error for a file that ends inside the hierarchy (`open`: the innermost open block).
+    fn truncated(&self, open: Option<&Block>, last_line: usize, err: &LineError<'_>) -> ImportError {
+        match open {
+            Some(Block::Joint(JointBlock { index, line, .. })) => {
+                let name = &self.joints[*index].name;
+                err(last_line, format!("the file ends inside joint `{name}` (line {line}): is it truncated?"))
+            }
+            Some(Block::EndSite(EndSiteBlock { joint, line, .. })) => {
+                let name = &self.joints[*joint].name;
+                err(last_line, format!("the file ends inside the End Site of `{name}` (line {line}): is it truncated?"))
+            }
+            None if self.joints.is_empty() => {
+                err(last_line, "no ROOT joint and no MOTION section (is the file truncated?)".to_owned())
+            }
+            None => err(last_line, "no MOTION section after the hierarchy (is the file truncated?)".to_owned()),
+        }
+    }
+
+    /// The error for token `tok` (upper-cased: `keyword`) where it does not belong (`top`: the
+    /// innermost open block).
+    fn unexpected(
+        &self,
+        top: Option<&Block>,
+        line: usize,
+        tok: &str,
+        keyword: &str,
+        err: &LineError<'_>,
+    ) -> ImportError {
+        let (expected, inside) = match top {
+            None if self.joints.is_empty() => ("ROOT".to_owned(), String::new()),
+            None => ("ROOT or MOTION".to_owned(), String::new()),
+            Some(Block::Joint(JointBlock { index, line, .. })) => (
+                "OFFSET, CHANNELS, JOINT, End Site or `}`".to_owned(),
+                format!(" in joint `{}` (line {line})", self.joints[*index].name),
+            ),
+            Some(Block::EndSite(EndSiteBlock { joint, line, .. })) => (
+                "OFFSET or `}`".to_owned(),
+                format!(" in the End Site of `{}` (line {line})", self.joints[*joint].name),
+            ),
+        };
+        let hint = match keyword {
+            "MOTION" if top.is_some() => " (a `}` is missing)",
+            "{" => " (a `{` belongs right after ROOT/JOINT/End Site)",
+            "}" => " (unmatched `}`)",
+            _ => "",
+        };
+        err(line, format!("unexpected `{tok}`{inside}{hint}: expected {expected}"))
+    }
+}
+
+/// The `Frames: N` and `Frame Time: dt` lines after `MOTION`.
+struct MotionHeader {
+    /// `N`.
+    nframes: usize,
+    /// The line of `Frames:`.
+    frames_line: usize,
+    /// `dt` \[s\], positive.
+    frame_time: f64,
+}
+
+impl MotionHeader {
+    /// Reads the two header lines from the lines after `MOTION` (at `motion_line`).
+    fn parse<'a>(
+        lines: &mut impl Iterator<Item = (usize, &'a str)>,
+        motion_line: usize,
+        last_line: usize,
+        err: &LineError<'_>,
+    ) -> Result<Self, ImportError> {
+        let Some((frames_line, text)) = lines.find(|(_, l)| !l.trim().is_empty()) else {
+            return Err(err(
+                last_line,
+                format!("no `Frames:` line after MOTION (line {motion_line}): is the file truncated?"),
+            ));
+        };
+        let Some(count) = header_value(text, &["Frames"]) else {
+            return Err(err(frames_line, format!("found `{}`: expected `Frames: N` after MOTION", text.trim())));
+        };
+        let Ok(nframes) = count.parse::<usize>() else {
+            return Err(err(frames_line, format!("Frames: `{count}` is not a whole number")));
+        };
+        let Some((time_line, text)) = lines.find(|(_, l)| !l.trim().is_empty()) else {
+            return Err(err(
+                last_line,
+                format!("no `Frame Time:` line after `Frames:` (line {frames_line}): is the file truncated?"),
+            ));
+        };
+        let Some(dt) = header_value(text, &["Frame", "Time"]) else {
+            return Err(err(
+                time_line,
+                format!("found `{}`: expected `Frame Time: seconds` after `Frames:`", text.trim()),
+            ));
+        };
+        let frame_time = number(dt).map_err(|problem| err(time_line, format!("Frame Time `{dt}` {problem}")))?;
+        if frame_time <= 0.0 {
+            return Err(err(time_line, format!("Frame Time {frame_time} s: the time between frames must be positive")));
+        }
+        Ok(Self { nframes, frames_line, frame_time })
+    }
+}
+
+/// The frame lines: exactly `header.nframes` of them, each with a value per channel.
+fn frame_rows<'a>(
+    lines: impl Iterator<Item = (usize, &'a str)>,
+    hierarchy: &Hierarchy,
+    header: &MotionHeader,
+    last_line: usize,
+    err: &LineError<'_>,
+) -> Result<Vec<Vec<f64>>, ImportError> {
+    let MotionHeader { nframes, frames_line, .. } = *header;
     let mut frames: Vec<Vec<f64>> = Vec::with_capacity(nframes.min(1 << 16));
     for (line, text) in lines {
         if frames.len() == nframes {
@@ -737,34 +886,7 @@ pub fn parse_bvh(text: &str, path: &Path) -> Result<Bvh, ImportError> {
                 format!("more frame lines than `Frames: {nframes}` (line {frames_line}) says: is the count wrong?"),
             ));
         }
-        let mut row = Vec::with_capacity(channel_count);
-        for tok in text.split_whitespace() {
-            if row.len() == channel_count {
-                let found = text.split_whitespace().count();
-                return Err(err(
-                    line,
-                    format!(
-                        "frame {} has {found} values, but the hierarchy has {channel_count} channels",
-                        frames.len()
-                    ),
-                ));
-            }
-            let v = number(tok).map_err(|problem| {
-                err(line, format!("frame {}, {}: `{tok}` {problem}", frames.len(), channel_at(&joints, row.len())))
-            })?;
-            row.push(v);
-        }
-        if row.len() != channel_count {
-            return Err(err(
-                line,
-                format!(
-                    "frame {} has {} values, but the hierarchy has {channel_count} channels",
-                    frames.len(),
-                    row.len()
-                ),
-            ));
-        }
-        frames.push(row);
+        frames.push(frame_row(text, line, frames.len(), hierarchy, err)?);
     }
     if frames.len() != nframes {
         return Err(err(
@@ -775,7 +897,39 @@ pub fn parse_bvh(text: &str, path: &Path) -> Result<Bvh, ImportError> {
             ),
         ));
     }
-    Ok(Bvh { joints, frame_time, frames })
+    Ok(frames)
+}
+
+/// Frame `frame`'s values (the text of line `line`): one finite number per channel.
+fn frame_row(
+    text: &str,
+    line: usize,
+    frame: usize,
+    hierarchy: &Hierarchy,
+    err: &LineError<'_>,
+) -> Result<Vec<f64>, ImportError> {
+    let channel_count = hierarchy.channel_count;
+    let mut row = Vec::with_capacity(channel_count);
+    for tok in text.split_whitespace() {
+        if row.len() == channel_count {
+            let found = text.split_whitespace().count();
+            return Err(err(
+                line,
+                format!("frame {frame} has {found} values, but the hierarchy has {channel_count} channels"),
+            ));
+        }
+        let v = number(tok).map_err(|problem| {
+            err(line, format!("frame {frame}, {}: `{tok}` {problem}", channel_at(&hierarchy.joints, row.len())))
+        })?;
+        row.push(v);
+    }
+    if row.len() != channel_count {
+        return Err(err(
+            line,
+            format!("frame {frame} has {} values, but the hierarchy has {channel_count} channels", row.len()),
+        ));
+    }
+    Ok(row)
 }
 
 /// Fails unless the joint's OFFSET and CHANNELS came (before a child, an End Site or `}`).
@@ -784,7 +938,7 @@ fn check_head(
     has_offset: bool,
     has_channels: bool,
     line: usize,
-    err: &dyn Fn(usize, String) -> ImportError,
+    err: &LineError<'_>,
 ) -> Result<(), ImportError> {
     if !has_offset {
         return Err(err(line, format!("joint `{}` has no OFFSET line before this", joint.name)));
@@ -800,12 +954,7 @@ fn check_head(
 
 /// The name after `ROOT`/`JOINT`/`End`: the words of the rest of the line up to a `{` token,
 /// joined by single spaces.
-fn block_name(
-    lex: &mut Lexer<'_>,
-    line: usize,
-    keyword: &str,
-    err: &dyn Fn(usize, String) -> ImportError,
-) -> Result<String, ImportError> {
+fn block_name(lex: &mut Lexer<'_>, line: usize, keyword: &str, err: &LineError<'_>) -> Result<String, ImportError> {
     let mut name = String::new();
     while let Some(word) = lex.next_on_line_unless("{") {
         if !name.is_empty() {
@@ -825,7 +974,7 @@ fn open_block(
     line: usize,
     keyword: &str,
     name: &str,
-    err: &dyn Fn(usize, String) -> ImportError,
+    err: &LineError<'_>,
 ) -> Result<(), ImportError> {
     match lex.next() {
         Some((_, "{")) => Ok(()),
@@ -835,11 +984,7 @@ fn open_block(
 }
 
 /// The three numbers of an OFFSET line.
-fn offset_values(
-    lex: &mut Lexer<'_>,
-    line: usize,
-    err: &dyn Fn(usize, String) -> ImportError,
-) -> Result<[f64; 3], ImportError> {
+fn offset_values(lex: &mut Lexer<'_>, line: usize, err: &LineError<'_>) -> Result<[f64; 3], ImportError> {
     let mut v = [0.0; 3];
     let mut n = 0;
     while let Some(tok) = lex.next_on_line_unless("}") {
@@ -860,7 +1005,7 @@ fn channel_list(
     lex: &mut Lexer<'_>,
     line: usize,
     joint: &str,
-    err: &dyn Fn(usize, String) -> ImportError,
+    err: &LineError<'_>,
 ) -> Result<Vec<Channel>, ImportError> {
     let Some(count) = lex.next_on_line_unless("}") else {
         return Err(err(line, format!("CHANNELS of `{joint}` without a count")));

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use gltf_json as json;
 use json::validation::Checked::Valid;
 use json::validation::USize64;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{IsometryMatrix3, UnitQuaternion, Vector3};
 use sinew_model::{Model, forward_kinematics};
 
 /// A mesh for each body: an elongated box from the body's origin toward its children's joints
@@ -185,19 +185,44 @@ pub fn glb_bytes(model: &Model, name: &str, time: &[f64], q: &[Vec<f64>]) -> Vec
     let mut bin = Bin { data: Vec::new() };
     let mut kin = sinew_model::Data::new(model);
     forward_kinematics(model, &mut kin, &q[0]);
-    // Meshes and nodes, one per body (ground excluded), parents first.
+    let node_of_body = push_body_nodes(model, &kin, &mut root, &mut bin);
+    push_scene(model, &node_of_body, name, &mut root);
+    if time.len() > 1 {
+        push_animation(model, &mut kin, &node_of_body, name, time, q, &mut root, &mut bin);
+    }
+    bin.align();
+    root.push(json::Buffer {
+        byte_length: USize64::from(bin.data.len()),
+        extensions: None,
+        extras: Default::default(),
+        name: None,
+        uri: None,
+    });
+    glb_container(&root, &bin)
+}
+
+/// Pose of body `b` relative to its parent body, after [`forward_kinematics`].
+fn local_pose(model: &Model, kin: &sinew_model::Data, b: usize) -> IsometryMatrix3<f64> {
+    let parent = model.bodies()[b].parent.index();
+    kin.world_from_body[parent].inverse() * kin.world_from_body[b]
+}
+
+/// Meshes and nodes, one per body (ground excluded), parents first, posed as in `kin`; returns
+/// each body's node (`None` for ground).
+fn push_body_nodes(
+    model: &Model,
+    kin: &sinew_model::Data,
+    root: &mut json::Root,
+    bin: &mut Bin,
+) -> Vec<Option<json::Index<json::Node>>> {
     let nb = model.nbodies();
     let mut node_of_body = vec![None; nb];
-    let local = |kin: &sinew_model::Data, b: usize| {
-        let parent = model.bodies()[b].parent.index();
-        kin.world_from_body[parent].inverse() * kin.world_from_body[b]
-    };
     for b in 1..nb {
-        let (p, n, idx) = body_box(model, &kin, b);
+        let (p, n, idx) = body_box(model, kin, b);
         let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-        let pos = bin.push_f32(&mut root, &flat(&p), 3, true, true);
-        let nor = bin.push_f32(&mut root, &flat(&n), 3, false, true);
-        let ind = bin.push_u16(&mut root, &idx);
+        let pos = bin.push_f32(root, &flat(&p), 3, true, true);
+        let nor = bin.push_f32(root, &flat(&n), 3, false, true);
+        let ind = bin.push_u16(root, &idx);
         let mut attributes = BTreeMap::new();
         attributes.insert(Valid(json::mesh::Semantic::Positions), pos);
         attributes.insert(Valid(json::mesh::Semantic::Normals), nor);
@@ -216,7 +241,7 @@ pub fn glb_bytes(model: &Model, name: &str, time: &[f64], q: &[Vec<f64>]) -> Vec
             }],
             weights: None,
         });
-        let t = local(&kin, b);
+        let t = local_pose(model, kin, b);
         let r = UnitQuaternion::from_rotation_matrix(&t.rotation);
         #[allow(clippy::cast_possible_truncation)]
         let node = root.push(json::Node {
@@ -240,8 +265,15 @@ pub fn glb_bytes(model: &Model, name: &str, time: &[f64], q: &[Vec<f64>]) -> Vec
             pnode.children.get_or_insert_with(Vec::new).push(node);
         }
     }
-    let top: Vec<_> =
-        (1..nb).filter(|&b| model.bodies()[b].parent.index() == 0).filter_map(|b| node_of_body[b]).collect();
+    node_of_body
+}
+
+/// The scene `name`, holding the nodes of the bodies on ground.
+fn push_scene(model: &Model, node_of_body: &[Option<json::Index<json::Node>>], name: &str, root: &mut json::Root) {
+    let top: Vec<_> = (1..model.nbodies())
+        .filter(|&b| model.bodies()[b].parent.index() == 0)
+        .filter_map(|b| node_of_body[b])
+        .collect();
     let scene = root.push(json::Scene {
         extensions: None,
         extras: Default::default(),
@@ -249,71 +281,79 @@ pub fn glb_bytes(model: &Model, name: &str, time: &[f64], q: &[Vec<f64>]) -> Vec
         nodes: top,
     });
     root.scene = Some(scene);
-    // Animation: per body node, translation and rotation keys at every time.
-    if time.len() > 1 {
-        #[allow(clippy::cast_possible_truncation)]
-        let times: Vec<f32> = time.iter().map(|t| (t - time[0]) as f32).collect();
-        let input = bin.push_f32(&mut root, &times, 1, true, false);
-        let mut trans: Vec<Vec<f32>> = vec![Vec::with_capacity(3 * time.len()); nb];
-        let mut rots: Vec<Vec<f32>> = vec![Vec::with_capacity(4 * time.len()); nb];
-        for pose in q {
-            forward_kinematics(model, &mut kin, pose);
-            for b in 1..nb {
-                let t = local(&kin, b);
-                let r = UnitQuaternion::from_rotation_matrix(&t.rotation);
-                #[allow(clippy::cast_possible_truncation)]
-                trans[b].extend([t.translation.x as f32, t.translation.y as f32, t.translation.z as f32]);
-                #[allow(clippy::cast_possible_truncation)]
-                rots[b].extend([r.i as f32, r.j as f32, r.k as f32, r.w as f32]);
-            }
-        }
-        let mut channels = Vec::new();
-        let mut samplers = Vec::new();
+}
+
+/// The animation `name`: per body node, translation and rotation keys at every time (the poses
+/// of `q`, through forward kinematics on `kin`).
+#[allow(clippy::too_many_arguments)]
+fn push_animation(
+    model: &Model,
+    kin: &mut sinew_model::Data,
+    node_of_body: &[Option<json::Index<json::Node>>],
+    name: &str,
+    time: &[f64],
+    q: &[Vec<f64>],
+    root: &mut json::Root,
+    bin: &mut Bin,
+) {
+    let nb = model.nbodies();
+    #[allow(clippy::cast_possible_truncation)]
+    let times: Vec<f32> = time.iter().map(|t| (t - time[0]) as f32).collect();
+    let input = bin.push_f32(root, &times, 1, true, false);
+    let mut trans: Vec<Vec<f32>> = vec![Vec::with_capacity(3 * time.len()); nb];
+    let mut rots: Vec<Vec<f32>> = vec![Vec::with_capacity(4 * time.len()); nb];
+    for pose in q {
+        forward_kinematics(model, kin, pose);
         for b in 1..nb {
-            let node = node_of_body[b].expect("every body has a node");
-            for (values, comps, path) in [
-                (&trans[b], 3, json::animation::Property::Translation),
-                (&rots[b], 4, json::animation::Property::Rotation),
-            ] {
-                let output = bin.push_f32(&mut root, values, comps, false, false);
-                samplers.push(json::animation::Sampler {
-                    extensions: None,
-                    extras: Default::default(),
-                    input,
-                    interpolation: Valid(json::animation::Interpolation::Linear),
-                    output,
-                });
-                channels.push(json::animation::Channel {
-                    sampler: json::Index::new(u32::try_from(samplers.len() - 1).expect("few samplers")),
-                    target: json::animation::Target {
-                        extensions: None,
-                        extras: Default::default(),
-                        node,
-                        path: Valid(path),
-                    },
-                    extensions: None,
-                    extras: Default::default(),
-                });
-            }
+            let t = local_pose(model, kin, b);
+            let r = UnitQuaternion::from_rotation_matrix(&t.rotation);
+            #[allow(clippy::cast_possible_truncation)]
+            trans[b].extend([t.translation.x as f32, t.translation.y as f32, t.translation.z as f32]);
+            #[allow(clippy::cast_possible_truncation)]
+            rots[b].extend([r.i as f32, r.j as f32, r.k as f32, r.w as f32]);
         }
-        root.push(json::Animation {
-            extensions: None,
-            extras: Default::default(),
-            channels,
-            name: Some(name.to_owned()),
-            samplers,
-        });
     }
-    bin.align();
-    root.push(json::Buffer {
-        byte_length: USize64::from(bin.data.len()),
+    let mut channels = Vec::new();
+    let mut samplers = Vec::new();
+    for b in 1..nb {
+        let node = node_of_body[b].expect("every body has a node");
+        for (values, comps, path) in
+            [(&trans[b], 3, json::animation::Property::Translation), (&rots[b], 4, json::animation::Property::Rotation)]
+        {
+            let output = bin.push_f32(root, values, comps, false, false);
+            samplers.push(json::animation::Sampler {
+                extensions: None,
+                extras: Default::default(),
+                input,
+                interpolation: Valid(json::animation::Interpolation::Linear),
+                output,
+            });
+            channels.push(json::animation::Channel {
+                sampler: json::Index::new(u32::try_from(samplers.len() - 1).expect("few samplers")),
+                target: json::animation::Target {
+                    extensions: None,
+                    extras: Default::default(),
+                    node,
+                    path: Valid(path),
+                },
+                extensions: None,
+                extras: Default::default(),
+            });
+        }
+    }
+    root.push(json::Animation {
         extensions: None,
         extras: Default::default(),
-        name: None,
-        uri: None,
+        channels,
+        name: Some(name.to_owned()),
+        samplers,
     });
-    // GLB container: header, JSON chunk (space-padded), BIN chunk (zero-padded).
-    let mut json_bytes = json::serialize::to_vec(&root).expect("glTF JSON serializes");
+}
+
+/// The GLB container: header, JSON chunk (space-padded), BIN chunk (zero-padded, `bin` is
+/// already aligned).
+fn glb_container(root: &json::Root, bin: &Bin) -> Vec<u8> {
+    let mut json_bytes = json::serialize::to_vec(root).expect("glTF JSON serializes");
     while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }

@@ -222,6 +222,9 @@ pub fn read_storage(path: &Path) -> Result<Storage, ImportError> {
 /// Header keys the writer generates from the data.
 const GENERATED_KEYS: [&str; 4] = ["version", "nRows", "nColumns", "inDegrees"];
 
+/// How a message becomes an [`ImportError`] at a line (and column) of the file.
+type CellError<'e> = dyn Fn(usize, Option<&str>, String) -> ImportError + 'e;
+
 /// Parses the text of a `.mot` / `.sto` file; `path` is used in messages.
 ///
 /// # Errors
@@ -238,147 +241,236 @@ pub fn parse_storage(text: &str, path: &Path) -> Result<Storage, ImportError> {
         message,
     };
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
+    let header = Header::parse(&mut lines, &err)?;
+    let in_degrees = header.in_degrees(&err)?;
+    header.check_data_type(&err)?;
+    let labels = Labels::parse(&mut lines, header.last_line, &err)?;
+    let rows = Rows::parse(lines, &labels, &err)?;
+    header.check_sizes(&rows, labels.all.len(), &err)?;
+    let labels = labels.all[1..].iter().map(|l| (*l).to_owned()).collect();
+    let header_pairs = header.pairs.into_iter().map(|(k, v, _)| (k, v)).collect();
+    Ok(Storage {
+        name: header.name,
+        header: header_pairs,
+        description: header.description,
+        in_degrees,
+        labels,
+        time: rows.time,
+        columns: rows.columns,
+    })
+}
 
-    // Header: the name line, then key=value pairs and free text up to `endheader`.
-    let mut name = String::new();
-    let mut header: Vec<(String, String, usize)> = Vec::new();
-    let mut description = Vec::new();
-    let mut found_end = false;
-    let mut last_line = 0;
-    for (n, raw) in lines.by_ref() {
-        last_line = n;
-        let line = raw.trim();
-        if line.eq_ignore_ascii_case("endheader") {
-            found_end = true;
-            break;
-        }
-        if let Some((k, v)) = line.split_once('=') {
-            header.push((k.trim().to_owned(), v.trim().to_owned(), n));
-        } else if n == 1 {
-            line.clone_into(&mut name);
-        } else if !line.is_empty() {
-            description.push(line.to_owned());
-        }
-    }
-    if !found_end {
-        return Err(err(
-            last_line.max(1),
-            None,
-            "no `endheader` line: the header of an OpenSim .mot/.sto file ends with a line `endheader`".to_owned(),
-        ));
-    }
-    let value_of = |key: &str| header.iter().find(|(k, _, _)| k == key).map(|(_, v, n)| (v.as_str(), *n));
-    let in_degrees = match value_of("inDegrees") {
-        None => false,
-        Some((v, n)) => match v.to_ascii_lowercase().as_str() {
-            "yes" | "true" => true,
-            "no" | "false" => false,
-            _ => return Err(err(n, None, format!("inDegrees=`{v}`: expected yes or no"))),
-        },
-    };
-    if let Some((v, n)) = value_of("DataType")
-        && !v.eq_ignore_ascii_case("double")
-    {
-        return Err(err(
-            n,
-            None,
-            format!("DataType=`{v}`: only tables of plain numbers (DataType=double) are supported"),
-        ));
-    }
+/// The header: the name line, then key=value pairs and free text up to `endheader`.
+struct Header {
+    name: String,
+    /// `(key, value, line)`.
+    pairs: Vec<(String, String, usize)>,
+    description: Vec<String>,
+    /// The line of `endheader`.
+    last_line: usize,
+}
 
-    // Column labels: the first non-blank line after `endheader`.
-    let Some((label_line, label_text)) = lines.by_ref().find(|(_, l)| !l.trim().is_empty()) else {
-        return Err(err(last_line, None, "no column labels after `endheader`".to_owned()));
-    };
-    let all_labels: Vec<&str> = if label_text.contains('\t') {
-        label_text.split('\t').map(str::trim).filter(|l| !l.is_empty()).collect()
-    } else {
-        label_text.split_whitespace().collect()
-    };
-    match all_labels.first() {
-        Some(first) if first.eq_ignore_ascii_case("time") => {}
-        first => {
+impl Header {
+    /// Reads the lines up to and including `endheader`.
+    fn parse<'a>(lines: &mut impl Iterator<Item = (usize, &'a str)>, err: &CellError<'_>) -> Result<Self, ImportError> {
+        let mut name = String::new();
+        let mut pairs: Vec<(String, String, usize)> = Vec::new();
+        let mut description = Vec::new();
+        let mut found_end = false;
+        let mut last_line = 0;
+        for (n, raw) in lines.by_ref() {
+            last_line = n;
+            let line = raw.trim();
+            if line.eq_ignore_ascii_case("endheader") {
+                found_end = true;
+                break;
+            }
+            if let Some((k, v)) = line.split_once('=') {
+                pairs.push((k.trim().to_owned(), v.trim().to_owned(), n));
+            } else if n == 1 {
+                line.clone_into(&mut name);
+            } else if !line.is_empty() {
+                description.push(line.to_owned());
+            }
+        }
+        if !found_end {
             return Err(err(
-                label_line,
-                first.copied(),
-                "the first column must be `time` (is the label line missing?)".to_owned(),
+                last_line.max(1),
+                None,
+                "no `endheader` line: the header of an OpenSim .mot/.sto file ends with a line `endheader`".to_owned(),
             ));
         }
+        Ok(Self { name, pairs, description, last_line })
     }
-    let labels: Vec<String> = all_labels[1..].iter().map(|l| (*l).to_owned()).collect();
-    for (i, label) in labels.iter().enumerate() {
-        if labels[..i].contains(label) || label.eq_ignore_ascii_case("time") {
-            return Err(err(label_line, Some(label), "duplicate column label".to_owned()));
+
+    /// The value of `key` and its line.
+    fn value_of(&self, key: &str) -> Option<(&str, usize)> {
+        self.pairs.iter().find(|(k, _, _)| k == key).map(|(_, v, n)| (v.as_str(), *n))
+    }
+
+    /// `inDegrees` (yes/no, default no).
+    fn in_degrees(&self, err: &CellError<'_>) -> Result<bool, ImportError> {
+        match self.value_of("inDegrees") {
+            None => Ok(false),
+            Some((v, n)) => match v.to_ascii_lowercase().as_str() {
+                "yes" | "true" => Ok(true),
+                "no" | "false" => Ok(false),
+                _ => Err(err(n, None, format!("inDegrees=`{v}`: expected yes or no"))),
+            },
         }
     }
 
-    // Data rows.
-    let width = all_labels.len();
-    let mut time = Vec::new();
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); labels.len()];
-    let mut last_data_line = label_line;
-    for (n, line) in lines {
-        if line.trim().is_empty() {
-            continue;
-        }
-        last_data_line = n;
-        let mut count = 0;
-        for (j, cell) in line.split_whitespace().enumerate() {
-            count += 1;
-            if j >= width {
-                continue;
-            }
-            let label = all_labels[j];
-            let v: f64 = cell.parse().map_err(|_| err(n, Some(label), format!("`{cell}` is not a number")))?;
-            if !v.is_finite() {
-                return Err(err(n, Some(label), format!("`{cell}` is NaN or infinite")));
-            }
-            if j == 0 {
-                if let Some(&prev) = time.last()
-                    && v <= prev
-                {
-                    return Err(err(
-                        n,
-                        Some(label),
-                        format!("time {v} s does not increase after {prev} s (times must be strictly increasing)"),
-                    ));
-                }
-                time.push(v);
-            } else {
-                columns[j - 1].push(v);
-            }
-        }
-        if count != width {
+    /// `DataType`, if given, is `double`.
+    fn check_data_type(&self, err: &CellError<'_>) -> Result<(), ImportError> {
+        if let Some((v, n)) = self.value_of("DataType")
+            && !v.eq_ignore_ascii_case("double")
+        {
             return Err(err(
                 n,
                 None,
-                format!("{count} values, but the label line (line {label_line}) has {width} columns"),
+                format!("DataType=`{v}`: only tables of plain numbers (DataType=double) are supported"),
             ));
         }
-    }
-    if time.is_empty() {
-        return Err(err(label_line, None, "no data rows after the column labels".to_owned()));
+        Ok(())
     }
 
-    // The header's sizes, when given, must agree with the data.
-    for (key, actual, what) in [("nRows", time.len(), "data rows"), ("nColumns", width, "columns (including time)")] {
-        if let Some((v, n)) = value_of(key) {
-            match v.parse::<usize>() {
-                Ok(stated) if stated == actual => {}
-                Ok(stated) => {
-                    return Err(err(
-                        n,
-                        None,
-                        format!("{key}={stated}, but the file has {actual} {what} (line {last_data_line} is the last)"),
-                    ));
+    /// The header's sizes, when given, agree with the data (`width` columns with time).
+    fn check_sizes(&self, rows: &Rows, width: usize, err: &CellError<'_>) -> Result<(), ImportError> {
+        for (key, actual, what) in
+            [("nRows", rows.time.len(), "data rows"), ("nColumns", width, "columns (including time)")]
+        {
+            if let Some((v, n)) = self.value_of(key) {
+                match v.parse::<usize>() {
+                    Ok(stated) if stated == actual => {}
+                    Ok(stated) => {
+                        return Err(err(
+                            n,
+                            None,
+                            format!(
+                                "{key}={stated}, but the file has {actual} {what} (line {} is the last)",
+                                rows.last_line
+                            ),
+                        ));
+                    }
+                    Err(_) => return Err(err(n, None, format!("{key}=`{v}` is not a whole number"))),
                 }
-                Err(_) => return Err(err(n, None, format!("{key}=`{v}` is not a whole number"))),
             }
         }
+        Ok(())
     }
+}
 
-    let header = header.into_iter().map(|(k, v, _)| (k, v)).collect();
-    Ok(Storage { name, header, description, in_degrees, labels, time, columns })
+/// The column labels: the first non-blank line after `endheader`.
+struct Labels<'a> {
+    /// Its line.
+    line: usize,
+    /// Every label, `time` first.
+    all: Vec<&'a str>,
+}
+
+impl<'a> Labels<'a> {
+    /// Reads the label line (tab-separated if it has tabs, else whitespace-separated) and checks
+    /// that `time` comes first and no label repeats.
+    fn parse(
+        lines: &mut impl Iterator<Item = (usize, &'a str)>,
+        last_line: usize,
+        err: &CellError<'_>,
+    ) -> Result<Self, ImportError> {
+        let Some((label_line, label_text)) = lines.by_ref().find(|(_, l)| !l.trim().is_empty()) else {
+            return Err(err(last_line, None, "no column labels after `endheader`".to_owned()));
+        };
+        let all: Vec<&str> = if label_text.contains('\t') {
+            label_text.split('\t').map(str::trim).filter(|l| !l.is_empty()).collect()
+        } else {
+            label_text.split_whitespace().collect()
+        };
+        match all.first() {
+            Some(first) if first.eq_ignore_ascii_case("time") => {}
+            first => {
+                return Err(err(
+                    label_line,
+                    first.copied(),
+                    "the first column must be `time` (is the label line missing?)".to_owned(),
+                ));
+            }
+        }
+        let labels = &all[1..];
+        for (i, label) in labels.iter().enumerate() {
+            if labels[..i].contains(label) || label.eq_ignore_ascii_case("time") {
+                return Err(err(label_line, Some(label), "duplicate column label".to_owned()));
+            }
+        }
+        Ok(Self { line: label_line, all })
+    }
+}
+
+/// The data rows, by columns.
+struct Rows {
+    /// Strictly increasing times \[s\].
+    time: Vec<f64>,
+    /// One column per label after `time`.
+    columns: Vec<Vec<f64>>,
+    /// The line of the last row.
+    last_line: usize,
+}
+
+impl Rows {
+    /// Reads the non-blank lines after the labels: one finite value per label, times strictly
+    /// increasing, at least one row.
+    fn parse<'a>(
+        lines: impl Iterator<Item = (usize, &'a str)>,
+        labels: &Labels<'_>,
+        err: &CellError<'_>,
+    ) -> Result<Self, ImportError> {
+        let (all_labels, label_line) = (&labels.all, labels.line);
+        let width = all_labels.len();
+        let mut time = Vec::new();
+        let mut columns: Vec<Vec<f64>> = vec![Vec::new(); width - 1];
+        let mut last_data_line = label_line;
+        for (n, line) in lines {
+            if line.trim().is_empty() {
+                continue;
+            }
+            last_data_line = n;
+            let mut count = 0;
+            for (j, cell) in line.split_whitespace().enumerate() {
+                count += 1;
+                if j >= width {
+                    continue;
+                }
+                let label = all_labels[j];
+                let v: f64 = cell.parse().map_err(|_| err(n, Some(label), format!("`{cell}` is not a number")))?;
+                if !v.is_finite() {
+                    return Err(err(n, Some(label), format!("`{cell}` is NaN or infinite")));
+                }
+                if j == 0 {
+                    if let Some(&prev) = time.last()
+                        && v <= prev
+                    {
+                        return Err(err(
+                            n,
+                            Some(label),
+                            format!("time {v} s does not increase after {prev} s (times must be strictly increasing)"),
+                        ));
+                    }
+                    time.push(v);
+                } else {
+                    columns[j - 1].push(v);
+                }
+            }
+            if count != width {
+                return Err(err(
+                    n,
+                    None,
+                    format!("{count} values, but the label line (line {label_line}) has {width} columns"),
+                ));
+            }
+        }
+        if time.is_empty() {
+            return Err(err(label_line, None, "no data rows after the column labels".to_owned()));
+        }
+        Ok(Self { time, columns, last_line: last_data_line })
+    }
 }
 
 /// Formats a number so that it reads back as the same `f64` (shortest round-trip form), in

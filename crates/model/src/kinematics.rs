@@ -67,6 +67,10 @@ pub struct Data {
     /// Largest force (full activation, after strength multipliers) \[N\], `nm`.
     pub f_max: DVector<f64>,
     active: Vec<usize>,
+    /// The `q` of the last [`forward_kinematics`] (length `nq`), valid once `posed` is set: the
+    /// `*_posed` functions check that they are called at the pose the data holds.
+    posed_q: Vec<f64>,
+    posed: bool,
 }
 
 impl Data {
@@ -99,11 +103,34 @@ impl Data {
             f_min: DVector::zeros(nm),
             f_max: DVector::zeros(nm),
             active: Vec::with_capacity(model.max_points_per_muscle),
+            posed_q: vec![0.0; nq],
+            posed: false,
         }
+    }
+
+    /// The `q` the poses in this data were computed at (by the last [`forward_kinematics`]), or
+    /// `None` before the first one.
+    #[must_use]
+    pub fn posed_q(&self) -> Option<&[f64]> {
+        self.posed.then_some(self.posed_q.as_slice())
     }
 
     fn check(&self, model: &Model) {
         assert!(self.nq == model.nq() && self.nm == model.nmuscles(), "Data was built for another model");
+    }
+
+    /// Panics unless the poses were computed by [`forward_kinematics`] at exactly this `q`
+    /// (bit for bit; at most `nq` comparisons).
+    #[inline]
+    fn assert_posed_at(&self, q: &[f64], caller: &str) {
+        assert!(
+            self.posed
+                && q.len() == self.posed_q.len()
+                && q.iter().zip(&self.posed_q).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{caller} needs the poses of a forward_kinematics at the same q (as `sinew_dynamics::rnea` leaves in \
+             its `kin`), but the data holds {}: call forward_kinematics first, or use the variant without `_posed`",
+            if self.posed { "the poses of another q" } else { "no poses" }
+        );
     }
 }
 
@@ -114,6 +141,9 @@ impl Data {
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
     data.check(model);
     assert_eq!(q.len(), model.nq(), "q has the wrong length");
+    // Unmarked while the poses change (so that a panic in between leaves none marked),
+    // recorded once they are those of `q`.
+    data.posed = false;
     for (k, joint) in model.joints.iter().enumerate() {
         // Evaluate the six axis functions.
         let mut vals = [AxisValue::default(); 6];
@@ -174,20 +204,74 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
             data.coord_linear0[c] = v_world - w_world.cross(&origin_m);
         }
     }
+    data.posed_q.copy_from_slice(q);
+    data.posed = true;
 }
 
 /// Musculotendon lengths, lengthening speeds and the moment-arm matrix at `(q, v)`.
 ///
-/// Runs [`forward_kinematics`] first. Each muscle's length is the sum of the straight segments
-/// between its active path points; `r = −∂L/∂q` is exact (analytic) including moving points
-/// and spline-coupled joints; `L̇ = −rᵀ v`.
+/// Runs [`forward_kinematics`] first, then [`muscle_kinematics_posed`]. Each muscle's length is
+/// the sum of the straight segments between its active path points; `r = −∂L/∂q` is exact
+/// (analytic) including moving points and spline-coupled joints; `L̇ = −rᵀ v`.
 ///
 /// # Panics
 /// If `q` or `v` has the wrong length, or `data` belongs to another model.
 pub fn muscle_kinematics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
     assert_eq!(v.len(), model.nv(), "v has the wrong length");
     forward_kinematics(model, data, q);
-    // Path points in ground.
+    muscle_paths(model, data, q, v);
+}
+
+/// [`muscle_kinematics`] on the poses a [`forward_kinematics`] at the same `q` left in `data`
+/// (for instance the one `sinew_dynamics::rnea` runs on its `kin`), without running it again.
+/// The results are bit-identical to [`muscle_kinematics`]'s.
+///
+/// # Panics
+/// If the last [`forward_kinematics`] on `data` was not at exactly this `q` (or there was none),
+/// if `q` or `v` has the wrong length, or `data` belongs to another model.
+pub fn muscle_kinematics_posed(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
+    data.check(model);
+    assert_eq!(q.len(), model.nq(), "q has the wrong length");
+    assert_eq!(v.len(), model.nv(), "v has the wrong length");
+    data.assert_posed_at(q, "muscle_kinematics_posed");
+    muscle_paths(model, data, q, v);
+}
+
+/// Capacity (`f_min`, `f_max` and their derivatives) of every muscle at `(q, v)`, with
+/// per-muscle strength multipliers on the active part (`None` = all 1).
+///
+/// Runs [`muscle_kinematics`] first. `f_max = f_min + s · (f_max,Hill − f_min)`.
+///
+/// # Panics
+/// On wrong lengths of `q`, `v` or `strength`, or a `data` of another model.
+pub fn muscle_capacity(model: &Model, data: &mut Data, q: &[f64], v: &[f64], strength: Option<&[f64]>) {
+    muscle_kinematics(model, data, q, v);
+    muscle_forces(model, data, strength);
+}
+
+/// [`muscle_capacity`] on the poses a [`forward_kinematics`] at the same `q` left in `data`
+/// (for instance the one `sinew_dynamics::rnea` runs on its `kin`): [`muscle_kinematics_posed`],
+/// then the capacities. The results are bit-identical to [`muscle_capacity`]'s.
+///
+/// # Panics
+/// If the last [`forward_kinematics`] on `data` was not at exactly this `q` (or there was none),
+/// on wrong lengths of `q`, `v` or `strength`, or a `data` of another model.
+pub fn muscle_capacity_posed(model: &Model, data: &mut Data, q: &[f64], v: &[f64], strength: Option<&[f64]>) {
+    muscle_kinematics_posed(model, data, q, v);
+    muscle_forces(model, data, strength);
+}
+
+/// The muscle part of [`muscle_kinematics`] on the poses in `data`: the path points, then the
+/// lengths, speeds and moment arms.
+#[inline(always)]
+fn muscle_paths(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
+    path_points_in_world(model, data, q);
+    lengths_and_moment_arms(model, data, v);
+}
+
+/// Every path point in ground, its activity and (moving points) its location's derivatives.
+#[inline(always)]
+fn path_points_in_world(model: &Model, data: &mut Data, q: &[f64]) {
     for (i, p) in model.path_points.iter().enumerate() {
         let pose = &data.world_from_body[p.body.0];
         let (local, active) = match &p.kind {
@@ -209,7 +293,11 @@ pub fn muscle_kinematics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
         data.point_active[i] = active;
         data.point_in_world[i] = pose.rotation * local + pose.translation.vector;
     }
-    // Per muscle: length and moment arms over the active segments.
+}
+
+/// Per muscle: length and moment arms over its active segments, then its lengthening speed.
+#[inline(always)]
+fn lengths_and_moment_arms(model: &Model, data: &mut Data, v: &[f64]) {
     let nq = model.nq();
     let nb = model.nbodies();
     let arms = data.moment_arm.as_mut_slice();
@@ -267,15 +355,9 @@ pub fn muscle_kinematics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
     }
 }
 
-/// Capacity (`f_min`, `f_max` and their derivatives) of every muscle at `(q, v)`, with
-/// per-muscle strength multipliers on the active part (`None` = all 1).
-///
-/// Runs [`muscle_kinematics`] first. `f_max = f_min + s · (f_max,Hill − f_min)`.
-///
-/// # Panics
-/// On wrong lengths of `q`, `v` or `strength`, or a `data` of another model.
-pub fn muscle_capacity(model: &Model, data: &mut Data, q: &[f64], v: &[f64], strength: Option<&[f64]>) {
-    muscle_kinematics(model, data, q, v);
+/// Hill capacity of every muscle at the lengths and speeds in `data`, strength applied.
+#[inline(always)]
+fn muscle_forces(model: &Model, data: &mut Data, strength: Option<&[f64]>) {
     if let Some(s) = strength {
         assert_eq!(s.len(), model.nmuscles(), "strength has the wrong length");
     }
@@ -298,4 +380,77 @@ pub fn muscle_capacity(model: &Model, data: &mut Data, q: &[f64], v: &[f64], str
 pub fn body_point_in_world(data: &Data, body: BodyId, local: &Vector3<f64>) -> Vector3<f64> {
     let pose = &data.world_from_body[body.0];
     pose.rotation * local + pose.translation.vector
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing;
+
+    /// A pose away from the defaults, with every coordinate moving.
+    fn state(model: &Model) -> (Vec<f64>, Vec<f64>) {
+        let q = model.default_q().iter().enumerate().map(|(i, x)| x + 0.1 + 0.05 * i as f64).collect();
+        let v = (0..model.nv()).map(|i| 0.3 - 0.2 * i as f64).collect();
+        (q, v)
+    }
+
+    fn assert_same_bits(a: &Data, b: &Data) {
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(a.mt_length.as_slice()), bits(b.mt_length.as_slice()));
+        assert_eq!(bits(a.mt_speed.as_slice()), bits(b.mt_speed.as_slice()));
+        assert_eq!(bits(a.moment_arm.as_slice()), bits(b.moment_arm.as_slice()));
+        assert_eq!(bits(a.f_min.as_slice()), bits(b.f_min.as_slice()));
+        assert_eq!(bits(a.f_max.as_slice()), bits(b.f_max.as_slice()));
+        assert_eq!(a.point_active, b.point_active);
+        for (ca, cb) in a.capacity.iter().zip(&b.capacity) {
+            let c = |c: &Capacity| {
+                bits(&[c.f_min, c.f_max, c.df_min_dlength, c.df_max_dlength, c.df_max_dspeed, c.norm_fiber_length])
+            };
+            assert_eq!(c(ca), c(cb));
+        }
+    }
+
+    #[test]
+    fn posed_variants_equal_the_full_ones_bitwise() {
+        for spec in [testing::two_link_arm(), testing::pendulum()] {
+            let model = spec.compile().unwrap();
+            let (q, v) = state(&model);
+            let strength: Vec<f64> = (0..model.nmuscles()).map(|m| 0.5 + 0.25 * m as f64).collect();
+            for s in [None, Some(strength.as_slice())] {
+                let mut full = Data::new(&model);
+                muscle_capacity(&model, &mut full, &q, &v, s);
+                // A data whose poses come from a separate forward kinematics at the same q.
+                let mut posed = Data::new(&model);
+                forward_kinematics(&model, &mut posed, &q);
+                assert_eq!(posed.posed_q(), Some(q.as_slice()));
+                muscle_capacity_posed(&model, &mut posed, &q, &v, s);
+                assert_same_bits(&full, &posed);
+                muscle_kinematics_posed(&model, &mut posed, &q, &v);
+                muscle_kinematics(&model, &mut full, &q, &v);
+                assert_same_bits(&full, &posed);
+            }
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "needs the poses of a forward_kinematics at the same q")]
+    fn posed_variant_panics_on_another_q() {
+        let model = testing::two_link_arm().compile().unwrap();
+        let (q, v) = state(&model);
+        let mut data = Data::new(&model);
+        forward_kinematics(&model, &mut data, &q);
+        let mut other = q.clone();
+        other[0] += 1e-9;
+        muscle_kinematics_posed(&model, &mut data, &other, &v);
+    }
+
+    #[test]
+    #[should_panic(expected = "no poses")]
+    fn posed_variant_panics_without_forward_kinematics() {
+        let model = testing::two_link_arm().compile().unwrap();
+        let (q, v) = state(&model);
+        let mut data = Data::new(&model);
+        assert_eq!(data.posed_q(), None);
+        muscle_capacity_posed(&model, &mut data, &q, &v, None);
+    }
 }

@@ -37,8 +37,10 @@ pub mod testing;
 
 pub use error::ModelError;
 pub use function::{Function, FunctionSpec, SimmSpline};
-pub use hill::{Capacity, CurveFamily, HillParams};
-pub use kinematics::{Data, forward_kinematics, muscle_capacity, muscle_kinematics};
+pub use hill::{Capacity, CurveFamily, HillParams, ThelenParams};
+pub use kinematics::{
+    Data, forward_kinematics, muscle_capacity, muscle_capacity_posed, muscle_kinematics, muscle_kinematics_posed,
+};
 pub use model::{BodyId, CoordinateId, JointId, Model, MuscleId};
 pub use scale::ScaleSet;
 pub use spec::ModelSpec;

@@ -6,7 +6,9 @@ use crate::ModelError;
 use crate::function::Function;
 use crate::hill::HillParams;
 use crate::rotation::body_xyz;
-use crate::spec::{GROUND, ModelSpec, MotionType, OffsetFrameSpec, PathPointKind, TransformAxisSpec};
+use crate::spec::{
+    CoordinateSpec, GROUND, JointSpec, ModelSpec, MotionType, MuscleSpec, OffsetFrameSpec, PathPointKind, PathPointSpec,
+};
 
 macro_rules! id_type {
     ($(#[$doc:meta])* $name:ident) => {
@@ -401,9 +403,42 @@ impl ModelSpec {
     /// A [`ModelError`] naming the element: duplicate names, unknown bodies or coordinates,
     /// non-finite or out-of-bounds parameters, malformed splines, a joint graph that is not a
     /// tree rooted at ground, muscle paths with fewer than two points.
-    #[allow(clippy::too_many_lines)]
     pub fn compile(&self) -> Result<Model, ModelError> {
-        // Names.
+        self.check_names()?;
+        let gravity = Vector3::from(self.gravity);
+        check_all("model", "gravity", &self.gravity)?;
+        self.check_joint_graph()?;
+        let order = self.parent_first_order()?;
+        let bodies = self.compile_bodies(&order)?;
+        let (coordinates, joints) = self.compile_joints(&order, &bodies)?;
+        let (muscles, path_points) = self.compile_muscles(&bodies, &coordinates)?;
+        let groups = self.compile_groups(&muscles)?;
+        let contact_points = self.compile_contact_points(&bodies)?;
+        let pairs = BodyPairTables::new(&bodies, &joints);
+        let points = PointTables::new(&muscles, &path_points);
+        Ok(Model {
+            spec: self.clone(),
+            gravity,
+            bodies,
+            joints,
+            coordinates,
+            muscles,
+            path_points,
+            groups,
+            contact_points,
+            between_start: pairs.between_start,
+            between_joints: pairs.between_joints,
+            between_coords_start: pairs.between_coords_start,
+            between_coords: pairs.between_coords,
+            point_body: points.point_body,
+            point_moving: points.point_moving,
+            muscle_has_conditional: points.muscle_has_conditional,
+            max_points_per_muscle: points.max_points_per_muscle,
+        })
+    }
+
+    /// Names: unique per kind, and no body called [`GROUND`].
+    fn check_names(&self) -> Result<(), ModelError> {
         check_unique("body", self.bodies.iter().map(|b| b.name.as_str()))?;
         check_unique("joint", self.joints.iter().map(|j| j.name.as_str()))?;
         check_unique("coordinate", self.coordinate_names().into_iter())?;
@@ -412,14 +447,20 @@ impl ModelSpec {
         if self.bodies.iter().any(|b| b.name == GROUND) {
             return Err(ModelError::DuplicateName { kind: "body", name: GROUND.to_owned() });
         }
-        let gravity = Vector3::from(self.gravity);
-        check_all("model", "gravity", &self.gravity)?;
+        Ok(())
+    }
 
-        // Parent-first order: breadth-first from ground over the joints.
-        let body_spec_index = |name: &str| self.bodies.iter().position(|b| b.name == name);
+    /// The index in `self.bodies` of the body called `name`.
+    fn body_spec_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// Joint frames on known bodies, never ground as a child, and exactly one inbound joint per
+    /// body.
+    fn check_joint_graph(&self) -> Result<(), ModelError> {
         for j in &self.joints {
             for (frame, what) in [(&j.parent, "parent frame"), (&j.child, "child frame")] {
-                if frame.body != GROUND && body_spec_index(&frame.body).is_none() {
+                if frame.body != GROUND && self.body_spec_index(&frame.body).is_none() {
                     return Err(ModelError::UnknownReference {
                         referrer: format!("joint `{}`, {what}", j.name),
                         kind: "body",
@@ -439,7 +480,12 @@ impl ModelSpec {
                 });
             }
         }
-        let mut order: Vec<usize> = Vec::with_capacity(self.joints.len()); // joint spec indices
+        Ok(())
+    }
+
+    /// The joint spec indices in parent-first order: breadth-first from ground over the joints.
+    fn parent_first_order(&self) -> Result<Vec<usize>, ModelError> {
+        let mut order: Vec<usize> = Vec::with_capacity(self.joints.len());
         let mut placed: Vec<&str> = vec![GROUND];
         let mut frontier = 0;
         while frontier < placed.len() {
@@ -457,8 +503,11 @@ impl ModelSpec {
                 reason: "some joints are not connected to ground (a cycle or a detached chain)".to_owned(),
             });
         }
+        Ok(order)
+    }
 
-        // Bodies.
+    /// Ground, then each joint's child body in `order`, with its mass properties checked.
+    fn compile_bodies(&self, order: &[usize]) -> Result<Vec<Body>, ModelError> {
         let mut bodies = vec![Body {
             name: GROUND.to_owned(),
             mass: 0.0,
@@ -466,9 +515,9 @@ impl ModelSpec {
             inertia: Matrix3::zeros(),
             parent: BodyId::GROUND,
         }];
-        for &k in &order {
+        for &k in order {
             let j = &self.joints[k];
-            let b = &self.bodies[body_spec_index(&j.child.body).expect("checked above")];
+            let b = &self.bodies[self.body_spec_index(&j.child.body).expect("checked above")];
             let element = format!("body `{}`", b.name);
             check_finite(&element, "mass", b.mass)?;
             if b.mass < 0.0 {
@@ -477,8 +526,7 @@ impl ModelSpec {
             check_all(&element, "mass_center", &b.mass_center)?;
             check_all(&element, "inertia", &b.inertia)?;
             let [ixx, iyy, izz, ixy, ixz, iyz] = b.inertia;
-            let parent =
-                bodies.iter().position(|p| p.name == j.parent.body).map(BodyId).expect("parent placed before child");
+            let parent = body_index(&bodies, &j.parent.body).expect("parent placed before child");
             bodies.push(Body {
                 name: b.name.clone(),
                 mass: b.mass,
@@ -487,80 +535,27 @@ impl ModelSpec {
                 parent,
             });
         }
-        let body_id = |name: &str| bodies.iter().position(|b| b.name == name).map(BodyId);
+        Ok(bodies)
+    }
 
-        // Coordinates and joints.
+    /// The joints in `order` with their coordinates (numbered joint by joint) and compiled
+    /// transform axes.
+    fn compile_joints(&self, order: &[usize], bodies: &[Body]) -> Result<(Vec<Coordinate>, Vec<Joint>), ModelError> {
         let mut coordinates = Vec::new();
         let mut joints = Vec::with_capacity(order.len());
         for (jk, &k) in order.iter().enumerate() {
             let j = &self.joints[k];
             let q_start = coordinates.len();
             for c in &j.coordinates {
-                let element = format!("coordinate `{}`", c.name);
-                check_all(&element, "range", &c.range)?;
-                check_finite(&element, "default_value", c.default_value)?;
-                check_finite(&element, "default_speed", c.default_speed)?;
-                if c.range[0] > c.range[1] {
-                    return Err(ModelError::InvalidValue {
-                        element,
-                        field: "range",
-                        value: c.range[0],
-                        expected: "range[0] <= range[1]",
-                    });
-                }
-                coordinates.push(Coordinate {
-                    name: c.name.clone(),
-                    motion_type: c.motion_type,
-                    range: c.range,
-                    default_value: c.default_value,
-                    default_speed: c.default_speed,
-                    clamped: c.clamped,
-                    locked: c.locked,
-                    joint: JointId(jk),
-                });
+                coordinates.push(compile_coordinate(c, JointId(jk))?);
             }
-            let compile_axis = |i: usize, a: &TransformAxisSpec| -> Result<TransformAxis, ModelError> {
-                let element = format!("joint `{}`, transform axis {}", j.name, i + 1);
-                check_all(&element, "axis", &a.axis)?;
-                let dir = Vector3::from(a.axis);
-                let function = a.function.compile(&element)?;
-                let driver = match &a.coordinate {
-                    None => AxisDriver::Constant(function.value(0.0)),
-                    Some(name) => {
-                        let local = j.coordinates.iter().position(|c| &c.name == name).ok_or_else(|| {
-                            ModelError::UnknownReference {
-                                referrer: element.clone(),
-                                kind: "coordinate of this joint",
-                                name: name.clone(),
-                            }
-                        })?;
-                        if function.is_constant() {
-                            AxisDriver::Constant(function.value(0.0))
-                        } else {
-                            AxisDriver::Coordinate { coordinate: CoordinateId(q_start + local), function }
-                        }
-                    }
-                };
-                let unused = matches!(driver, AxisDriver::Constant(v) if v == 0.0);
-                let norm = dir.norm();
-                if norm < 1e-12 && !unused {
-                    return Err(ModelError::InvalidValue {
-                        element,
-                        field: "axis",
-                        value: norm,
-                        expected: "a non-zero axis",
-                    });
-                }
-                let direction = if norm < 1e-12 { Vector3::zeros() } else { dir / norm };
-                Ok(TransformAxis { direction, driver })
-            };
             let axes = [
-                compile_axis(0, &j.axes[0])?,
-                compile_axis(1, &j.axes[1])?,
-                compile_axis(2, &j.axes[2])?,
-                compile_axis(3, &j.axes[3])?,
-                compile_axis(4, &j.axes[4])?,
-                compile_axis(5, &j.axes[5])?,
+                compile_axis(j, q_start, 0)?,
+                compile_axis(j, q_start, 1)?,
+                compile_axis(j, q_start, 2)?,
+                compile_axis(j, q_start, 3)?,
+                compile_axis(j, q_start, 4)?,
+                compile_axis(j, q_start, 5)?,
             ];
             for (frame, field) in [(&j.parent, "parent frame"), (&j.child, "child frame")] {
                 let element = format!("joint `{}`, {field}", j.name);
@@ -569,7 +564,7 @@ impl ModelSpec {
             }
             joints.push(Joint {
                 name: j.name.clone(),
-                parent: body_id(&j.parent.body).expect("checked"),
+                parent: body_index(bodies, &j.parent.body).expect("checked"),
                 child: BodyId(jk + 1),
                 parent_from_frame: offset_isometry(&j.parent),
                 frame_from_child: offset_isometry(&j.child).inverse(),
@@ -578,77 +573,19 @@ impl ModelSpec {
                 nq: j.coordinates.len(),
             });
         }
-        let coord_id = |referrer: &str, name: &str| {
-            coordinates.iter().position(|c| c.name == name).map(CoordinateId).ok_or_else(|| {
-                ModelError::UnknownReference {
-                    referrer: referrer.to_owned(),
-                    kind: "coordinate",
-                    name: name.to_owned(),
-                }
-            })
-        };
-        let find_body = |referrer: &str, name: &str| {
-            body_id(name).ok_or_else(|| ModelError::UnknownReference {
-                referrer: referrer.to_owned(),
-                kind: "body",
-                name: name.to_owned(),
-            })
-        };
+        Ok((coordinates, joints))
+    }
 
-        // Muscles and their path points.
+    /// The muscles, their parameters checked, and all their path points (muscle by muscle).
+    fn compile_muscles(
+        &self,
+        bodies: &[Body],
+        coordinates: &[Coordinate],
+    ) -> Result<(Vec<Muscle>, Vec<PathPoint>), ModelError> {
         let mut muscles = Vec::with_capacity(self.muscles.len());
         let mut path_points = Vec::new();
-        let mut max_points = 0;
         for m in &self.muscles {
-            let element = format!("muscle `{}`", m.name);
-            let positive = |field: &'static str, v: f64| -> Result<f64, ModelError> {
-                check_finite(&element, field, v)?;
-                if v > 0.0 {
-                    Ok(v)
-                } else {
-                    Err(ModelError::InvalidValue {
-                        element: element.clone(),
-                        field,
-                        value: v,
-                        expected: "a positive number",
-                    })
-                }
-            };
-            positive("max_isometric_force", m.max_isometric_force)?;
-            positive("optimal_fiber_length", m.optimal_fiber_length)?;
-            positive("max_contraction_velocity", m.max_contraction_velocity)?;
-            positive("KshapeActive", m.thelen.kshape_active)?;
-            positive("KshapePassive", m.thelen.kshape_passive)?;
-            positive("FmaxMuscleStrain", m.thelen.fmax_muscle_strain)?;
-            positive("Af", m.thelen.af)?;
-            check_finite(&element, "FmaxTendonStrain", m.thelen.fmax_tendon_strain)?;
-            check_finite(&element, "tendon_slack_length", m.tendon_slack_length)?;
-            if m.tendon_slack_length < 0.0 {
-                return Err(ModelError::InvalidValue {
-                    element,
-                    field: "tendon_slack_length",
-                    value: m.tendon_slack_length,
-                    expected: "tendon_slack_length >= 0",
-                });
-            }
-            check_finite(&element, "Flen", m.thelen.flen)?;
-            if m.thelen.flen <= 1.0 {
-                return Err(ModelError::InvalidValue {
-                    element,
-                    field: "Flen",
-                    value: m.thelen.flen,
-                    expected: "Flen > 1",
-                });
-            }
-            let alpha = check_finite(&element, "pennation_angle_at_optimal", m.pennation_angle_at_optimal)?;
-            if !(0.0..std::f64::consts::FRAC_PI_2).contains(&alpha) {
-                return Err(ModelError::InvalidValue {
-                    element,
-                    field: "pennation_angle_at_optimal",
-                    value: alpha,
-                    expected: "0 <= angle < pi/2",
-                });
-            }
+            let alpha = check_muscle_parameters(m)?;
             if m.path.len() < 2 {
                 return Err(ModelError::InvalidPath {
                     muscle: m.name.clone(),
@@ -657,33 +594,8 @@ impl ModelSpec {
             }
             let start = path_points.len();
             for p in &m.path {
-                let referrer = format!("muscle `{}`, path point `{}`", m.name, p.name);
-                let body = find_body(&referrer, &p.body)?;
-                let kind = match &p.kind {
-                    PathPointKind::Fixed { location } => {
-                        check_all(&referrer, "location", location)?;
-                        PointKind::Fixed(Vector3::from(*location))
-                    }
-                    PathPointKind::Conditional { location, coordinate, range } => {
-                        check_all(&referrer, "location", location)?;
-                        check_all(&referrer, "range", range)?;
-                        PointKind::Conditional {
-                            location: Vector3::from(*location),
-                            coordinate: coord_id(&referrer, coordinate)?,
-                            range: *range,
-                        }
-                    }
-                    PathPointKind::Moving { location } => {
-                        let comp = |i: usize| -> Result<(CoordinateId, Function), ModelError> {
-                            let c = &location[i];
-                            Ok((coord_id(&referrer, &c.coordinate)?, c.function.compile(&referrer)?))
-                        };
-                        PointKind::Moving(Box::new([comp(0)?, comp(1)?, comp(2)?]))
-                    }
-                };
-                path_points.push(PathPoint { body, kind });
+                path_points.push(compile_path_point(m, p, bodies, coordinates)?);
             }
-            max_points = max_points.max(m.path.len());
             muscles.push(Muscle {
                 name: m.name.clone(),
                 hill: HillParams::new(
@@ -698,8 +610,11 @@ impl ModelSpec {
                 points: start..path_points.len(),
             });
         }
+        Ok((muscles, path_points))
+    }
 
-        // Groups.
+    /// The groups, their members resolved to sorted, deduplicated muscle ids.
+    fn compile_groups(&self, muscles: &[Muscle]) -> Result<Vec<MuscleGroup>, ModelError> {
         let mut groups = Vec::with_capacity(self.groups.len());
         for g in &self.groups {
             let mut members = Vec::with_capacity(g.muscles.len());
@@ -717,20 +632,198 @@ impl ModelSpec {
             members.dedup();
             groups.push(MuscleGroup { name: g.name.clone(), muscles: members });
         }
+        Ok(groups)
+    }
 
-        // Contact points.
+    /// The contact points on their bodies.
+    fn compile_contact_points(&self, bodies: &[Body]) -> Result<Vec<ContactPoint>, ModelError> {
         let mut contact_points = Vec::with_capacity(self.contact_points.len());
         for c in &self.contact_points {
             let referrer = format!("contact point `{}`", c.name);
             check_all(&referrer, "location", &c.location)?;
             contact_points.push(ContactPoint {
                 name: c.name.clone(),
-                body: find_body(&referrer, &c.body)?,
+                body: find_body(bodies, &referrer, &c.body)?,
                 location: Vector3::from(c.location),
             });
         }
+        Ok(contact_points)
+    }
+}
 
-        // Body-pair table: joints in ancestors(b) \ ancestors(a), root side first.
+/// The compiled body called `name`.
+fn body_index(bodies: &[Body], name: &str) -> Option<BodyId> {
+    bodies.iter().position(|b| b.name == name).map(BodyId)
+}
+
+/// The compiled body called `name`, or an error naming `referrer`.
+fn find_body(bodies: &[Body], referrer: &str, name: &str) -> Result<BodyId, ModelError> {
+    body_index(bodies, name).ok_or_else(|| ModelError::UnknownReference {
+        referrer: referrer.to_owned(),
+        kind: "body",
+        name: name.to_owned(),
+    })
+}
+
+/// The compiled coordinate called `name`, or an error naming `referrer`.
+fn find_coordinate(coordinates: &[Coordinate], referrer: &str, name: &str) -> Result<CoordinateId, ModelError> {
+    coordinates.iter().position(|c| c.name == name).map(CoordinateId).ok_or_else(|| ModelError::UnknownReference {
+        referrer: referrer.to_owned(),
+        kind: "coordinate",
+        name: name.to_owned(),
+    })
+}
+
+/// One coordinate of joint `joint`, its range and defaults checked.
+fn compile_coordinate(c: &CoordinateSpec, joint: JointId) -> Result<Coordinate, ModelError> {
+    let element = format!("coordinate `{}`", c.name);
+    check_all(&element, "range", &c.range)?;
+    check_finite(&element, "default_value", c.default_value)?;
+    check_finite(&element, "default_speed", c.default_speed)?;
+    if c.range[0] > c.range[1] {
+        return Err(ModelError::InvalidValue {
+            element,
+            field: "range",
+            value: c.range[0],
+            expected: "range[0] <= range[1]",
+        });
+    }
+    Ok(Coordinate {
+        name: c.name.clone(),
+        motion_type: c.motion_type,
+        range: c.range,
+        default_value: c.default_value,
+        default_speed: c.default_speed,
+        clamped: c.clamped,
+        locked: c.locked,
+        joint,
+    })
+}
+
+/// Transform axis `i` of joint `j` (whose coordinates start at `q_start`): its function
+/// compiled (a constant one becomes [`AxisDriver::Constant`]) and its direction normalized.
+fn compile_axis(j: &JointSpec, q_start: usize, i: usize) -> Result<TransformAxis, ModelError> {
+    let a = &j.axes[i];
+    let element = format!("joint `{}`, transform axis {}", j.name, i + 1);
+    check_all(&element, "axis", &a.axis)?;
+    let dir = Vector3::from(a.axis);
+    let function = a.function.compile(&element)?;
+    let driver = match &a.coordinate {
+        None => AxisDriver::Constant(function.value(0.0)),
+        Some(name) => {
+            let local =
+                j.coordinates.iter().position(|c| &c.name == name).ok_or_else(|| ModelError::UnknownReference {
+                    referrer: element.clone(),
+                    kind: "coordinate of this joint",
+                    name: name.clone(),
+                })?;
+            if function.is_constant() {
+                AxisDriver::Constant(function.value(0.0))
+            } else {
+                AxisDriver::Coordinate { coordinate: CoordinateId(q_start + local), function }
+            }
+        }
+    };
+    let unused = matches!(driver, AxisDriver::Constant(v) if v == 0.0);
+    let norm = dir.norm();
+    if norm < 1e-12 && !unused {
+        return Err(ModelError::InvalidValue { element, field: "axis", value: norm, expected: "a non-zero axis" });
+    }
+    let direction = if norm < 1e-12 { Vector3::zeros() } else { dir / norm };
+    Ok(TransformAxis { direction, driver })
+}
+
+/// Checks a muscle's Hill and Thelen parameters; returns its pennation angle at optimal length.
+fn check_muscle_parameters(m: &MuscleSpec) -> Result<f64, ModelError> {
+    let element = format!("muscle `{}`", m.name);
+    let positive = |field: &'static str, v: f64| -> Result<f64, ModelError> {
+        check_finite(&element, field, v)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(ModelError::InvalidValue { element: element.clone(), field, value: v, expected: "a positive number" })
+        }
+    };
+    positive("max_isometric_force", m.max_isometric_force)?;
+    positive("optimal_fiber_length", m.optimal_fiber_length)?;
+    positive("max_contraction_velocity", m.max_contraction_velocity)?;
+    positive("KshapeActive", m.thelen.kshape_active)?;
+    positive("KshapePassive", m.thelen.kshape_passive)?;
+    positive("FmaxMuscleStrain", m.thelen.fmax_muscle_strain)?;
+    positive("Af", m.thelen.af)?;
+    check_finite(&element, "FmaxTendonStrain", m.thelen.fmax_tendon_strain)?;
+    check_finite(&element, "tendon_slack_length", m.tendon_slack_length)?;
+    if m.tendon_slack_length < 0.0 {
+        return Err(ModelError::InvalidValue {
+            element,
+            field: "tendon_slack_length",
+            value: m.tendon_slack_length,
+            expected: "tendon_slack_length >= 0",
+        });
+    }
+    check_finite(&element, "Flen", m.thelen.flen)?;
+    if m.thelen.flen <= 1.0 {
+        return Err(ModelError::InvalidValue { element, field: "Flen", value: m.thelen.flen, expected: "Flen > 1" });
+    }
+    let alpha = check_finite(&element, "pennation_angle_at_optimal", m.pennation_angle_at_optimal)?;
+    if !(0.0..std::f64::consts::FRAC_PI_2).contains(&alpha) {
+        return Err(ModelError::InvalidValue {
+            element,
+            field: "pennation_angle_at_optimal",
+            value: alpha,
+            expected: "0 <= angle < pi/2",
+        });
+    }
+    Ok(alpha)
+}
+
+/// One path point of muscle `m`, on its body, with its coordinates and functions resolved.
+fn compile_path_point(
+    m: &MuscleSpec,
+    p: &PathPointSpec,
+    bodies: &[Body],
+    coordinates: &[Coordinate],
+) -> Result<PathPoint, ModelError> {
+    let referrer = format!("muscle `{}`, path point `{}`", m.name, p.name);
+    let body = find_body(bodies, &referrer, &p.body)?;
+    let kind = match &p.kind {
+        PathPointKind::Fixed { location } => {
+            check_all(&referrer, "location", location)?;
+            PointKind::Fixed(Vector3::from(*location))
+        }
+        PathPointKind::Conditional { location, coordinate, range } => {
+            check_all(&referrer, "location", location)?;
+            check_all(&referrer, "range", range)?;
+            PointKind::Conditional {
+                location: Vector3::from(*location),
+                coordinate: find_coordinate(coordinates, &referrer, coordinate)?,
+                range: *range,
+            }
+        }
+        PathPointKind::Moving { location } => {
+            let comp = |i: usize| -> Result<(CoordinateId, Function), ModelError> {
+                let c = &location[i];
+                Ok((find_coordinate(coordinates, &referrer, &c.coordinate)?, c.function.compile(&referrer)?))
+            };
+            PointKind::Moving(Box::new([comp(0)?, comp(1)?, comp(2)?]))
+        }
+    };
+    Ok(PathPoint { body, kind })
+}
+
+/// The body-pair tables of [`Model::joints_between`] and [`Model::coordinates_between`]: for
+/// bodies `(a, b)`, the joints in `ancestors(b) \ ancestors(a)` (root side first), and the
+/// same flattened to those joints' coordinates.
+struct BodyPairTables {
+    between_start: Vec<usize>,
+    between_joints: Vec<JointId>,
+    between_coords_start: Vec<usize>,
+    between_coords: Vec<usize>,
+}
+
+impl BodyPairTables {
+    /// The tables of the parent-first `bodies` and their `joints`.
+    fn new(bodies: &[Body], joints: &[Joint]) -> Self {
         let nb = bodies.len();
         let ancestors = |b: BodyId| {
             let mut chain = Vec::new();
@@ -762,32 +855,34 @@ impl ModelSpec {
             }
         }
         between_coords_start.push(between_coords.len());
-        let point_body = path_points.iter().map(|p| p.body.0).collect();
-        let point_moving = path_points.iter().map(|p| matches!(p.kind, PointKind::Moving(_))).collect();
-        let muscle_has_conditional = muscles
-            .iter()
-            .map(|m| path_points[m.points.clone()].iter().any(|p| matches!(p.kind, PointKind::Conditional { .. })))
-            .collect();
+        Self { between_start, between_joints, between_coords_start, between_coords }
+    }
+}
 
-        Ok(Model {
-            spec: self.clone(),
-            gravity,
-            bodies,
-            joints,
-            coordinates,
-            muscles,
-            path_points,
-            groups,
-            contact_points,
-            between_start,
-            between_joints,
-            between_coords_start,
-            between_coords,
-            point_body,
-            point_moving,
-            muscle_has_conditional,
-            max_points_per_muscle: max_points,
-        })
+/// Compact per-point and per-muscle copies for the moment-arm hot loop.
+struct PointTables {
+    /// Body of every path point.
+    point_body: Vec<usize>,
+    /// Whether every path point is a moving point.
+    point_moving: Vec<bool>,
+    /// Per muscle: whether any of its points is conditional.
+    muscle_has_conditional: Vec<bool>,
+    /// The most path points of one muscle.
+    max_points_per_muscle: usize,
+}
+
+impl PointTables {
+    /// The tables of `muscles` and their `path_points`.
+    fn new(muscles: &[Muscle], path_points: &[PathPoint]) -> Self {
+        Self {
+            point_body: path_points.iter().map(|p| p.body.0).collect(),
+            point_moving: path_points.iter().map(|p| matches!(p.kind, PointKind::Moving(_))).collect(),
+            muscle_has_conditional: muscles
+                .iter()
+                .map(|m| path_points[m.points.clone()].iter().any(|p| matches!(p.kind, PointKind::Conditional { .. })))
+                .collect(),
+            max_points_per_muscle: muscles.iter().map(|m| m.points.len()).max().unwrap_or(0),
+        }
     }
 }
 

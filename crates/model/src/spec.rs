@@ -7,7 +7,10 @@
 use serde::{Deserialize, Serialize};
 
 use crate::function::FunctionSpec;
+// The muscle-curve types belong to `hill` (which knows nothing of the spec); the Thelen
+// parameters are re-exported here, where the spec has always offered them.
 use crate::hill::CurveFamily;
+pub use crate::hill::ThelenParams;
 
 /// The name every model uses for the fixed world frame (OpenSim's `ground`).
 pub const GROUND: &str = "ground";
@@ -169,37 +172,6 @@ pub struct PathPointSpec {
     /// Fixed, conditional or moving.
     #[serde(flatten)]
     pub kind: PathPointKind,
-}
-
-/// Shape parameters of the Thelen 2003 curves as OpenSim's `Thelen2003Muscle` stores them.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ThelenParams {
-    /// `FmaxTendonStrain` (unused with the rigid tendon; kept for export).
-    pub fmax_tendon_strain: f64,
-    /// `FmaxMuscleStrain`: passive strain at which passive force equals `F0` (ε₀ᴹ).
-    pub fmax_muscle_strain: f64,
-    /// `KshapeActive`: width γ of the Gaussian active force–length curve.
-    pub kshape_active: f64,
-    /// `KshapePassive`: exponential shape factor kᴾᴱ of the passive curve.
-    pub kshape_passive: f64,
-    /// `Af`: force–velocity shape factor.
-    pub af: f64,
-    /// `Flen`: maximum normalized lengthening force.
-    pub flen: f64,
-}
-
-impl Default for ThelenParams {
-    /// OpenSim's defaults (also gait2392's values).
-    fn default() -> Self {
-        Self {
-            fmax_tendon_strain: 0.033,
-            fmax_muscle_strain: 0.6,
-            kshape_active: 0.5,
-            kshape_passive: 4.0,
-            af: 0.3,
-            flen: 1.8,
-        }
-    }
 }
 
 /// A Hill-type musculotendon unit with a rigid tendon.

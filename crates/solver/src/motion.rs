@@ -50,19 +50,36 @@ pub enum SplineError {
     },
 }
 
+/// The uniform cubic B-spline basis at one local parameter `s`: the weights of a span's four
+/// control points and their derivatives with respect to `s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Basis {
+    /// The weights (a partition of unity).
+    pub value: [f64; 4],
+    /// Their first derivatives with respect to `s`.
+    pub d1: [f64; 4],
+    /// Their second derivatives with respect to `s`.
+    pub d2: [f64; 4],
+}
+
 /// Uniform cubic B-spline basis at local parameter `s ∈ [0, 1]`: values, first and second
 /// derivatives with respect to `s`.
 #[inline]
 #[must_use]
-pub fn basis(s: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
+pub fn basis(s: f64) -> Basis {
     let s2 = s * s;
     let s3 = s2 * s;
     let t = 1.0 - s;
-    (
-        [t * t * t / 6.0, (3.0 * s3 - 6.0 * s2 + 4.0) / 6.0, (-3.0 * s3 + 3.0 * s2 + 3.0 * s + 1.0) / 6.0, s3 / 6.0],
-        [-t * t / 2.0, (3.0 * s2 - 4.0 * s) / 2.0, (-3.0 * s2 + 2.0 * s + 1.0) / 2.0, s2 / 2.0],
-        [t, 3.0 * s - 2.0, -3.0 * s + 1.0, s],
-    )
+    Basis {
+        value: [
+            t * t * t / 6.0,
+            (3.0 * s3 - 6.0 * s2 + 4.0) / 6.0,
+            (-3.0 * s3 + 3.0 * s2 + 3.0 * s + 1.0) / 6.0,
+            s3 / 6.0,
+        ],
+        d1: [-t * t / 2.0, (3.0 * s2 - 4.0 * s) / 2.0, (-3.0 * s2 + 2.0 * s + 1.0) / 2.0, s2 / 2.0],
+        d2: [t, 3.0 * s - 2.0, -3.0 * s + 1.0, s],
+    }
 }
 
 /// Where a phase falls: first control point of its span and the local parameter.
@@ -139,7 +156,7 @@ impl Motion {
     #[must_use]
     pub fn weights(&self, phase: f64) -> SampleWeights {
         let (first, s) = locate(self.n_control(), phase);
-        let (b, db, ddb) = basis(s);
+        let Basis { value: b, d1: db, d2: ddb } = basis(s);
         #[allow(clippy::cast_precision_loss)]
         let rate = (self.n_control() - 3) as f64 / self.duration;
         SampleWeights { first, value: b, velocity: db.map(|x| x * rate), acceleration: ddb.map(|x| x * rate * rate) }
@@ -290,7 +307,7 @@ pub fn fit(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> Result<(Motio
     for (k, &t) in times.iter().enumerate() {
         #[allow(clippy::cast_precision_loss)]
         let (first, s) = locate(n, (t - times[0]) / duration);
-        let (b, _, _) = basis(s);
+        let b = basis(s).value;
         for i in 0..4 {
             for j in 0..4 {
                 normal[(first + i, first + j)] += b[i] * b[j];
@@ -347,14 +364,14 @@ mod tests {
     fn basis_is_a_partition_of_unity_and_c2() {
         for k in 0..=10 {
             let s = f64::from(k) / 10.0;
-            let (b, db, ddb) = basis(s);
+            let Basis { value: b, d1: db, d2: ddb } = basis(s);
             assert!((b.iter().sum::<f64>() - 1.0).abs() < 1e-15);
             assert!(db.iter().sum::<f64>().abs() < 1e-15);
             assert!(ddb.iter().sum::<f64>().abs() < 1e-15);
         }
         // Continuity across a knot: the end of one span equals the start of the next (shifted).
-        let (b1, d1, dd1) = basis(1.0);
-        let (b0, d0, dd0) = basis(0.0);
+        let Basis { value: b1, d1, d2: dd1 } = basis(1.0);
+        let Basis { value: b0, d1: d0, d2: dd0 } = basis(0.0);
         for i in 0..3 {
             assert!((b1[i + 1] - b0[i]).abs() < 1e-15);
             assert!((d1[i + 1] - d0[i]).abs() < 1e-15);

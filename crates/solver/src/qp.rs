@@ -504,10 +504,35 @@ impl ActiveSetSolver {
     /// error (see [`QpSolution::status`]).
     pub fn solve(&mut self, p: &BoxLsq, opts: &QpOptions) -> Result<QpSolution<'_>, QpError> {
         self.validate(p)?;
+        self.regularize(p, opts);
+        self.start_active_set(p, opts.warm_start && self.has_solution);
+        self.factor(p.weight);
+        self.bound_rhs(p.target);
+        let (iterations, status) = self.iterate(p, opts);
+        if status == QpStatus::Optimal {
+            self.polish(p);
+        }
+        let (value, kkt) = self.finish(p);
+        self.has_solution = true;
+        Ok(QpSolution {
+            x: &self.x,
+            residual: &self.residual,
+            weighted_residual: &self.weighted,
+            gradient: &self.gradient,
+            bounds: &self.state,
+            value,
+            iterations,
+            kkt_residual: kkt,
+            status,
+        })
+    }
+
+    /// Column norms of `C` and the effective regularization `d` (with its reciprocals): the
+    /// floor is δ · max_j w_max ‖c_j‖² = δ · w_max max_j ‖c_j‖² (rounding keeps the order), and
+    /// max_j ‖c_j‖ = sqrt(max_j ‖c_j‖²).
+    #[inline]
+    fn regularize(&mut self, p: &BoxLsq, opts: &QpOptions) {
         let n = self.n;
-        let (lower, upper) = (&p.lower[..n], &p.upper[..n]);
-        // Effective regularization. The floor is δ · max_j w_max ‖c_j‖² = δ · w_max max_j ‖c_j‖²
-        // (rounding keeps the order), and max_j ‖c_j‖ = sqrt(max_j ‖c_j‖²).
         let wmax = p.weight.iter().fold(0.0_f64, |a, &b| a.max(b));
         // ‖c_j‖² down the row-ordered nonzeros (a flat loop; each sum in ascending row order).
         let (cols, cnorm) = (self.cols.view(), &mut self.cnorm[..n]);
@@ -530,8 +555,15 @@ impl ActiveSetSolver {
             *d = r.max(floor).max(f64::MIN_POSITIVE);
             *dinv = 1.0 / *d;
         }
-        // Feasible start: warm (previous active set, clamped) or cold (lower bounds).
-        let warm = opts.warm_start && self.has_solution;
+    }
+
+    /// A feasible start: `warm`, the previous active set with the previous point clamped into
+    /// the new bounds; cold, every variable at its lower bound (else its upper, else free at 0).
+    /// Builds the free and bound index lists.
+    #[inline]
+    fn start_active_set(&mut self, p: &BoxLsq, warm: bool) {
+        let n = self.n;
+        let (lower, upper) = (&p.lower[..n], &p.upper[..n]);
         let (state, x) = (&mut self.state[..n], &mut self.x[..n]);
         let (free, bound) = (&mut self.free[..n], &mut self.bound[..n]);
         let (mut nfree, mut nbound) = (0, 0);
@@ -572,124 +604,140 @@ impl ActiveSetSolver {
             nbound += usize::from(matches!(s, BoundState::Lower | BoundState::Upper));
         }
         (self.nfree, self.nbound) = (nfree, nbound);
-        self.factor(p.weight);
-        self.bound_rhs(p.target);
+    }
+
+    /// The active-set iterations: solve the subproblem, step toward it until a bound blocks
+    /// (that variable becomes bound), or at a feasible subproblem optimum free the bound variable
+    /// with the most wrong-signed multiplier; optimal when there is none. Returns the iteration
+    /// count and how it ended.
+    #[inline]
+    fn iterate(&mut self, p: &BoxLsq, opts: &QpOptions) -> (usize, QpStatus) {
         let mut iterations = 0;
-        let mut status = QpStatus::MaxIterations;
         while iterations < opts.max_iterations {
             iterations += 1;
             self.subproblem(false);
-            // Ratio test toward the subproblem solution.
-            let (x, xhat, free) = (&mut self.x[..n], &self.xhat[..n], &self.free[..self.nfree]);
-            let mut alpha = 1.0;
-            let mut blocking = None;
-            for &j in free {
-                let (xj, xh) = (x[j], xhat[j]);
-                if xh < lower[j] && xh < xj {
-                    let t = (lower[j] - xj) / (xh - xj);
-                    if t < alpha {
-                        alpha = t;
-                        blocking = Some((j, BoundState::Lower));
-                    }
-                } else if xh > upper[j] && xh > xj {
-                    let t = (upper[j] - xj) / (xh - xj);
-                    if t < alpha {
-                        alpha = t;
-                        blocking = Some((j, BoundState::Upper));
-                    }
-                }
-            }
-            let alpha = alpha.max(0.0);
-            for &j in free {
-                x[j] += alpha * (xhat[j] - x[j]);
-            }
-            if let Some((j, s)) = blocking {
-                self.state[j] = s;
-                remove_sorted(&mut self.free, &mut self.nfree, j);
-                insert_sorted(&mut self.bound, &mut self.nbound, j);
-                let xj = if s == BoundState::Lower { lower[j] } else { upper[j] };
-                self.x[j] = xj;
-                // The newly bound variable now pushes on the right-hand side.
-                if xj != 0.0 {
-                    self.cols.view().axpy(j, -xj, &mut self.rhs);
-                }
-                self.change(p.weight, j, false, opts);
+            if let Some((j, s)) = self.step_to_first_block(p) {
+                self.bind(p, j, s, opts);
                 continue;
             }
-            // Subproblem optimum is feasible: check the multipliers of the bound variables and
-            // free the one whose sign is wrong by the largest margin.
-            let ynorm = dot(&self.y, &self.y).sqrt();
-            let (x, d, cnorm, state, z) =
-                (&self.x[..n], &self.d[..n], &self.cnorm[..n], &self.state[..n], &self.z[..n]);
-            let mut worst = None;
-            let mut worst_violation = 0.0;
-            for &j in &self.bound[..self.nbound] {
-                // g = 2 (dⱼ xⱼ − cⱼᵀ y), its sign flipped at a lower bound: positive is wrong.
-                let g = 2.0 * (d[j] * x[j] - z[j]);
-                let wrong = if state[j] == BoundState::Lower { -g } else { g };
-                // (The scale is positive: a multiplier of the right sign is below any
-                // non-negative tolerance without the division.)
-                if wrong > 0.0 || opts.tolerance < 0.0 {
-                    let scale = 2.0 * (cnorm[j] * ynorm + d[j] * x[j].abs()) + f64::MIN_POSITIVE;
-                    let violation = wrong / scale;
-                    if violation > opts.tolerance && violation > worst_violation {
-                        worst_violation = violation;
-                        worst = Some(j);
-                    }
-                }
+            match self.most_violated_bound(opts.tolerance) {
+                Some(j) => self.release(p, j, opts),
+                None => return (iterations, QpStatus::Optimal),
             }
-            match worst {
-                Some(j) => {
-                    self.state[j] = BoundState::Free;
-                    remove_sorted(&mut self.bound, &mut self.nbound, j);
-                    insert_sorted(&mut self.free, &mut self.nfree, j);
-                    // Its bound value leaves the right-hand side.
-                    let xj = self.x[j];
-                    if xj != 0.0 {
-                        self.cols.view().axpy(j, xj, &mut self.rhs);
-                    }
-                    self.change(p.weight, j, true, opts);
+        }
+        (iterations, QpStatus::MaxIterations)
+    }
+
+    /// Ratio test: moves the free variables toward the subproblem solution `x̂`, stopping at the
+    /// first bound in the way; returns that variable and the bound it hit, if any.
+    #[inline]
+    fn step_to_first_block(&mut self, p: &BoxLsq) -> Option<(usize, BoundState)> {
+        let n = self.n;
+        let (lower, upper) = (&p.lower[..n], &p.upper[..n]);
+        let (x, xhat, free) = (&mut self.x[..n], &self.xhat[..n], &self.free[..self.nfree]);
+        let mut alpha = 1.0;
+        let mut blocking = None;
+        for &j in free {
+            let (xj, xh) = (x[j], xhat[j]);
+            if xh < lower[j] && xh < xj {
+                let t = (lower[j] - xj) / (xh - xj);
+                if t < alpha {
+                    alpha = t;
+                    blocking = Some((j, BoundState::Lower));
                 }
-                None => {
-                    status = QpStatus::Optimal;
-                    break;
+            } else if xh > upper[j] && xh > xj {
+                let t = (upper[j] - xj) / (xh - xj);
+                if t < alpha {
+                    alpha = t;
+                    blocking = Some((j, BoundState::Upper));
                 }
             }
         }
-        if status == QpStatus::Optimal {
-            // A clean final solve: the right-hand side from scratch (no drift from the
-            // incremental updates), then one step of iterative refinement. When the
-            // incremental right-hand side is the same to the bit (bound values at zero), so is
-            // the last subproblem's `y` and `z = Cᵀ y`, and only `x̂` is recomputed.
-            self.v.copy_from_slice(&self.rhs);
-            self.bound_rhs(p.target);
-            if self.rhs.iter().zip(&self.v).all(|(a, b)| a.to_bits() == b.to_bits()) {
-                let (z, d, xhat) = (&self.z[..n], &self.d[..n], &mut self.xhat[..n]);
-                for &j in &self.free[..self.nfree] {
-                    xhat[j] = z[j] / d[j];
+        let alpha = alpha.max(0.0);
+        for &j in free {
+            x[j] += alpha * (xhat[j] - x[j]);
+        }
+        blocking
+    }
+
+    /// Variable `j` becomes bound at bound `s`: it now pushes on the right-hand side, and
+    /// leaves `K`.
+    #[inline]
+    fn bind(&mut self, p: &BoxLsq, j: usize, s: BoundState, opts: &QpOptions) {
+        self.state[j] = s;
+        remove_sorted(&mut self.free, &mut self.nfree, j);
+        insert_sorted(&mut self.bound, &mut self.nbound, j);
+        let xj = if s == BoundState::Lower { p.lower[j] } else { p.upper[j] };
+        self.x[j] = xj;
+        if xj != 0.0 {
+            self.cols.view().axpy(j, -xj, &mut self.rhs);
+        }
+        self.change(p.weight, j, false, opts);
+    }
+
+    /// At a feasible subproblem optimum: the bound variable whose multiplier has the wrong sign
+    /// by the largest margin beyond `tolerance` (relative), if any.
+    #[inline]
+    fn most_violated_bound(&self, tolerance: f64) -> Option<usize> {
+        let n = self.n;
+        let ynorm = dot(&self.y, &self.y).sqrt();
+        let (x, d, cnorm, state, z) = (&self.x[..n], &self.d[..n], &self.cnorm[..n], &self.state[..n], &self.z[..n]);
+        let mut worst = None;
+        let mut worst_violation = 0.0;
+        for &j in &self.bound[..self.nbound] {
+            // g = 2 (dⱼ xⱼ − cⱼᵀ y), its sign flipped at a lower bound: positive is wrong.
+            let g = 2.0 * (d[j] * x[j] - z[j]);
+            let wrong = if state[j] == BoundState::Lower { -g } else { g };
+            // (The scale is positive: a multiplier of the right sign is below any
+            // non-negative tolerance without the division.)
+            if wrong > 0.0 || tolerance < 0.0 {
+                let scale = 2.0 * (cnorm[j] * ynorm + d[j] * x[j].abs()) + f64::MIN_POSITIVE;
+                let violation = wrong / scale;
+                if violation > tolerance && violation > worst_violation {
+                    worst_violation = violation;
+                    worst = Some(j);
                 }
-            } else {
-                self.subproblem(true);
             }
-            let (x, xhat) = (&mut self.x[..n], &self.xhat[..n]);
+        }
+        worst
+    }
+
+    /// Bound variable `j` becomes free: its bound value leaves the right-hand side, and it
+    /// enters `K`.
+    #[inline]
+    fn release(&mut self, p: &BoxLsq, j: usize, opts: &QpOptions) {
+        self.state[j] = BoundState::Free;
+        remove_sorted(&mut self.bound, &mut self.nbound, j);
+        insert_sorted(&mut self.free, &mut self.nfree, j);
+        let xj = self.x[j];
+        if xj != 0.0 {
+            self.cols.view().axpy(j, xj, &mut self.rhs);
+        }
+        self.change(p.weight, j, true, opts);
+    }
+
+    /// A clean final solve at the optimal active set: the right-hand side from scratch (no drift
+    /// from the incremental updates), then one step of iterative refinement. When the
+    /// incremental right-hand side is the same to the bit (bound values at zero), so is the last
+    /// subproblem's `y` and `z = Cᵀ y`, and only `x̂` is recomputed.
+    #[inline]
+    fn polish(&mut self, p: &BoxLsq) {
+        let n = self.n;
+        self.v.copy_from_slice(&self.rhs);
+        self.bound_rhs(p.target);
+        if self.rhs.iter().zip(&self.v).all(|(a, b)| a.to_bits() == b.to_bits()) {
+            let (z, d, xhat) = (&self.z[..n], &self.d[..n], &mut self.xhat[..n]);
             for &j in &self.free[..self.nfree] {
-                x[j] = xhat[j].clamp(lower[j], upper[j]);
+                xhat[j] = z[j] / d[j];
             }
-            self.refine(p);
+        } else {
+            self.subproblem(true);
         }
-        let (value, kkt) = self.finish(p);
-        self.has_solution = true;
-        Ok(QpSolution {
-            x: &self.x,
-            residual: &self.residual,
-            weighted_residual: &self.weighted,
-            gradient: &self.gradient,
-            bounds: &self.state,
-            value,
-            iterations,
-            kkt_residual: kkt,
-            status,
-        })
+        let (x, xhat) = (&mut self.x[..n], &self.xhat[..n]);
+        for &j in &self.free[..self.nfree] {
+            x[j] = xhat[j].clamp(p.lower[j], p.upper[j]);
+        }
+        self.refine(p);
     }
 
     /// Builds K for the current free set and factors it.
