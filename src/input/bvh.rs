@@ -2,68 +2,50 @@
 //! rotations become targets of a per-frame inverse-kinematics fit of the (scaled) model, not
 //! copied angles.
 //!
-//! Steps: convert the file's units and axes to Sinew's ground (X forward, Y up, Z right, as
-//! OpenSim); measure the BVH segments in the calibration frame (frame 0, the CMU T-pose) and
-//! scale the model's pelvis, thighs, shanks, feet and trunk to them; then, frame by frame,
-//! fit the model's hip, knee, ankle, MTP and toe-tip centres to the BVH joints and the
-//! pelvis and torso orientations to the BVH root and spine (relative to the calibration
-//! frame), warm-started from the previous frame. The RMS joint-centre error is reported.
+//! Steps: recognize the rig by its joint names ([`super::rig`]); decide the file's length unit,
+//! up and forward axes and its calibration (neutral) frame from the skeleton and the motion
+//! ([`super::detect`]; each can be given instead); convert to Sinew's ground (X forward, Y up,
+//! Z right, as OpenSim); measure the segments and scale the model's pelvis, thighs, shanks, feet
+//! and trunk to them; then, frame by frame, fit the model's hip, knee, ankle, MTP and toe-tip
+//! centres to the clip's joints and the pelvis, torso and heel orientations to the clip's
+//! segments (relative to the calibration frame), warm-started from the previous frame. The RMS
+//! joint-centre error and the plausibility checks ([`super::checks`]) are reported.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use serde::{Deserialize, Serialize};
 use sinew_io::bvh::Bvh;
 use sinew_model::{Model, ModelSpec, ScaleSet};
 
+use super::checks::{Check, check_motion};
+use super::detect::{Decisions, KeyJoints, Overrides, detect};
+use super::rig::{Rig, RigError, recognize};
 use crate::input::ik::{IkSolver, OrientationTarget, PointTarget};
 
-/// Names of the BVH joints Sinew maps (defaults: the CMU / cgspeed skeleton).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct BvhJointNames {
-    /// Root (pelvis) joint.
-    pub hips: String,
-    /// Spine joint whose rotation the torso follows.
-    pub spine: String,
-    /// Right hip, knee, ankle, ball-of-foot joints (their End Site is the toe tip).
-    pub right: [String; 4],
-    /// Left hip, knee, ankle, ball-of-foot joints.
-    pub left: [String; 4],
-}
-
-impl Default for BvhJointNames {
-    fn default() -> Self {
-        let side = |s: &str| [format!("{s}UpLeg"), format!("{s}Leg"), format!("{s}Foot"), format!("{s}ToeBase")];
-        Self { hips: "Hips".into(), spine: "Spine1".into(), right: side("Right"), left: side("Left") }
-    }
-}
-
-/// How to read a BVH clip.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+/// How to read a BVH clip. By default everything is found from the clip: the rig by its joint
+/// names, the unit, axes and calibration frame from the skeleton and the motion.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct BvhImportOptions {
-    /// Metres per file unit (CMU: 0.0254/0.45 = 0.056444).
-    pub scale: f64,
-    /// The file's up axis as a unit vector in file coordinates (CMU: +Y).
-    pub up: [f64; 3],
-    /// The file's forward axis (the direction the subject faces in the calibration frame;
-    /// CMU: +Z).
-    pub forward: [f64; 3],
-    /// The calibration frame (a neutral standing pose; CMU: frame 0, the T-pose).
-    pub calibration_frame: usize,
-    /// The first frame of the motion (CMU: 1, skipping the synthetic T-pose).
-    pub first_frame: usize,
-    /// Joint names.
-    pub joints: BvhJointNames,
+    /// Settings given instead of detected.
+    pub overrides: Overrides,
+    /// The rig (`None`: recognized by the joint names).
+    pub rig: Option<Rig>,
 }
 
 impl BvhImportOptions {
-    /// The CMU clips in cgspeed's BVH conversion (`shared/data/mocap/SOURCES.md`).
+    /// The CMU clips in cgspeed's BVH conversion (`shared/data/mocap/SOURCES.md`), stated rather
+    /// than detected: 0.0254/0.45 m per unit, Y up, facing +Z in the T-pose of frame 0, the
+    /// motion from frame 1.
     #[must_use]
     pub fn cmu() -> Self {
         Self {
-            scale: 0.0254 / 0.45,
-            up: [0.0, 1.0, 0.0],
-            forward: [0.0, 0.0, 1.0],
-            calibration_frame: 0,
-            first_frame: 1,
-            joints: BvhJointNames::default(),
+            overrides: Overrides {
+                unit_scale: Some(super::detect::CMU_UNIT),
+                up: Some([0.0, 1.0, 0.0]),
+                forward: Some([0.0, 0.0, 1.0]),
+                calibration_frame: Some(0),
+                first_frame: Some(1),
+            },
+            rig: None,
         }
     }
 }
@@ -79,13 +61,26 @@ pub struct BvhImport {
     pub time: Vec<f64>,
     /// Fitted coordinates per frame (model order, SI).
     pub q: Vec<Vec<f64>>,
-    /// The fit.
+    /// The rig the clip was read with.
+    pub rig: Rig,
+    /// The fit, the decisions and the checks.
     pub report: ImportReport,
 }
 
-/// How well the model follows the clip.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+impl BvhImport {
+    /// The checks that failed.
+    pub fn failed_checks(&self) -> impl Iterator<Item = &Check> {
+        self.report.checks.iter().filter(|c| !c.passed)
+    }
+}
+
+/// How well the model follows the clip, and what was decided about it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ImportReport {
+    /// The rig in one line (convention and joints).
+    pub rig: String,
+    /// Unit, axes and calibration.
+    pub decisions: Decisions,
     /// Frames fitted.
     pub frames: usize,
     /// RMS joint-centre error over all frames and joints \[m\].
@@ -96,20 +91,17 @@ pub struct ImportReport {
     pub per_joint_rms: Vec<(String, f64)>,
     /// Segment scale factors applied (body, factor).
     pub scale_factors: Vec<(String, f64)>,
+    /// Every plausibility check with its figure.
+    pub checks: Vec<Check>,
 }
 
 /// Why an import failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MocapError {
-    /// A joint the mapping needs is missing from the BVH skeleton.
-    #[error("the BVH skeleton has no joint `{joint}` (needed for the {role}); set the joint names for this skeleton")]
-    MissingJoint {
-        /// The missing name.
-        joint: String,
-        /// What it is used for.
-        role: &'static str,
-    },
+    /// The rig could not be recognized (or the joint map is wrong).
+    #[error(transparent)]
+    Rig(#[from] RigError),
     /// The model lacks a body the mapping needs (not a gait2392-like model).
     #[error("the model has no body `{0}`: BVH import maps onto gait2392's pelvis, femur, tibia, talus, toes and torso")]
     MissingBody(String),
@@ -122,9 +114,9 @@ pub enum MocapError {
 }
 
 /// Rows are Sinew's ground axes (forward, up, right) in file coordinates.
-fn axes(options: &BvhImportOptions) -> Result<Matrix3<f64>, MocapError> {
-    let f = Vector3::from(options.forward);
-    let u = Vector3::from(options.up);
+fn axes(d: &Decisions) -> Result<Matrix3<f64>, MocapError> {
+    let f = Vector3::from(d.forward);
+    let u = Vector3::from(d.up);
     if (f.norm() - 1.0).abs() > 1e-9 || (u.norm() - 1.0).abs() > 1e-9 || f.dot(&u).abs() > 1e-9 {
         return Err(MocapError::Invalid("up and forward must be orthogonal unit vectors".into()));
     }
@@ -165,18 +157,18 @@ fn convert(
 /// every motion frame by inverse kinematics.
 ///
 /// # Errors
-/// [`MocapError`] for a skeleton without the needed joints (a skeleton with no legs), a model
-/// without gait2392's bodies, bad options, or too few frames.
+/// [`MocapError`] for a skeleton whose rig is not recognized (the message lists its joints), a
+/// model without gait2392's bodies, bad options, or too few frames.
 pub fn import_bvh(bvh: &Bvh, base: &ModelSpec, options: &BvhImportOptions) -> Result<BvhImport, MocapError> {
     import_bvh_with_progress(bvh, base, options, &mut |_, _| {})
 }
 
 /// [`import_bvh`], calling `progress(frames done, frames total)` after each fitted frame.
 ///
-/// The passes: check the options and find the mapped joints → scale the base model to the
-/// skeleton's calibration frame → the IK targets (joint centres, toe tips, pelvis and torso
-/// orientations) and their calibration offsets → a starting pose over the first frame → fit
-/// every frame and measure the errors.
+/// The passes: the rig and the decisions (unit, axes, calibration) → scale the base model to
+/// the skeleton's calibration frame → the IK targets (joint centres, toe tips, pelvis, torso and
+/// heel orientations) and their calibration offsets → a starting pose over the first frame →
+/// fit every frame and measure the errors → the plausibility checks.
 ///
 /// # Errors
 /// As [`import_bvh`].
@@ -186,85 +178,134 @@ pub fn import_bvh_with_progress(
     options: &BvhImportOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<BvhImport, MocapError> {
-    let m = axes(options)?;
-    let rig = RigJoints::find(bvh, options)?;
+    let rig = match &options.rig {
+        Some(r) => r.clone(),
+        None => recognize(bvh)?,
+    };
+    let joints = RigJoints::of(&rig);
+    let decisions = detect(bvh, &joints.key(&rig), &options.overrides);
+    joints.check(bvh, &decisions)?;
+    let m = axes(&decisions)?;
     let mut poses = Vec::with_capacity(bvh.joints.len());
-    let cal = convert(bvh, options.calibration_frame, &m, options.scale, &mut poses);
-    let (scale, factors) = scale_to_skeleton(base, &rig, &cal)?;
+    let cal = convert(bvh, decisions.calibration_frame, &m, decisions.unit_scale, &mut poses);
+    let (scale, factors) = scale_to_skeleton(base, &joints, &cal)?;
     let spec = base.scaled(&scale)?;
     let model = spec.compile()?;
-    let targets = Targets::new(&model, &rig, &cal)?;
+    let targets = Targets::new(&model, &joints, &cal, !decisions.t_pose)?;
     let mut solver = IkSolver::new(&model, targets.points.clone(), targets.orientations.clone());
     for name in ["subtalar_angle_r", "subtalar_angle_l", "mtp_angle_r", "mtp_angle_l"] {
         if let Some(c) = model.coordinate_id(name) {
             solver.regularization[c.index()] = 1e-4;
         }
     }
-    let first = convert(bvh, options.first_frame, &m, options.scale, &mut poses);
-    let q = starting_pose(&model, &rig, &first, &targets);
-    let fitted = fit_frames(bvh, options, &m, &model, &rig, &targets, &mut solver, q, progress);
+    let first = convert(bvh, decisions.first_frame, &m, decisions.unit_scale, &mut poses);
+    let q = starting_pose(&model, &joints, &first, &targets);
+    let mut fitted = fit_frames(bvh, &decisions, &m, &model, &targets, &mut solver, q, progress);
+    unwrap_angles(&model, &mut fitted.q);
+    let leg_scale =
+        factors.iter().filter(|(b, _)| b.starts_with("femur") || b.starts_with("tibia")).map(|(_, f)| f).sum::<f64>()
+            / 4.0;
+    let checks = check_motion(&model, &fitted.q, 1.0 / bvh.frame_time, leg_scale);
     Ok(BvhImport {
         scale,
         model: spec,
         time: fitted.time,
         q: fitted.q,
         report: ImportReport {
-            frames: fitted.report.frames,
-            rms_joint_error: fitted.report.rms_joint_error,
-            max_joint_error: fitted.report.max_joint_error,
-            per_joint_rms: fitted.report.per_joint_rms,
+            rig: rig.to_string(),
+            decisions,
+            frames: fitted.frames,
+            rms_joint_error: fitted.rms,
+            max_joint_error: fitted.max,
+            per_joint_rms: fitted.per_joint_rms,
             scale_factors: factors,
+            checks,
         },
+        rig,
     })
 }
 
-/// The clip's joints the import maps: hips, spine, and per leg (0 right, 1 left) hip, knee,
-/// ankle and ball of the foot.
+/// The clip's joints the import maps: hips, the chest (the torso follows it), and per leg
+/// (0 right, 1 left) hip, knee, ankle and the foot's end: the toe joint, or the ankle's End
+/// Site on a toe-less rig.
 struct RigJoints {
     hips: usize,
-    spine: usize,
-    legs: [[usize; 4]; 2],
+    chest: usize,
+    legs: [[usize; 3]; 2],
+    toe: [Foot; 2],
+}
+
+/// What ends a foot in the clip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Foot {
+    /// A toe (ball of the foot) joint; its End Site, if any, is the toe tip.
+    Toe(usize),
+    /// No toe joint; the ankle's End Site (if any; else the foot's length comes from the
+    /// body's proportions) stands for the ball of the foot.
+    AnkleEndSite,
 }
 
 impl RigJoints {
-    /// Checks the options and the frame count, and finds the joints by the options' names.
-    fn find(bvh: &Bvh, options: &BvhImportOptions) -> Result<Self, MocapError> {
-        if !(options.scale.is_finite() && options.scale > 0.0) {
+    fn of(rig: &Rig) -> Self {
+        let side = |s: &super::rig::SideJoints| [s.hip.index, s.knee.index, s.ankle.index];
+        let toe = |s: &super::rig::SideJoints| s.toe.as_ref().map_or(Foot::AnkleEndSite, |t| Foot::Toe(t.index));
+        Self {
+            hips: rig.hips.index,
+            chest: rig.chest.index,
+            legs: [side(&rig.right), side(&rig.left)],
+            toe: [toe(&rig.right), toe(&rig.left)],
+        }
+    }
+
+    /// The joints the detection looks at.
+    fn key(&self, rig: &Rig) -> KeyJoints {
+        let arm = |s: &super::rig::SideJoints| Some([s.upper_arm.as_ref()?.index, s.elbow.as_ref()?.index]);
+        let arms = match (arm(&rig.right), arm(&rig.left)) {
+            (Some(r), Some(l)) => Some([r, l]),
+            _ => None,
+        };
+        let upper = rig.neck.as_ref().map_or(self.chest, |n| n.index);
+        KeyJoints { hips: self.hips, chest: upper, legs: self.legs, arms }
+    }
+
+    /// Checks the decisions against the clip: a positive unit, frames enough.
+    fn check(&self, bvh: &Bvh, d: &Decisions) -> Result<(), MocapError> {
+        if !(d.unit_scale.is_finite() && d.unit_scale > 0.0) {
             return Err(MocapError::Invalid(format!(
-                "scale {} must be a positive number of metres per unit",
-                options.scale
+                "unit scale {} must be a positive number of metres per unit",
+                d.unit_scale
             )));
         }
-        if bvh.frames.len() <= options.first_frame.max(options.calibration_frame) {
+        if bvh.frames.len() <= d.first_frame.max(d.calibration_frame) {
             return Err(MocapError::Invalid(format!(
                 "the clip has {} frames; it needs more than {}",
                 bvh.frames.len(),
-                options.first_frame.max(options.calibration_frame)
+                d.first_frame.max(d.calibration_frame)
             )));
         }
-        let joint = |name: &str, role: &'static str| {
-            bvh.joint_index(name).ok_or_else(|| MocapError::MissingJoint { joint: name.to_owned(), role })
-        };
-        let names = &options.joints;
-        let hips = joint(&names.hips, "pelvis")?;
-        let spine = joint(&names.spine, "trunk")?;
-        let roles = ["hip", "knee", "ankle", "ball of the foot"];
-        let mut legs = [[0; 4]; 2];
-        for (side, list) in [(0, &names.right), (1, &names.left)] {
-            for k in 0..4 {
-                legs[side][k] = joint(&list[k], roles[k])?;
+        Ok(())
+    }
+
+    /// Where the foot's end is in a converted frame (`None` when the rig has no foot end), and
+    /// whether it is an End Site.
+    fn foot_end(&self, c: &Converted, side: usize) -> Option<(usize, bool, Vector3<f64>)> {
+        match self.toe[side] {
+            Foot::Toe(t) => Some((t, false, c.positions[t])),
+            Foot::AnkleEndSite => {
+                let a = self.legs[side][2];
+                c.end_sites[a].map(|p| (a, true, p))
             }
         }
-        Ok(Self { hips, spine, legs })
     }
 }
 
-/// The leg bodies of gait2392 per side, in the order of [`RigJoints::legs`].
+/// The leg bodies of gait2392 per side: femur, tibia, talus (ankle), toes (MTP).
 const LEG_BODIES: [[&str; 4]; 2] =
     [["femur_r", "tibia_r", "talus_r", "toes_r"], ["femur_l", "tibia_l", "talus_l", "toes_l"]];
 
 /// Segment scale factors from the calibration frame: pelvis by hip width, thigh, shank and foot
-/// by their joint-centre distances against the base model's, the torso by the legs' mean.
+/// by their joint-centre distances against the base model's (a rig without a foot end keeps
+/// the shank's factor for the foot), the torso by the legs' mean.
 fn scale_to_skeleton(
     base: &ModelSpec,
     rig: &RigJoints,
@@ -286,7 +327,17 @@ fn scale_to_skeleton(
         let [femur, tibia, talus, toes] = LEG_BODIES[side];
         let thigh = dist(legs[side][0], legs[side][1]) / (origin(femur)? - origin(tibia)?).norm();
         let shank = dist(legs[side][1], legs[side][2]) / (origin(tibia)? - origin(talus)?).norm();
-        let foot = dist(legs[side][2], legs[side][3]) / (origin(talus)? - origin(toes)?).norm();
+        let foot = match rig.foot_end(cal, side) {
+            Some((_, false, p)) => (p - cal.positions[legs[side][2]]).norm() / (origin(talus)? - origin(toes)?).norm(),
+            // A toe-less rig's End Site is the toe tip: against the model's toe contact point.
+            Some((_, true, p)) => {
+                let tip = toe_point(&base_model, side).map_or(Ok(origin(toes)?), |(b, local)| {
+                    Ok::<_, MocapError>(sinew_model::kinematics::body_point_in_world(&kin, b, &local))
+                })?;
+                (p - cal.positions[legs[side][2]]).norm() / (origin(talus)? - tip).norm()
+            }
+            None => shank,
+        };
         factors.push((femur.into(), thigh));
         factors.push((tibia.into(), shank));
         for b in [talus, toes, if side == 0 { "calcn_r" } else { "calcn_l" }] {
@@ -306,59 +357,137 @@ fn scale_to_skeleton(
     Ok((scale, factors))
 }
 
+/// Where a point target's position comes from in the clip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Source {
+    /// A joint centre.
+    Joint(usize),
+    /// A joint's End Site.
+    EndSite(usize),
+}
+
 /// The IK targets on the scaled model and where each comes from in the clip.
 struct Targets {
     points: Vec<PointTarget>,
     orientations: Vec<OrientationTarget>,
-    /// Per point target: the clip joint, whether it is that joint's end site, and its name.
-    sources: Vec<(usize, bool, String)>,
-    /// Rotations from the clip's hips and spine to the pelvis and torso (the calibration frame
-    /// is the model's default pose).
-    offsets: [Matrix3<f64>; 2],
+    /// Per point target: its source and name; joint centres count in the RMS error.
+    sources: Vec<(Source, bool, String)>,
+    /// Per orientation target: the clip joint it follows and the rotation from that joint's
+    /// frame to the body's (the calibration frame stands for the model's default pose).
+    orientation_sources: Vec<(usize, Matrix3<f64>)>,
 }
 
 impl Targets {
-    /// Joint centres (body origins), toe tips (from the end sites), pelvis and torso
-    /// orientations, with the calibration offsets.
-    fn new(model: &Model, rig: &RigJoints, cal: &Converted) -> Result<Self, MocapError> {
+    /// Joint centres (body origins), toe tips (from the end sites), pelvis, torso and heel
+    /// orientations with their calibration offsets. In a calibration frame that is not a
+    /// T-pose, the body faces where its hips face: the default pose is turned to that heading.
+    fn new(model: &Model, rig: &RigJoints, cal: &Converted, turn_to_heading: bool) -> Result<Self, MocapError> {
         let legs = &rig.legs;
         let bid = |n: &str| model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
         let mut points = Vec::new();
         let mut sources = Vec::new();
-        let labels = ["hip", "knee", "ankle", "mtp"];
+        let side_name = |side: usize| if side == 0 { "r" } else { "l" };
         for side in 0..2 {
-            for k in 0..4 {
+            for (k, label) in ["hip", "knee", "ankle"].iter().enumerate() {
                 points.push(PointTarget { body: bid(LEG_BODIES[side][k])?, local: Vector3::zeros(), weight: 1.0 });
-                sources.push((legs[side][k], false, format!("{}_{}", labels[k], if side == 0 { "r" } else { "l" })));
+                sources.push((Source::Joint(legs[side][k]), true, format!("{label}_{}", side_name(side))));
             }
-            if let Some(tip) = cal.end_sites[legs[side][3]] {
-                let toe_length = (tip - cal.positions[legs[side][3]]).norm();
-                points.push(PointTarget {
-                    body: bid(LEG_BODIES[side][3])?,
-                    local: Vector3::new(toe_length, 0.0, 0.0),
-                    weight: 0.25,
-                });
-                sources.push((legs[side][3], true, format!("toe_tip_{}", if side == 0 { "r" } else { "l" })));
+            match rig.foot_end(cal, side) {
+                Some((t, false, p)) => {
+                    points.push(PointTarget { body: bid(LEG_BODIES[side][3])?, local: Vector3::zeros(), weight: 1.0 });
+                    sources.push((Source::Joint(t), true, format!("mtp_{}", side_name(side))));
+                    if let Some(tip) = cal.end_sites[t] {
+                        let toe_length = (tip - p).norm();
+                        points.push(PointTarget {
+                            body: bid(LEG_BODIES[side][3])?,
+                            local: Vector3::new(toe_length, 0.0, 0.0),
+                            weight: 0.25,
+                        });
+                        sources.push((Source::EndSite(t), false, format!("toe_tip_{}", side_name(side))));
+                    }
+                }
+                Some((a, true, _)) => {
+                    // A toe-less rig: the ankle's End Site is the toe tip (the model's toe
+                    // contact point).
+                    let (body, local) = toe_point(model, side).unwrap_or((bid(LEG_BODIES[side][3])?, Vector3::zeros()));
+                    points.push(PointTarget { body, local, weight: 0.5 });
+                    sources.push((Source::EndSite(a), false, format!("toe_tip_{}", side_name(side))));
+                }
+                _ => {}
             }
         }
-        let pelvis = bid("pelvis")?;
-        let torso = bid("torso")?;
-        let orientations =
-            vec![OrientationTarget { body: pelvis, weight: 0.01 }, OrientationTarget { body: torso, weight: 0.01 }];
-        // Calibration: the model's default-pose orientations correspond to the calibration frame.
+        // Orientations: pelvis and torso from the hips and chest; each heel from its ankle, so
+        // that a foot stays the right way up (three nearly collinear points do not fix its roll).
         let mut kin = sinew_model::Data::new(model);
         sinew_model::forward_kinematics(model, &mut kin, model.default_q().as_slice());
-        let default_rot = |b: sinew_model::BodyId| *kin.world_from_body[b.index()].rotation.matrix();
-        let offsets = [
-            cal.rotations[rig.hips].transpose() * default_rot(pelvis),
-            cal.rotations[rig.spine].transpose() * default_rot(torso),
+        let heading = if turn_to_heading {
+            let right = cal.positions[legs[0][0]] - cal.positions[legs[1][0]];
+            Rotation3::from_axis_angle(&Vector3::y_axis(), right.x.atan2(right.z)).into_inner()
+        } else {
+            Matrix3::identity()
+        };
+        let mut orientations = Vec::new();
+        let mut orientation_sources = Vec::new();
+        let follow = [
+            ("pelvis", rig.hips, 0.01),
+            ("torso", rig.chest, 0.01),
+            ("calcn_r", legs[0][2], 0.01),
+            ("calcn_l", legs[1][2], 0.01),
         ];
-        Ok(Self { points, orientations, sources, offsets })
+        for (k, (name, joint, weight)) in follow.into_iter().enumerate() {
+            let body = bid(name)?;
+            let mut default = heading * kin.world_from_body[body.index()].rotation.matrix();
+            // A heel: the model's foot turned onto the clip's foot direction at calibration
+            // (ankle to the foot's end), keeping its roll: the calibration foot need not be flat.
+            if k >= 2 {
+                let side = k - 2;
+                let ankle = kin.world_from_body[bid(LEG_BODIES[side][2])?.index()].translation.vector;
+                let model_end = match rig.foot_end(cal, side) {
+                    Some((_, true, _)) => {
+                        toe_point(model, side).map(|(b, l)| sinew_model::kinematics::body_point_in_world(&kin, b, &l))
+                    }
+                    _ => Some(kin.world_from_body[bid(LEG_BODIES[side][3])?.index()].translation.vector),
+                };
+                if let (Some(end), Some((_, _, p))) = (model_end, rig.foot_end(cal, side)) {
+                    let from = heading * (end - ankle);
+                    let to = p - cal.positions[legs[side][2]];
+                    if let Some(r) = Rotation3::rotation_between(&from, &to) {
+                        default = r.matrix() * default;
+                    }
+                }
+            }
+            orientations.push(OrientationTarget { body, weight });
+            orientation_sources.push((joint, cal.rotations[joint].transpose() * default));
+        }
+        Ok(Self { points, orientations, sources, orientation_sources })
+    }
+
+    /// The point targets' positions in a converted frame.
+    fn positions(&self, c: &Converted, out: &mut [Vector3<f64>]) {
+        for (k, (src, _, _)) in self.sources.iter().enumerate() {
+            out[k] = match *src {
+                Source::Joint(j) => c.positions[j],
+                Source::EndSite(j) => c.end_sites[j].unwrap_or(c.positions[j]),
+            };
+        }
+    }
+
+    /// The orientation targets' rotations in a converted frame.
+    fn rotations(&self, c: &Converted, out: &mut [Matrix3<f64>]) {
+        for (k, (j, offset)) in self.orientation_sources.iter().enumerate() {
+            out[k] = c.rotations[*j] * offset;
+        }
     }
 }
 
+/// The model's toe contact point on side `side` (0 right): its body and location there.
+fn toe_point(model: &Model, side: usize) -> Option<(sinew_model::BodyId, Vector3<f64>)> {
+    let name = if side == 0 { "toe_r" } else { "toe_l" };
+    model.contact_points().iter().find(|c| c.name == name).map(|c| (c.body, c.location))
+}
+
 /// The first frame's start: the default pose with the pelvis over the hip centres, facing the
-/// clip root's yaw.
+/// clip pelvis's yaw.
 fn starting_pose(model: &Model, rig: &RigJoints, first: &Converted, targets: &Targets) -> Vec<f64> {
     let mut q: Vec<f64> = model.default_q().iter().copied().collect();
     let mid = (first.positions[rig.legs[0][0]] + first.positions[rig.legs[1][0]]) / 2.0;
@@ -367,7 +496,7 @@ fn starting_pose(model: &Model, rig: &RigJoints, first: &Converted, targets: &Ta
             q[c.index()] = value;
         }
     }
-    let r = first.rotations[rig.hips] * targets.offsets[0];
+    let r = first.rotations[rig.hips] * targets.orientation_sources[0].1;
     if let Some(c) = model.coordinate_id("pelvis_rotation") {
         q[c.index()] = (-r[(2, 0)]).atan2(r[(0, 0)]);
     }
@@ -378,7 +507,10 @@ fn starting_pose(model: &Model, rig: &RigJoints, first: &Converted, targets: &Ta
 struct Fitted {
     time: Vec<f64>,
     q: Vec<Vec<f64>>,
-    report: ImportReport,
+    frames: usize,
+    rms: f64,
+    max: f64,
+    per_joint_rms: Vec<(String, f64)>,
 }
 
 /// Fits every motion frame by IK, each from the previous frame's pose, and measures the
@@ -386,30 +518,28 @@ struct Fitted {
 #[allow(clippy::too_many_arguments)]
 fn fit_frames(
     bvh: &Bvh,
-    options: &BvhImportOptions,
+    d: &Decisions,
     m: &Matrix3<f64>,
     model: &Model,
-    rig: &RigJoints,
     targets: &Targets,
     solver: &mut IkSolver,
     mut q: Vec<f64>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Fitted {
     let sources = &targets.sources;
-    let nframes = bvh.frames.len() - options.first_frame;
+    let nframes = bvh.frames.len() - d.first_frame;
     let mut poses = Vec::with_capacity(bvh.joints.len());
     let mut time = Vec::with_capacity(nframes);
     let mut qs = Vec::with_capacity(nframes);
     let mut sum2 = vec![0.0; sources.len()];
     let mut max_err = 0.0_f64;
     let mut positions = vec![Vector3::zeros(); sources.len()];
+    let mut rotations = vec![Matrix3::identity(); targets.orientation_sources.len()];
     let mut kin_err = sinew_model::Data::new(model);
-    for f in options.first_frame..bvh.frames.len() {
-        let c = convert(bvh, f, m, options.scale, &mut poses);
-        for (k, (j, tip, _)) in sources.iter().enumerate() {
-            positions[k] = if *tip { c.end_sites[*j].unwrap_or(c.positions[*j]) } else { c.positions[*j] };
-        }
-        let rotations = [c.rotations[rig.hips] * targets.offsets[0], c.rotations[rig.spine] * targets.offsets[1]];
+    for f in d.first_frame..bvh.frames.len() {
+        let c = convert(bvh, f, m, d.unit_scale, &mut poses);
+        targets.positions(&c, &mut positions);
+        targets.rotations(&c, &mut rotations);
         solver.solve(model, &mut q, &positions, &rotations);
         // Per-target errors.
         sinew_model::forward_kinematics(model, &mut kin_err, &q);
@@ -420,27 +550,34 @@ fn fit_frames(
             max_err = max_err.max(e);
         }
         #[allow(clippy::cast_precision_loss)]
-        time.push((f - options.first_frame) as f64 * bvh.frame_time);
+        time.push((f - d.first_frame) as f64 * bvh.frame_time);
         qs.push(q.clone());
         progress(qs.len(), nframes);
     }
     #[allow(clippy::cast_precision_loss)]
     let n = nframes as f64;
-    // The RMS joint-centre error counts the joint centres (not the toe tips).
-    let joints: Vec<usize> = (0..sources.len()).filter(|&k| !sources[k].1).collect();
+    // The RMS joint-centre error counts the joint centres (not the toe tips and end sites).
+    let joints: Vec<usize> = (0..sources.len()).filter(|&k| sources[k].1).collect();
     #[allow(clippy::cast_precision_loss)]
     let rms = (joints.iter().map(|&k| sum2[k]).sum::<f64>() / (n * joints.len() as f64)).sqrt();
     let per_joint_rms = sources.iter().zip(&sum2).map(|((_, _, name), s)| (name.clone(), (s / n).sqrt())).collect();
-    Fitted {
-        time,
-        q: qs,
-        report: ImportReport {
-            frames: nframes,
-            rms_joint_error: rms,
-            max_joint_error: max_err,
-            per_joint_rms,
-            scale_factors: Vec::new(),
-        },
+    Fitted { time, q: qs, frames: nframes, rms, max: max_err, per_joint_rms }
+}
+
+/// Rotational coordinates made continuous: a step of more than π between frames is a wrap by
+/// a multiple of 2π (the warm-started fit does not wrap; this guards the first frame's yaw).
+fn unwrap_angles(model: &Model, q: &mut [Vec<f64>]) {
+    use std::f64::consts::{PI, TAU};
+    for (c, coord) in model.coordinates().iter().enumerate() {
+        if coord.motion_type != sinew_model::spec::MotionType::Rotational {
+            continue;
+        }
+        for f in 1..q.len() {
+            let d = q[f][c] - q[f - 1][c];
+            if d.abs() > PI {
+                q[f][c] -= TAU * (d / TAU).round();
+            }
+        }
     }
 }
 
@@ -465,9 +602,10 @@ fn to_matrix(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
     Matrix3::new(r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2])
 }
 
-/// Carries an edit of a motion back to the animator's rig: the BVH clip `bvh` was imported
-/// with `options` onto `model` giving `original` (per motion frame, model order); `edited` is
-/// the changed motion (same frames). Each mapped BVH segment (hips ← pelvis, up-legs ← femurs,
+/// Carries an edit of a motion back to the animator's rig: the BVH clip `bvh` was imported as
+/// `import` (its rig, unit, axes and fitted motion, on the model `model`); `edited` is the
+/// changed motion at the same frames. The clip's own unit and axes are kept, so the hips stay
+/// at the clip's height and the feet on its floor. Each mapped BVH segment (hips ← pelvis, up-legs ← femurs,
 /// legs ← tibias, feet ← calcanei, toes ← toes, spine ← torso) is turned by the rotation that
 /// turns its model segment from the original to the edited pose; the root moves with the
 /// pelvis; unmapped joints (arms, head) keep their local rotations. Returns the new clip
@@ -476,33 +614,28 @@ fn to_matrix(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
 /// # Errors
 /// [`MocapError`] if the frames do not match, a needed joint is missing, or a mapped joint's
 /// rotation channels are not three distinct axes.
-#[allow(clippy::too_many_lines)]
-pub fn transfer_edit(
-    bvh: &Bvh,
-    options: &BvhImportOptions,
-    model: &Model,
-    original: &[Vec<f64>],
-    edited: &[Vec<f64>],
-) -> Result<Bvh, MocapError> {
-    let m = axes(options)?;
-    if original.len() != edited.len() || original.len() + options.first_frame != bvh.frames.len() {
+pub fn transfer_edit(bvh: &Bvh, import: &BvhImport, model: &Model, edited: &[Vec<f64>]) -> Result<Bvh, MocapError> {
+    let d = &import.report.decisions;
+    let m = axes(d)?;
+    let original = &import.q;
+    if original.len() != edited.len() || original.len() + d.first_frame != bvh.frames.len() {
         return Err(MocapError::Invalid(format!(
             "{} original and {} edited frames, but the clip has {} motion frames",
             original.len(),
             edited.len(),
-            bvh.frames.len().saturating_sub(options.first_frame)
+            bvh.frames.len().saturating_sub(d.first_frame)
         )));
     }
-    let names = &options.joints;
-    let joint = |name: &str, role: &'static str| {
-        bvh.joint_index(name).ok_or_else(|| MocapError::MissingJoint { joint: name.to_owned(), role })
-    };
+    let rig = &import.rig;
     let body = |n: &str| model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
     let mut map: Vec<(usize, sinew_model::BodyId)> =
-        vec![(joint(&names.hips, "pelvis")?, body("pelvis")?), (joint(&names.spine, "trunk")?, body("torso")?)];
-    for (list, side) in [(&names.right, "r"), (&names.left, "l")] {
-        for (k, b) in ["femur", "tibia", "calcn", "toes"].iter().enumerate() {
-            map.push((joint(&list[k], "leg")?, body(&format!("{b}_{side}"))?));
+        vec![(rig.hips.index, body("pelvis")?), (rig.chest.index, body("torso")?)];
+    for (limbs, side) in [(&rig.right, "r"), (&rig.left, "l")] {
+        map.push((limbs.hip.index, body(&format!("femur_{side}"))?));
+        map.push((limbs.knee.index, body(&format!("tibia_{side}"))?));
+        map.push((limbs.ankle.index, body(&format!("calcn_{side}"))?));
+        if let Some(t) = &limbs.toe {
+            map.push((t.index, body(&format!("toes_{side}"))?));
         }
     }
     // Rotation channel orders of the mapped joints.
@@ -523,7 +656,7 @@ pub fn transfer_edit(
     let mut poses = Vec::with_capacity(bvh.joints.len());
     let mut new_world: Vec<Matrix3<f64>> = vec![Matrix3::identity(); bvh.joints.len()];
     for (k, (qo, qe)) in original.iter().zip(edited).enumerate() {
-        let f = k + options.first_frame;
+        let f = k + d.first_frame;
         sinew_model::forward_kinematics(model, &mut ko, qo);
         sinew_model::forward_kinematics(model, &mut ke, qe);
         bvh.joint_transforms(f, &mut poses);
@@ -564,7 +697,7 @@ pub fn transfer_edit(
         let shift = m.transpose()
             * (ke.world_from_body[pelvis.index()].translation.vector
                 - ko.world_from_body[pelvis.index()].translation.vector)
-            / options.scale;
+            / d.unit_scale;
         let root = &bvh.joints[0];
         for (c, ch) in root.channels.iter().enumerate() {
             if !ch.is_rotation() {

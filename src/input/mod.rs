@@ -12,8 +12,11 @@
 //! own model (the base model scaled).
 
 pub mod bvh;
+pub mod checks;
+pub mod detect;
 pub mod ik;
 pub mod motion_file;
+pub mod rig;
 pub mod signal;
 
 use std::path::{Path, PathBuf};
@@ -31,7 +34,7 @@ pub struct OpenOptions {
     /// Zero-phase low-pass cutoff for `.mot`/`.sto` coordinates \[Hz\] (`None`: unfiltered).
     /// Default 6 Hz, as OpenSim's ID tool and the subject01 setup.
     pub lowpass_hz: Option<f64>,
-    /// BVH import settings. Default: the CMU (cgspeed) layout.
+    /// BVH import settings. Default: everything detected (rig, unit, axes, calibration).
     pub bvh: BvhImportOptions,
     /// Spline fit of sampled sources (BVH, `.mot`). Default: knots every 0.02 s, smoothing 1e-4.
     pub fit: FitOptions,
@@ -39,7 +42,11 @@ pub struct OpenOptions {
 
 impl Default for OpenOptions {
     fn default() -> Self {
-        Self { lowpass_hz: Some(6.0), bvh: BvhImportOptions::cmu(), fit: FitOptions { spacing: 0.02, smoothing: 1e-4 } }
+        Self {
+            lowpass_hz: Some(6.0),
+            bvh: BvhImportOptions::default(),
+            fit: FitOptions { spacing: 0.02, smoothing: 1e-4 },
+        }
     }
 }
 

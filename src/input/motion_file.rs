@@ -51,6 +51,10 @@ pub struct MotionFile {
     pub fit_rms: Vec<f64>,
     /// Control points, one list per coordinate.
     pub control_points: Vec<Vec<f64>>,
+    /// For a motion imported from a capture: the unit, axes and calibration it was read with
+    /// (so that an edit goes back onto the clip's rig the way it came).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub capture: Option<crate::input::detect::Decisions>,
 }
 
 /// Why a motion file could not be read or used.
@@ -119,6 +123,7 @@ impl MotionFile {
                 smoothing: options.smoothing,
                 fit_rms: report.rms,
                 control_points,
+                capture: None,
             },
             motion,
         ))

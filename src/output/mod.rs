@@ -16,7 +16,7 @@ use sinew_io::bvh::Bvh;
 use sinew_model::Model;
 use sinew_solver::motion::{FitOptions, Motion, SplineError};
 
-use crate::input::bvh::{BvhImport, BvhImportOptions, MocapError, transfer_edit};
+use crate::input::bvh::{BvhImport, MocapError, transfer_edit};
 use crate::input::motion_file::{MotionFile, MotionFileError, mot_storage};
 
 /// An output format, chosen by the file's extension.
@@ -101,8 +101,6 @@ pub enum OutputError {
 pub struct Rig<'a> {
     /// The clip as read.
     pub clip: &'a Bvh,
-    /// The import settings it was read with.
-    pub options: &'a BvhImportOptions,
     /// The import (the fitted original motion on the scaled model).
     pub import: &'a BvhImport,
 }
@@ -184,7 +182,7 @@ pub fn export_motion(path: &Path, export: &Export) -> Result<(), OutputError> {
             let edited = export.motion.sample_at(&times);
             let rig_err = |source| OutputError::Rig { path: path.to_owned(), source };
             let model = imp.model.compile().map_err(|e| rig_err(MocapError::Model(e)))?;
-            let out = transfer_edit(rig.clip, rig.options, &model, &imp.q, &edited).map_err(rig_err)?;
+            let out = transfer_edit(rig.clip, imp, &model, &edited).map_err(rig_err)?;
             sinew_io::bvh::write_bvh(&out, path)?;
         }
     }

@@ -129,7 +129,7 @@ fn an_edit_carries_back_to_the_bvh_rig() {
     let imp = import_bvh(&bvh, &sinew::gait2392(), &options).unwrap();
     let model = imp.model.compile().unwrap();
     // No edit: the clip comes back unchanged.
-    let same = sinew::input::bvh::transfer_edit(&bvh, &options, &model, &imp.q, &imp.q).unwrap();
+    let same = sinew::input::bvh::transfer_edit(&bvh, &imp, &model, &imp.q).unwrap();
     let worst =
         bvh.frames.iter().flatten().zip(same.frames.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     println!("identity edit: largest channel change {worst:.2e}");
@@ -148,7 +148,7 @@ fn an_edit_carries_back_to_the_bvh_rig() {
             e
         })
         .collect();
-    let out = sinew::input::bvh::transfer_edit(&bvh, &options, &model, &imp.q, &edited).unwrap();
+    let out = sinew::input::bvh::transfer_edit(&bvh, &imp, &model, &edited).unwrap();
     // The re-imported edited clip reproduces the edit.
     let back = import_bvh(&out, &sinew::gait2392(), &options).unwrap();
     let mut dk: f64 = 0.0;
@@ -226,9 +226,10 @@ fn a_skeleton_without_legs_is_a_clear_error() {
     let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n JOINT Spine1\n {\n  OFFSET 0 5 0\n  CHANNELS 3 Zrotation Yrotation Xrotation\n  End Site\n  {\n   OFFSET 0 3 0\n  }\n }\n}\nMOTION\nFrames: 3\nFrame Time: 0.0083333\n0 17 0 0 0 0 0 0 0\n0 17 0 0 0 0 0 0 0\n0 17 1 0 0 0 0 0 0\n";
     let bvh = sinew::io::bvh::parse_bvh(text, std::path::Path::new("torso_only.bvh")).unwrap();
     match import_bvh(&bvh, &sinew::gait2392(), &BvhImportOptions::cmu()) {
-        Err(sinew::input::bvh::MocapError::MissingJoint { joint, role }) => {
-            assert_eq!(joint, "RightUpLeg");
-            assert_eq!(role, "hip");
+        Err(e @ sinew::input::bvh::MocapError::Rig(_)) => {
+            // The message lists the clip's joints and names the missing roles.
+            let msg = e.to_string();
+            assert!(msg.contains("Spine1") && msg.contains("right_hip"), "{msg}");
         }
         other => panic!("{:?}", other.map(|i| i.report)),
     }

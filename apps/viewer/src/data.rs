@@ -86,7 +86,7 @@ impl Input {
     #[must_use]
     pub fn rig(&self) -> Option<Rig<'_>> {
         match (&*self.source, &self.bvh_import) {
-            (Source::Bvh(clip, _), Some(import)) => Some(Rig { clip, options: &self.options.bvh, import }),
+            (Source::Bvh(clip, _), Some(import)) => Some(Rig { clip, import }),
             _ => None,
         }
     }

@@ -114,3 +114,93 @@ pub fn load(name: &str) -> Result<sinew::model::Model> {
 pub fn load_spec(name: &str) -> Result<sinew::model::ModelSpec> {
     sinew::load_model(name).with_context(|| format!("loading model `{name}`"))
 }
+
+/// How a BVH clip is read: everything is detected unless given here.
+#[derive(clap::Args, Clone, Default)]
+pub struct BvhArgs {
+    /// Metres per BVH unit (default: detected from the leg length; CMU: 0.056444, cm: 0.01).
+    #[arg(long = "unit-scale")]
+    pub unit_scale: Option<f64>,
+    /// The file's up axis `x,y,z` (default: detected; most files 0,1,0, some 0,0,1).
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub up: Option<[f64; 3]>,
+    /// The file's forward axis `x,y,z`, the way the subject faces in the calibration frame
+    /// (default: detected from the hips).
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub forward: Option<[f64; 3]>,
+    /// The calibration frame, a neutral pose (default: a T-pose at frame 0, else the frame with
+    /// the straightest legs).
+    #[arg(long = "calibration-frame")]
+    pub calibration_frame: Option<usize>,
+    /// First motion frame (default: 1 after a T-pose frame 0 the motion leaves, else 0).
+    #[arg(long = "first-frame")]
+    pub first_frame: Option<usize>,
+    /// A joint map `role = "JointName"` for a rig whose names are not recognized.
+    #[arg(long)]
+    pub joints: Option<PathBuf>,
+    /// Where to write a starter joint map when the rig is not recognized.
+    #[arg(long = "write-joint-map")]
+    pub write_joint_map: Option<PathBuf>,
+    /// Failed plausibility checks are errors, not warnings.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+impl BvhArgs {
+    /// The import options, reading the joint map if one is given.
+    pub fn options(&self, clip: &sinew::io::bvh::Bvh) -> Result<sinew::input::bvh::BvhImportOptions> {
+        let rig = match &self.joints {
+            Some(p) => Some(sinew::input::rig::read_map(clip, p)?),
+            None => None,
+        };
+        let overrides = sinew::input::detect::Overrides {
+            unit_scale: self.unit_scale,
+            up: self.up,
+            forward: self.forward,
+            calibration_frame: self.calibration_frame,
+            first_frame: self.first_frame,
+        };
+        Ok(sinew::input::bvh::BvhImportOptions { overrides, rig })
+    }
+
+    /// Imports `clip` (read from `path`) onto `base`: prints the rig and the decisions, warns
+    /// on every failed check (an error with `--strict`), and on an unrecognized rig writes the
+    /// starter map if asked.
+    pub fn import(
+        &self,
+        clip: &sinew::io::bvh::Bvh,
+        path: &std::path::Path,
+        base: &sinew::model::ModelSpec,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<sinew::input::bvh::BvhImport> {
+        let options = self.options(clip)?;
+        let imp = match sinew::input::bvh::import_bvh_with_progress(clip, base, &options, progress) {
+            Ok(imp) => imp,
+            Err(e @ sinew::input::bvh::MocapError::Rig(_)) => {
+                if let Some(map) = &self.write_joint_map {
+                    sinew::input::rig::write_starter_map(clip, map)?;
+                    eprintln!("wrote a starter joint map to {} (fill it in, then pass --joints)", map.display());
+                }
+                return Err(anyhow::Error::new(e).context(format!("reading the rig of {}", path.display())));
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context(format!("importing {}", path.display()))),
+        };
+        report_import(&imp, path, self.strict)?;
+        Ok(imp)
+    }
+}
+
+/// Prints the rig and the decisions in one line each, and every failed check as a warning
+/// (an error when `strict`).
+pub fn report_import(imp: &sinew::input::bvh::BvhImport, path: &std::path::Path, strict: bool) -> Result<()> {
+    eprintln!("{}: {}", path.display(), imp.report.rig);
+    eprintln!("{}: {}", path.display(), imp.report.decisions.summary());
+    let failed: Vec<String> = imp.failed_checks().map(sinew::input::checks::Check::warning).collect();
+    for w in &failed {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    if strict && !failed.is_empty() {
+        anyhow::bail!("{}: {} plausibility check(s) failed (--strict)", path.display(), failed.len());
+    }
+    Ok(())
+}

@@ -1,6 +1,6 @@
-//! Export a Sinew motion (`.json`, or an embedded one: walk, kick_front, kick_side) as `.mot`,
-//! `.glb` (glTF binary with the bodies as animated boxes), or `.bvh` on the original clip's
-//! skeleton (`--bvh`).
+//! Export a motion (a Sinew `.json`, an embedded one, an OpenSim `.mot`/`.sto` with `--model`, or
+//! a `.bvh` clip) as `.mot`, `.glb` (glTF binary with the bodies as animated boxes), `.json`, or
+//! `.bvh` on the original clip's rig (`--bvh`, in the clip's own unit and axes).
 
 use anyhow::{Context, Result};
 
@@ -9,56 +9,110 @@ use crate::args::*;
 /// Arguments of `sinew export`.
 #[derive(clap::Args)]
 pub struct ExportArgs {
-    /// The motion.
+    /// The motion: `walk`, `kick_front`, `kick_side`, a Sinew `.json`, an OpenSim `.mot`/`.sto`
+    /// (coordinates of `--model`, unfiltered) or a `.bvh` clip.
     pub motion: String,
-    /// Output `.mot` (coordinates in degrees), `.glb` or `.bvh`.
+    /// The model of a `.mot`/`.sto`, the base model of a `.bvh` (default: the motion's own, or
+    /// gait2392).
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Output `.mot` (coordinates in degrees), `.glb`, `.json` or `.bvh`.
     #[arg(long)]
     pub out: PathBuf,
-    /// For `.bvh` output: the clip the motion was imported from (its rig carries the edit).
+    /// For `.bvh` output: the clip the motion was imported from (its rig carries the edit;
+    /// default: the motion itself when it is a `.bvh`).
     #[arg(long)]
     pub bvh: Option<PathBuf>,
     /// Sampling rate [Hz] (default: the source's).
     #[arg(long)]
     pub rate: Option<f64>,
+    #[command(flatten)]
+    pub clip: BvhArgs,
 }
 
 /// Runs `sinew export`.
 pub fn run(args: ExportArgs) -> Result<()> {
-    let ExportArgs { motion, out, bvh, rate } = args;
-    let file = match sinew::input::motion_file::embedded(&motion) {
-        Some(f) => f,
-        None => sinew::input::motion_file::MotionFile::read(std::path::Path::new(&motion))?,
+    let format = sinew::output::Format::of(&args.out)?;
+    // The base model: given, or the one a Sinew motion names.
+    let embedded = sinew::input::motion_file::embedded(&args.motion);
+    let named = match (&args.model, &embedded) {
+        (Some(m), _) => m.clone(),
+        (None, Some(f)) if !f.model.is_empty() => f.model.clone(),
+        _ if args.motion.to_ascii_lowercase().ends_with(".json") => {
+            let f = sinew::input::motion_file::MotionFile::read(std::path::Path::new(&args.motion))?;
+            if f.model.is_empty() { "gait2392".to_owned() } else { f.model }
+        }
+        _ => "gait2392".to_owned(),
     };
-    let base_name = if file.model.is_empty() { "gait2392" } else { &file.model };
-    let base = load_spec(base_name)?;
-    let model = file.scaled_model(&base)?.compile()?;
-    let m = file.motion_for(&model, std::path::Path::new(&motion))?;
-    // For `.bvh`: the clip the motion came from, imported again for its rig.
-    let clip = match (&bvh, sinew::output::Format::of(&out)?) {
-        (Some(p), sinew::output::Format::Bvh) => Some((p, sinew::io::bvh::read_bvh(p)?)),
+    let base = load_spec(&named)?;
+    let source = sinew::input::read_source(&args.motion)?;
+    let mut open = sinew::input::OpenOptions { lowpass_hz: None, ..Default::default() };
+    if let sinew::input::Source::Bvh(clip, _) = &source {
+        open.bvh = args.clip.options(clip)?;
+    }
+    let opened = sinew::input::map_source(&source, &base, &named, &open)
+        .with_context(|| format!("opening `{}`", args.motion))?;
+    if let Some(imp) = &opened.bvh {
+        report_import(imp, std::path::Path::new(&args.motion), args.clip.strict)?;
+    }
+    let model = opened.spec.compile()?;
+    // `.bvh`: the clip's rig, read the way the motion was (its recorded capture decisions).
+    let clip_path = match (&args.bvh, format) {
+        (Some(p), _) => Some(p.clone()),
+        (None, sinew::output::Format::Bvh) if matches!(source, sinew::input::Source::Bvh(..)) => {
+            Some(PathBuf::from(&args.motion))
+        }
         (None, sinew::output::Format::Bvh) => {
             anyhow::bail!("`.bvh` output needs --bvh ORIGINAL.bvh (the clip the motion came from)")
         }
         _ => None,
     };
-    let options = sinew::input::bvh::BvhImportOptions::cmu();
-    let import = clip.as_ref().map(|(_, c)| sinew::input::bvh::import_bvh(c, &base, &options)).transpose()?;
-    let rig = match (&clip, &import) {
-        (Some((_, c)), Some(i)) => Some(sinew::output::Rig { clip: c, options: &options, import: i }),
+    let rig_clip = match &clip_path {
+        Some(p) if format == sinew::output::Format::Bvh => Some(sinew::io::bvh::read_bvh(p)?),
+        _ => None,
+    };
+    let import = match (&rig_clip, &opened.bvh) {
+        (Some(_), Some(imp)) if args.bvh.is_none() => Some(imp.clone()),
+        (Some(c), _) => Some(import_like(c, &base, &opened.file, &args.clip)?),
+        _ => None,
+    };
+    let rig = match (&rig_clip, &import) {
+        (Some(c), Some(i)) => Some(sinew::output::Rig { clip: c, import: i }),
         _ => None,
     };
     let export = sinew::output::Export {
         model: &model,
-        motion: &m,
-        name: &file.name,
-        rate: rate.unwrap_or(file.sample_rate),
-        provenance: Some(&file),
+        motion: &opened.motion,
+        name: &opened.file.name,
+        rate: args.rate.unwrap_or(opened.file.sample_rate),
+        provenance: Some(&opened.file),
         rig,
     };
-    sinew::output::export_motion(&out, &export).with_context(|| format!("exporting {motion}"))?;
-    match &clip {
-        Some((p, _)) => eprintln!("the edit on the rig of {} -> {}", p.display(), out.display()),
-        None => eprintln!("{} -> {}", motion, out.display()),
+    sinew::output::export_motion(&args.out, &export).with_context(|| format!("exporting {}", args.motion))?;
+    match &clip_path {
+        Some(p) => eprintln!("the edit on the rig of {} -> {}", p.display(), args.out.display()),
+        None => eprintln!("{} -> {}", args.motion, args.out.display()),
     }
     Ok(())
+}
+
+/// Imports the clip a motion came from, with the unit, axes and calibration the motion file
+/// recorded (else the flags).
+pub fn import_like(
+    clip: &sinew::io::bvh::Bvh,
+    base: &sinew::model::ModelSpec,
+    file: &sinew::input::motion_file::MotionFile,
+    flags: &BvhArgs,
+) -> Result<sinew::input::bvh::BvhImport> {
+    let mut options = flags.options(clip)?;
+    if let Some(d) = &file.capture {
+        options.overrides = sinew::input::detect::Overrides {
+            unit_scale: Some(d.unit_scale),
+            up: Some(d.up),
+            forward: Some(d.forward),
+            calibration_frame: Some(d.calibration_frame),
+            first_frame: Some(d.first_frame),
+        };
+    }
+    Ok(sinew::input::bvh::import_bvh(clip, base, &options)?)
 }

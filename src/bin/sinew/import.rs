@@ -7,7 +7,7 @@ use crate::args::*;
 /// Arguments of `sinew import`.
 #[derive(clap::Args)]
 pub struct ImportArgs {
-    /// The BVH file (CMU/cgspeed layout by default).
+    /// The BVH file (its rig, unit and axes are detected; see the flags to state them).
     pub bvh: PathBuf,
     /// A .osim file, a Sinew .json model, or `gait2392`.
     #[arg(long, default_value = "gait2392")]
@@ -18,18 +18,11 @@ pub struct ImportArgs {
     /// Optional JSON report of the fit (RMS joint-centre errors, scale factors).
     #[arg(long)]
     pub report: Option<PathBuf>,
-    /// Metres per BVH unit (CMU: 0.056444).
-    #[arg(long = "unit-scale", default_value_t = 0.0254 / 0.45)]
-    pub unit_scale: f64,
-    /// The file's up axis `x,y,z` (CMU: 0,1,0).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, default_value = "0,1,0")]
-    pub up: [f64; 3],
-    /// The file's forward axis `x,y,z`, the way the subject faces in the calibration frame (CMU: 0,0,1).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, default_value = "0,0,1")]
-    pub forward: [f64; 3],
-    /// First motion frame (CMU: 1, skipping the T-pose of frame 0, which calibrates).
-    #[arg(long = "first-frame", default_value_t = 1)]
-    pub first_frame: usize,
+    #[command(flatten)]
+    pub clip: BvhArgs,
+    /// Credit line of the data, recorded in a `.json` output (default: none).
+    #[arg(long)]
+    pub credit: Option<String>,
     /// Knot spacing of the spline fit for `.json` output [s].
     #[arg(long, default_value_t = 0.02)]
     pub spacing: f64,
@@ -37,14 +30,9 @@ pub struct ImportArgs {
 
 /// Runs `sinew import`.
 pub fn run(args: ImportArgs) -> Result<()> {
-    let ImportArgs { bvh, model, out, report, unit_scale, up, forward, first_frame, spacing } = args;
+    let ImportArgs { bvh, model, out, report, clip: clip_args, credit, spacing } = args;
     let base = sinew::load_model(&model)?;
     let clip = sinew::io::bvh::read_bvh(&bvh)?;
-    let mut options = sinew::input::bvh::BvhImportOptions::cmu();
-    options.scale = unit_scale;
-    options.first_frame = first_frame;
-    options.up = up;
-    options.forward = forward;
     let start = std::time::Instant::now();
     // A progress bar on a terminal; indicatif draws nothing when stderr is not one.
     let bar = indicatif::ProgressBar::new(0);
@@ -52,18 +40,20 @@ pub fn run(args: ImportArgs) -> Result<()> {
         indicatif::ProgressStyle::with_template("{msg} {bar:40} {pos}/{len} frames").expect("valid template"),
     );
     bar.set_message("fitting");
-    let imp = sinew::input::bvh::import_bvh_with_progress(&clip, &base, &options, &mut |done, total| {
+    let imp = clip_args.import(&clip, &bvh, &base, &mut |done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
-    })?;
+    });
     bar.finish_and_clear();
+    let imp = imp?;
     let scaled = imp.model.compile()?;
     let name = bvh.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     if out.extension().is_some_and(|e| e == "json") {
         let fit = sinew::solver::motion::FitOptions { spacing, smoothing: 1e-4 };
         let (mut file, _) = sinew::input::motion_file::MotionFile::from_samples(&scaled, &imp.time, &imp.q, &fit)?;
         file.name.clone_from(&name);
-        file.credits = sinew::input::motion_file::CMU_CREDIT.into();
+        file.credits = credit.unwrap_or_default();
+        file.capture = Some(imp.report.decisions.clone());
         file.source = format!(
             "{} via `sinew import` (IK RMS joint-centre error {:.4} m)",
             bvh.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),

@@ -69,6 +69,8 @@ pub struct TransformArgs {
     /// For `.bvh` output: the clip the motion was imported from.
     #[arg(long)]
     pub bvh: Option<PathBuf>,
+    #[command(flatten)]
+    pub clip: BvhArgs,
     /// JSON report: conditions, J and every term before and after each pass, iterations, time, signatures.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -79,8 +81,16 @@ pub fn run(args: TransformArgs) -> Result<()> {
     // The output's format is known before anything is computed.
     sinew::output::Format::of(&args.out)?;
     let base = load_spec(&args.model)?;
-    let opened = sinew::input::open_motion(&args.motion, &base, &args.model, &sinew::input::OpenOptions::default())
+    let source = sinew::input::read_source(&args.motion)?;
+    let mut open = sinew::input::OpenOptions::default();
+    if let sinew::input::Source::Bvh(clip, _) = &source {
+        open.bvh = args.clip.options(clip)?;
+    }
+    let opened = sinew::input::map_source(&source, &base, &args.model, &open)
         .with_context(|| format!("opening `{}`", args.motion))?;
+    if let Some(imp) = &opened.bvh {
+        report_import(imp, std::path::Path::new(&args.motion), args.clip.strict)?;
+    }
     let motion = match args.window {
         Some((t0, t1)) => sinew::input::crop(&opened.motion, t0, t1)?,
         None => opened.motion.clone(),
@@ -209,11 +219,14 @@ fn write_result(
             "`.bvh` output needs the whole motion on the clip's body (no --window, no --scale-height)"
         );
     }
-    let options = sinew::input::bvh::BvhImportOptions::cmu();
     let clip = clip_path.as_ref().map(|p| sinew::io::bvh::read_bvh(p)).transpose()?;
-    let import = clip.as_ref().map(|c| sinew::input::bvh::import_bvh(c, base, &options)).transpose()?;
+    let import = match (&clip, &opened.bvh) {
+        (Some(_), Some(imp)) if args.bvh.is_none() => Some(imp.clone()),
+        (Some(c), _) => Some(crate::export::import_like(c, base, &opened.file, &args.clip)?),
+        _ => None,
+    };
     let rig = match (&clip, &import) {
-        (Some(c), Some(i)) => Some(sinew::output::Rig { clip: c, options: &options, import: i }),
+        (Some(c), Some(i)) => Some(sinew::output::Rig { clip: c, import: i }),
         _ => None,
     };
     let export = sinew::output::Export {
