@@ -148,8 +148,12 @@ fn convert(
                 * m.transpose()
         })
         .collect();
-    let end_sites =
-        (0..bvh.joints.len()).map(|j| bvh.end_site_position(frame, j).map(|p| m * Vector3::from(p) * scale)).collect();
+    let end_sites = bvh
+        .joints
+        .iter()
+        .zip(poses.iter())
+        .map(|(j, pose)| j.end_site.map(|site| m * Vector3::from(pose.transform_point(site)) * scale))
+        .collect();
     Converted { positions, rotations, end_sites }
 }
 
@@ -513,7 +517,7 @@ struct Fitted {
     per_joint_rms: Vec<(String, f64)>,
 }
 
-/// Fits every motion frame by IK, each from the previous frame's pose, and measures the
+/// Fits every motion frame by IK, each from the previous frames' poses, and measures the
 /// per-target errors.
 #[allow(clippy::too_many_arguments)]
 fn fit_frames(
@@ -540,6 +544,13 @@ fn fit_frames(
         let c = convert(bvh, f, m, d.unit_scale, &mut poses);
         targets.positions(&c, &mut positions);
         targets.rotations(&c, &mut rotations);
+        // Warm start: the last frame's pose moved on by its last step (fewer IK iterations).
+        if let [.., a, b] = qs.as_slice() {
+            let (a, b): (&Vec<f64>, &Vec<f64>) = (a, b);
+            for k in 0..q.len() {
+                q[k] = 2.0 * b[k] - a[k];
+            }
+        }
         solver.solve(model, &mut q, &positions, &rotations);
         // Per-target errors.
         sinew_model::forward_kinematics(model, &mut kin_err, &q);

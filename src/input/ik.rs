@@ -9,7 +9,8 @@
 //!
 //! with damped Gauss–Newton (Levenberg–Marquardt) steps on the analytic Jacobians (point
 //! Jacobians `ω_c × p + v0_c`, angular Jacobians `ω_c`). The small regularization `ρ` keeps
-//! poorly observed coordinates (subtalar, mtp) near a reference.
+//! poorly observed coordinates (subtalar, mtp) near a reference; coordinates the model clamps
+//! (OpenSim's `clamped`) are held in their range by projecting each step.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use sinew_model::{BodyId, Model, forward_kinematics};
@@ -45,7 +46,7 @@ pub struct IkOptions {
 
 impl Default for IkOptions {
     fn default() -> Self {
-        Self { max_iterations: 50, step_tolerance: 1e-10 }
+        Self { max_iterations: 50, step_tolerance: 1e-7 }
     }
 }
 
@@ -75,10 +76,17 @@ pub struct IkSolver {
     pub options: IkOptions,
     kin: sinew_model::Data,
     jac: DMatrix<f64>,
+    /// `Jᵀ`, for the normal matrix as one matrix product.
+    jac_t: DMatrix<f64>,
     res: DVector<f64>,
     normal: DMatrix<f64>,
     grad: DVector<f64>,
+    /// The damped normal matrix and the step (preallocated: no allocation per iteration).
+    damped: DMatrix<f64>,
+    delta: DVector<f64>,
     trial: Vec<f64>,
+    /// Range of each coordinate the model clamps (`None`: free).
+    bounds: Vec<Option<[f64; 2]>>,
 }
 
 impl IkSolver {
@@ -86,7 +94,7 @@ impl IkSolver {
     /// pose.
     #[must_use]
     pub fn new(model: &Model, points: Vec<PointTarget>, orientations: Vec<OrientationTarget>) -> Self {
-        let rows = 3 * points.len() + 3 * orientations.len() + model.nq();
+        let rows = 3 * points.len() + 3 * orientations.len();
         Self {
             points,
             orientations,
@@ -95,10 +103,14 @@ impl IkSolver {
             options: IkOptions::default(),
             kin: sinew_model::Data::new(model),
             jac: DMatrix::zeros(rows, model.nv()),
+            jac_t: DMatrix::zeros(model.nv(), rows),
             res: DVector::zeros(rows),
             normal: DMatrix::zeros(model.nv(), model.nv()),
             grad: DVector::zeros(model.nv()),
+            damped: DMatrix::zeros(model.nv(), model.nv()),
+            delta: DVector::zeros(model.nv()),
             trial: vec![0.0; model.nq()],
+            bounds: model.coordinates().iter().map(|c| c.clamped.then_some(c.range)).collect(),
         }
     }
 
@@ -158,14 +170,14 @@ impl IkSolver {
             }
             row += 3;
         }
+        debug_assert_eq!(row, self.res.len());
+        // The regularization's rows are diagonal: added to the normal equations directly.
+        let mut reg = 0.0;
         for c in 0..model.nq() {
-            let w = self.regularization[c].sqrt();
-            self.res[row + c] = (q[c] - self.reference[c]) * w;
-            if with_jacobian {
-                self.jac[(row + c, c)] = w;
-            }
+            let d = q[c] - self.reference[c];
+            reg += self.regularization[c] * d * d;
         }
-        self.res.norm_squared()
+        self.res.norm_squared() + reg
     }
 
     /// Solves one frame, starting from and updating `q` (warm start: pass the previous
@@ -192,31 +204,44 @@ impl IkSolver {
         while iterations < self.options.max_iterations {
             iterations += 1;
             // Damped normal equations (JᵀJ + μ diag) δ = −Jᵀ r.
-            self.jac.tr_mul_to(&self.jac, &mut self.normal);
-            self.jac.tr_mul_to(&self.res, &mut self.grad);
+            self.jac_t.tr_copy_from(&self.jac);
+            self.normal.gemm(1.0, &self.jac_t, &self.jac, 0.0);
+            self.grad.gemv(1.0, &self.jac_t, &self.res, 0.0);
+            for c in 0..n {
+                self.normal[(c, c)] += self.regularization[c];
+                self.grad[c] += self.regularization[c] * (q[c] - self.reference[c]);
+            }
             let mut accepted = false;
             let mut step_norm = 0.0;
             for _ in 0..10 {
-                let mut a = self.normal.clone();
+                self.damped.copy_from(&self.normal);
                 for k in 0..n {
-                    a[(k, k)] += mu * (1.0 + self.normal[(k, k)]);
+                    self.damped[(k, k)] += mu * (1.0 + self.normal[(k, k)]);
                 }
-                let Some(chol) = a.cholesky() else {
+                let Some(chol) = std::mem::take(&mut self.damped).cholesky() else {
+                    self.damped = DMatrix::zeros(n, n);
                     mu *= 10.0;
                     continue;
                 };
-                let delta = chol.solve(&(-&self.grad));
+                self.delta.copy_from(&self.grad);
+                self.delta.neg_mut();
+                chol.solve_mut(&mut self.delta);
+                self.damped = chol.unpack_dirty();
                 for k in 0..n {
-                    self.trial[k] = q[k] + delta[k];
+                    // Coordinates the model clamps stay in their range.
+                    let x = q[k] + self.delta[k];
+                    self.trial[k] = self.bounds[k].map_or(x, |[lo, hi]| x.clamp(lo, hi));
                 }
+                // The trial's residuals and Jacobian: kept if accepted (the normal equations of
+                // the current point are already formed, so a rejection loses nothing).
                 let trial = std::mem::take(&mut self.trial);
-                let c_new = self.evaluate(model, &trial, positions, rotations, false);
+                let c_new = self.evaluate(model, &trial, positions, rotations, true);
                 self.trial = trial;
                 if c_new <= cost {
                     q.copy_from_slice(&self.trial);
-                    cost = self.evaluate(model, q, positions, rotations, true);
+                    cost = c_new;
                     mu = (mu * 0.3).max(1e-12);
-                    step_norm = delta.norm();
+                    step_norm = self.delta.norm();
                     accepted = true;
                     break;
                 }

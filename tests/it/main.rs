@@ -15,6 +15,7 @@ mod golden_scale;
 mod mocap;
 mod model_checks;
 mod pipeline_errors;
+mod rigs;
 #[path = "../support/shared_data.rs"]
 mod shared_data;
 mod spacetime;
