@@ -5,6 +5,7 @@
 //! without failing. Tests that read `../shared/data` go through `shared_data::require_shared`:
 //! skipped with a printed `SKIPPED` line on a fresh clone, failed when `CI` is set.
 
+mod cli_import;
 mod cli_transform;
 mod common;
 mod dynamics_checks;
