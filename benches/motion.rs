@@ -22,14 +22,25 @@ fn bench(c: &mut Criterion) {
             motion.eval(black_box(t), &mut q, &mut v, &mut a);
         });
     });
-    let clip = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mocap/walk_cmu_02_01.bvh");
-    if clip.exists() {
+    // Imports with no flags, as a user runs them: rig recognition, unit/axes/calibration
+    // detection, scaling, the IK fit of every frame and the plausibility checks.
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mocap");
+    for (name, file) in [
+        ("import_cmu_walk_343_frames", "walk_cmu_02_01.bvh"),
+        ("import_cmu_jump_2751_frames", "jump_cmu_01_01.bvh"),
+        ("import_bandai_walk_102_frames", "rigs/bandai_dataset-2_walk-turn-left_normal_001.bvh"),
+    ] {
+        let clip = shared.join(file);
+        if !clip.exists() {
+            eprintln!("{} absent: {name} not measured", clip.display());
+            continue;
+        }
         let bvh = sinew::io::bvh::read_bvh(&clip).unwrap();
         let base = sinew::gait2392();
         g.sample_size(10);
-        g.bench_function("import_cmu_walk_343_frames", |b| {
+        g.bench_function(name, |b| {
             b.iter(|| {
-                sinew::input::bvh::import_bvh(black_box(&bvh), &base, &sinew::input::bvh::BvhImportOptions::cmu())
+                sinew::input::bvh::import_bvh(black_box(&bvh), &base, &sinew::input::bvh::BvhImportOptions::default())
                     .unwrap()
             });
         });
