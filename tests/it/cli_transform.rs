@@ -55,3 +55,27 @@ fn cli_transform_names_bad_conditions() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("no_such_motion.json"));
     assert!(!out.exists());
 }
+
+/// Issue 14: an error prints its message chain only, even with `RUST_BACKTRACE` set; `-v` adds
+/// the backtrace.
+#[test]
+fn issue_14_errors_print_the_message_chain_without_a_backtrace() {
+    let out = std::env::temp_dir().join("sinew-never-written-either.mot");
+    let o = sinew()
+        .env("RUST_BACKTRACE", "1")
+        .args(["transform", "--motion", "no_such_motion.json", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.starts_with("error: ") && err.contains("no_such_motion.json"), "{err}");
+    assert!(!err.to_lowercase().contains("backtrace") && err.lines().count() <= 3, "{err}");
+    let o = sinew()
+        .env("RUST_BACKTRACE", "1")
+        .args(["-v", "transform", "--motion", "no_such_motion.json", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).lines().count() > 3);
+}

@@ -22,6 +22,9 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(name = "sinew", version, about)]
 struct Cli {
+    /// On an error, print its backtrace too (captured when `RUST_BACKTRACE=1` is set).
+    #[arg(short, long, global = true)]
+    verbose: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -54,8 +57,27 @@ enum Command {
     Balance(balance::BalanceArgs),
 }
 
-fn main() -> Result<()> {
-    match Cli::parse().command {
+/// Errors print as their message chain, one cause a line; a backtrace only with `-v` (not
+/// because `RUST_BACKTRACE` is set in a developer's environment).
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    match run(cli.command) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            if cli.verbose {
+                eprintln!("\n{}", e.backtrace());
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(command: Command) -> Result<()> {
+    match command {
         Command::Model { command } => model::run(command),
         Command::Kinematics(a) => kinematics::run(a),
         Command::Id(a) => id::run(a),
