@@ -45,6 +45,23 @@ pub fn static_optimization(
             message: format!("{} factors for {} muscles", strength.len(), model.nmuscles()),
         });
     }
+    let t = &options.thresholds;
+    if !(t.max_height.is_finite() && t.max_height >= 0.0 && t.max_speed.is_finite() && t.max_speed >= 0.0) {
+        // NaN thresholds would silently turn every contact off.
+        return Err(StatesError::InvalidArgument {
+            what: "thresholds",
+            message: format!(
+                "contact thresholds must be finite and >= 0, got height {} m, speed {} m/s",
+                t.max_height, t.max_speed
+            ),
+        });
+    }
+    if !options.gravity.iter().all(|g| g.is_finite()) {
+        return Err(StatesError::InvalidArgument {
+            what: "gravity",
+            message: format!("{:?} is not finite", options.gravity),
+        });
+    }
     let gravity = options.gravity;
     let mut problem = FrameProblem::new(model, options);
     let mut frames = vec![FrameSolution::new(model); states.time.len()];

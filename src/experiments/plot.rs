@@ -154,7 +154,7 @@ pub fn write_outcome(outcome: &Outcome, dir: &Path) -> Result<Vec<std::path::Pat
     };
     let path = dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).map_err(|e| io(&path, &e))?;
-    std::fs::write(&path, json + "\n").map_err(|e| io(&path, &e))?;
+    sinew_io::write_atomic(&path, (json + "\n").as_bytes()).map_err(|e| io(&path, &e))?;
     written.push(path);
     let png = dir.join("plot.png");
     write_plot(&outcome.plot, &png)?;

@@ -29,6 +29,10 @@ pub struct BvhImportOptions {
     pub overrides: Overrides,
     /// The rig (`None`: recognized by the joint names).
     pub rig: Option<Rig>,
+    /// Fit only the window `[t0, t1]` of the motion \[s from its first frame\] (a part of a
+    /// long clip; `None`: every motion frame). Detection and calibration still look at the
+    /// whole clip.
+    pub window: Option<(f64, f64)>,
 }
 
 impl BvhImportOptions {
@@ -46,6 +50,7 @@ impl BvhImportOptions {
                 first_frame: Some(1),
             },
             rig: None,
+            window: None,
         }
     }
 }
@@ -202,14 +207,16 @@ pub fn import_bvh_with_progress(
             solver.regularization[c.index()] = 1e-4;
         }
     }
-    let first = convert(bvh, decisions.first_frame, &m, decisions.unit_scale, &mut poses);
+    let range = frame_range(bvh, &decisions, options.window)?;
+    let first = convert(bvh, range.start, &m, decisions.unit_scale, &mut poses);
     let q = starting_pose(&model, &joints, &first, &targets);
-    let mut fitted = fit_frames(bvh, &decisions, &m, &model, &targets, &mut solver, q, progress);
+    let mut fitted = fit_frames(bvh, &decisions, range, &m, &model, &targets, &mut solver, q, progress);
     unwrap_angles(&model, &mut fitted.q);
     let leg_scale =
         factors.iter().filter(|(b, _)| b.starts_with("femur") || b.starts_with("tibia")).map(|(_, f)| f).sum::<f64>()
             / 4.0;
-    let checks = check_motion(&model, &fitted.q, 1.0 / bvh.frame_time, leg_scale);
+    let mut checks = check_motion(&model, &fitted.q, 1.0 / bvh.frame_time, leg_scale);
+    checks.push(glitch_check(bvh, &fitted));
     Ok(BvhImport {
         scale,
         model: spec,
@@ -227,6 +234,34 @@ pub fn import_bvh_with_progress(
         },
         rig,
     })
+}
+
+/// The check on the clip itself: frames whose joints jump, with their lines in the file.
+fn glitch_check(bvh: &Bvh, fitted: &Fitted) -> Check {
+    let lines: Vec<String> = fitted
+        .glitches
+        .iter()
+        .take(8)
+        .map(|&f| bvh.frame_lines.get(f).map_or_else(|| format!("frame {f}"), |l| format!("frame {f} (line {l})")))
+        .collect();
+    let passed = fitted.glitches.is_empty();
+    Check {
+        name: "clip_glitches".into(),
+        passed,
+        figure: fitted.glitch_speed,
+        unit: "m/s (fastest jump of a joint centre between frames)".into(),
+        expected: format!("at most {GLITCH_SPEED} m/s"),
+        frames: fitted.glitches.clone(),
+        hint: if passed {
+            String::new()
+        } else {
+            format!(
+                "the clip jumps at {}{}: those frames were bridged from their neighbours, not fitted; check the capture there",
+                lines.join(", "),
+                if fitted.glitches.len() > 8 { ", …" } else { "" }
+            )
+        },
+    }
 }
 
 /// The clip's joints the import maps: hips, the chest (the torso follows it), and per leg
@@ -507,6 +542,21 @@ fn starting_pose(model: &Model, rig: &RigJoints, first: &Converted, targets: &Ta
     q
 }
 
+/// The clip frames to fit: every motion frame, or those of the window `[t0, t1]` \[s from the
+/// first motion frame\].
+fn frame_range(bvh: &Bvh, d: &Decisions, window: Option<(f64, f64)>) -> Result<std::ops::Range<usize>, MocapError> {
+    let all = d.first_frame..bvh.frames.len();
+    let Some((t0, t1)) = window else { return Ok(all) };
+    #[allow(clippy::cast_precision_loss)]
+    let duration = all.len().saturating_sub(1) as f64 * bvh.frame_time;
+    if !(t0.is_finite() && t1.is_finite() && t0 >= 0.0 && t1 > t0 && t1 <= duration + 1e-9) {
+        return Err(MocapError::Invalid(format!("window [{t0}, {t1}] s is not inside the motion's [0, {duration}] s")));
+    }
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let (a, b) = ((t0 / bvh.frame_time + 1e-9).floor() as usize, (t1 / bvh.frame_time - 1e-9).ceil() as usize + 1);
+    Ok(all.start + a..(all.start + b).min(all.end))
+}
+
 /// The fitted frames and their errors.
 struct Fitted {
     time: Vec<f64>,
@@ -515,6 +565,9 @@ struct Fitted {
     rms: f64,
     max: f64,
     per_joint_rms: Vec<(String, f64)>,
+    /// Clip frames taken as glitches (bridged, not fitted), and the fastest of their jumps.
+    glitches: Vec<usize>,
+    glitch_speed: f64,
 }
 
 /// Fits every motion frame by IK, each from the previous frames' poses, and measures the
@@ -523,6 +576,7 @@ struct Fitted {
 fn fit_frames(
     bvh: &Bvh,
     d: &Decisions,
+    range: std::ops::Range<usize>,
     m: &Matrix3<f64>,
     model: &Model,
     targets: &Targets,
@@ -531,7 +585,8 @@ fn fit_frames(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Fitted {
     let sources = &targets.sources;
-    let nframes = bvh.frames.len() - d.first_frame;
+    let nframes = range.len();
+    let start = range.start;
     let mut poses = Vec::with_capacity(bvh.joints.len());
     let mut time = Vec::with_capacity(nframes);
     let mut qs = Vec::with_capacity(nframes);
@@ -540,10 +595,38 @@ fn fit_frames(
     let mut positions = vec![Vector3::zeros(); sources.len()];
     let mut rotations = vec![Matrix3::identity(); targets.orientation_sources.len()];
     let mut kin_err = sinew_model::Data::new(model);
-    for f in d.first_frame..bvh.frames.len() {
+    // A window starts its fit up to 2 s early (not recorded), so that it settles into the pose
+    // the whole clip's fit would have reached there.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let preroll = (2.0 / bvh.frame_time).round() as usize;
+    let warm = start.saturating_sub(preroll).max(d.first_frame);
+    // Glitches: a frame whose joints jump faster than any body moves is bridged from its
+    // neighbours instead of fitted, so that it cannot pull the later frames off.
+    let mut last_good: Option<(usize, Vec<Vector3<f64>>)> = None;
+    let mut glitches = Vec::new();
+    let mut glitch_speed = 0.0_f64;
+    for f in warm..range.end {
         let c = convert(bvh, f, m, d.unit_scale, &mut poses);
         targets.positions(&c, &mut positions);
         targets.rotations(&c, &mut rotations);
+        if let Some((g, prev)) = &last_good {
+            #[allow(clippy::cast_precision_loss)]
+            let dt = (f - g) as f64 * bvh.frame_time;
+            let speed = prev.iter().zip(&positions).map(|(a, b)| (b - a).norm()).fold(0.0, f64::max) / dt;
+            if speed > GLITCH_SPEED {
+                glitch_speed = glitch_speed.max(speed);
+                glitches.push(f);
+                // Held for now; bridged below once the next good frame is known.
+                qs.push(q.clone());
+                if f >= start {
+                    #[allow(clippy::cast_precision_loss)]
+                    time.push((f - start) as f64 * bvh.frame_time);
+                    progress(qs.len() - (start - warm), nframes);
+                }
+                continue;
+            }
+        }
+        last_good = Some((f, positions.clone()));
         // Warm start: the last frame's pose moved on by its last step (fewer IK iterations).
         if let [.., a, b] = qs.as_slice() {
             let (a, b): (&Vec<f64>, &Vec<f64>) = (a, b);
@@ -552,6 +635,10 @@ fn fit_frames(
             }
         }
         solver.solve(model, &mut q, &positions, &rotations);
+        if f < start {
+            qs.push(q.clone()); // for the warm start only; dropped below
+            continue;
+        }
         // Per-target errors.
         sinew_model::forward_kinematics(model, &mut kin_err, &q);
         for (k, t) in solver.points.iter().enumerate() {
@@ -561,10 +648,12 @@ fn fit_frames(
             max_err = max_err.max(e);
         }
         #[allow(clippy::cast_precision_loss)]
-        time.push((f - d.first_frame) as f64 * bvh.frame_time);
+        time.push((f - start) as f64 * bvh.frame_time);
         qs.push(q.clone());
-        progress(qs.len(), nframes);
+        progress(qs.len() - (start - warm), nframes);
     }
+    bridge(&mut qs, &glitches.iter().map(|f| f - warm).collect::<Vec<_>>());
+    qs.drain(..start - warm);
     #[allow(clippy::cast_precision_loss)]
     let n = nframes as f64;
     // The RMS joint-centre error counts the joint centres (not the toe tips and end sites).
@@ -572,7 +661,42 @@ fn fit_frames(
     #[allow(clippy::cast_precision_loss)]
     let rms = (joints.iter().map(|&k| sum2[k]).sum::<f64>() / (n * joints.len() as f64)).sqrt();
     let per_joint_rms = sources.iter().zip(&sum2).map(|((_, _, name), s)| (name.clone(), (s / n).sqrt())).collect();
-    Fitted { time, q: qs, frames: nframes, rms, max: max_err, per_joint_rms }
+    let glitches: Vec<usize> = glitches.into_iter().filter(|&f| f >= start).collect();
+    Fitted { time, q: qs, frames: nframes, rms, max: max_err, per_joint_rms, glitches, glitch_speed }
+}
+
+/// Speed above which a frame's joint centres have jumped rather than moved \[m/s\] (a kicking
+/// foot peaks near 15 m/s; a glitch in a 120 Hz capture moves a joint by a metre or more).
+pub const GLITCH_SPEED: f64 = 40.0;
+
+/// Fills the held frames `glitches` (indices into `qs`) by linear interpolation between the
+/// good frames around them (held at the ends).
+fn bridge(qs: &mut [Vec<f64>], glitches: &[usize]) {
+    let mut k = 0;
+    while k < glitches.len() {
+        // A run of consecutive glitch frames.
+        let first = glitches[k];
+        let mut last = first;
+        while k + 1 < glitches.len() && glitches[k + 1] == last + 1 {
+            k += 1;
+            last = glitches[k];
+        }
+        k += 1;
+        let (before, after) = (first.checked_sub(1), (last + 1 < qs.len()).then_some(last + 1));
+        for i in first..=last {
+            let value = match (before, after) {
+                (Some(b), Some(a)) => {
+                    #[allow(clippy::cast_precision_loss)]
+                    let w = (i - b) as f64 / (a - b) as f64;
+                    qs[b].iter().zip(&qs[a]).map(|(x, y)| x + w * (y - x)).collect()
+                }
+                (Some(b), None) => qs[b].clone(),
+                (None, Some(a)) => qs[a].clone(),
+                (None, None) => continue,
+            };
+            qs[i] = value;
+        }
+    }
 }
 
 /// Rotational coordinates made continuous: a step of more than π between frames is a wrap by

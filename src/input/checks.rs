@@ -10,6 +10,7 @@ use sinew_model::{Data, Model, forward_kinematics};
 
 /// One check of an imported motion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Check {
     /// Short name (`standing_height`, `pelvis_above_feet`, `feet_reach_ground`,
     /// `soles_down_in_stance`, `coordinates_in_range`, `no_jumps`).

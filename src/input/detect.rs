@@ -43,6 +43,7 @@ pub struct KeyJoints {
 
 /// Settings given by the user instead of detected (`None`: detect).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Overrides {
     /// Metres per file unit.
     pub unit_scale: Option<f64>,
@@ -58,6 +59,7 @@ pub struct Overrides {
 
 /// What was decided about a clip, and how.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Decisions {
     /// Metres per file unit.
     pub unit_scale: f64,
@@ -277,18 +279,24 @@ fn is_t_pose(p: &[Vector3<f64>], joints: &KeyJoints, up: &Vector3<f64>) -> bool 
 /// The frame whose legs are straightest and closest to hanging down with both feet on the
 /// ground (a foot 10 % of the leg above its lowest costs like 0.1 rad of bend).
 fn straightest_frame(bvh: &Bvh, joints: &KeyJoints, up: &Vector3<f64>, poses: &mut Vec<BvhPose>) -> usize {
-    let frames: Vec<Vec<Vector3<f64>>> = (0..bvh.frames.len()).map(|f| positions(bvh, f, poses)).collect();
+    // Two passes over the frames (memory independent of the clip's length): the lowest ankle,
+    // then the score.
     let ankle = |p: &[Vector3<f64>], s: usize| p[joints.legs[s][2]].dot(up);
-    let lowest = frames.iter().map(|p| ankle(p, 0).min(ankle(p, 1))).fold(f64::INFINITY, f64::min);
+    let mut lowest = f64::INFINITY;
+    for f in 0..bvh.frames.len() {
+        let p = positions(bvh, f, poses);
+        lowest = lowest.min(ankle(&p, 0).min(ankle(&p, 1)));
+    }
     let leg = {
-        let p = &frames[0];
+        let p = positions(bvh, 0, poses);
         let [h, k, a] = joints.legs[0];
         ((p[h] - p[k]).norm() + (p[k] - p[a]).norm()).max(1e-9)
     };
     let mut best = (f64::INFINITY, 0);
-    for (f, p) in frames.iter().enumerate() {
-        let (bend, lean) = leg_angles(p, joints, up);
-        let lift = (ankle(p, 0) - lowest + ankle(p, 1) - lowest) / leg;
+    for f in 0..bvh.frames.len() {
+        let p = positions(bvh, f, poses);
+        let (bend, lean) = leg_angles(&p, joints, up);
+        let lift = (ankle(&p, 0) - lowest + ankle(&p, 1) - lowest) / leg;
         let score = bend[0] + bend[1] + lean[0] + lean[1] + lift;
         if score < best.0 {
             best = (score, f);

@@ -38,6 +38,11 @@ pub struct OpenOptions {
     pub bvh: BvhImportOptions,
     /// Spline fit of sampled sources (BVH, `.mot`). Default: knots every 0.02 s, smoothing 1e-4.
     pub fit: FitOptions,
+    /// Only the part `[t0, t1]` of the motion \[s from its start\] (`None`: all of it). A long
+    /// clip is cut before it is fitted, so the cost follows the window, not the clip: a BVH
+    /// fits only the window's frames, a `.mot` is filtered over the window and a margin of
+    /// `max(2 s, 10/cutoff)` on each side (the filter's transient), a Sinew motion is cropped.
+    pub window: Option<(f64, f64)>,
 }
 
 impl Default for OpenOptions {
@@ -46,6 +51,7 @@ impl Default for OpenOptions {
             lowpass_hz: Some(6.0),
             bvh: BvhImportOptions::default(),
             fit: FitOptions { spacing: 0.02, smoothing: 1e-4 },
+            window: None,
         }
     }
 }
@@ -163,22 +169,62 @@ pub fn map_source(
         Source::Sinew(file, name) => {
             let spec = file.scaled_model(base).map_err(|source| InputError::Model { name: name.clone(), source })?;
             let model = spec.compile().map_err(|source| InputError::Model { name: name.clone(), source })?;
-            let motion = file.motion_for(&model, Path::new(name))?;
+            let mut motion = file.motion_for(&model, Path::new(name))?;
+            if let Some((t0, t1)) = options.window {
+                motion = crop(&motion, t0, t1)?;
+            }
             Ok(OpenedMotion { file: (**file).clone(), spec, motion, bvh: None })
         }
         Source::Bvh(clip, path) => {
-            let imp = bvh::import_bvh(clip, base, &options.bvh)
+            let mut bvh_options = options.bvh.clone();
+            bvh_options.window = options.window;
+            let imp = bvh::import_bvh(clip, base, &bvh_options)
                 .map_err(|source| InputError::Bvh { path: path.clone(), source })?;
             let mut opened = from_samples(path, &imp.model, base_name, &imp.time, &imp.q, imp.scale.clone(), options)?;
+            opened.file.capture = Some(imp.report.decisions.clone());
             opened.bvh = Some(imp);
             Ok(opened)
         }
         Source::Mot(storage, path) => {
             let model = base.compile().map_err(|source| InputError::Model { name: stem(path), source })?;
-            let st = motion_states(&model, storage, path, options.lowpass_hz, None, None)?;
+            let time = storage.time();
+            let (first, last) = (time.first().copied().unwrap_or(0.0), time.last().copied().unwrap_or(0.0));
+            let (t0, t1, cut) = match options.window {
+                Some((a, b)) => {
+                    if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a && first + b <= last + 1e-9) {
+                        return Err(InputError::Window { t0: a, t1: b, duration: last - first });
+                    }
+                    let margin = options.lowpass_hz.map_or(0.0, |fc| (10.0 / fc).max(2.0));
+                    (
+                        Some(first + a),
+                        Some(first + b),
+                        Some(rows_between(storage, first + a - margin, first + b + margin)),
+                    )
+                }
+                None => (None, None, None),
+            };
+            let st = match cut {
+                Some(part) => motion_states(&model, &part, path, options.lowpass_hz, t0, t1)?,
+                None => motion_states(&model, storage, path, options.lowpass_hz, None, None)?,
+            };
             from_samples(path, base, base_name, &st.time, &st.q, ScaleSet::uniform(1.0, None), options)
         }
     }
+}
+
+/// The rows of `storage` with times in `[t0, t1]` (a copy of just that part).
+fn rows_between(storage: &sinew_io::Storage, t0: f64, t1: f64) -> sinew_io::Storage {
+    let time = storage.time();
+    let i0 = time.partition_point(|&t| t < t0);
+    let i1 = time.partition_point(|&t| t <= t1);
+    let columns = storage.columns().iter().map(|c| c[i0..i1].to_vec()).collect();
+    sinew_io::Storage::new(
+        storage.name(),
+        storage.labels().to_vec(),
+        time[i0..i1].to_vec(),
+        columns,
+        storage.in_degrees(),
+    )
 }
 
 /// Opens `name` (an embedded motion, a Sinew `.json`, a `.bvh` clip or a `.mot`/`.sto`) on

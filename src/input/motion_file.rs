@@ -20,8 +20,19 @@ use sinew_solver::motion::{FitOptions, Motion, fit};
 /// The `format` tag of Sinew motion files.
 pub const MOTION_FORMAT: &str = "sinew-motion";
 
-/// A motion file's content.
+/// Largest source sampling rate of a motion file \[Hz\].
+pub const MAX_SAMPLE_RATE: f64 = 10_000.0;
+/// Largest duration of a motion file \[s\] (24 h).
+pub const MAX_DURATION: f64 = 86_400.0;
+/// Range of the knot spacing of a motion file \[s\].
+pub const SPACING_RANGE: [f64; 2] = [1e-3, 10.0];
+/// Largest number of control-point values (coordinates × control points) in a motion file.
+pub const MAX_CONTROL_VALUES: usize = 10_000_000;
+
+/// A motion file's content. Unknown fields are errors; [`MotionFile::from_json`] also checks
+/// the ranges ([`MotionFile::validate`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MotionFile {
     /// Always [`MOTION_FORMAT`].
     pub format: String,
@@ -39,17 +50,20 @@ pub struct MotionFile {
     pub scale: ScaleSet,
     /// Coordinate names, one spline each.
     pub coordinates: Vec<String>,
-    /// Duration \[s\].
+    /// Duration \[s\], within (0, [`MAX_DURATION`]] = (0, 86 400] s (24 h).
     pub duration: f64,
-    /// The sampling rate of the source \[Hz\].
+    /// The sampling rate of the source \[Hz\], within (0, [`MAX_SAMPLE_RATE`]] =
+    /// (0, 10 000] Hz.
     pub sample_rate: f64,
-    /// Knot spacing of the fit \[s\].
+    /// Knot spacing of the fit \[s\], within [`SPACING_RANGE`] = [0.001, 10] s.
     pub spacing: f64,
-    /// Second-difference penalty of the fit.
+    /// Second-difference penalty of the fit (finite, ≥ 0).
     pub smoothing: f64,
-    /// RMS fit error per coordinate \[rad or m\].
+    /// RMS fit error per coordinate \[rad or m\] (finite).
     pub fit_rms: Vec<f64>,
-    /// Control points, one list per coordinate.
+    /// Control points, one list per coordinate (finite), each of the same length: at least 4
+    /// and at most `round(duration / spacing) + 4` (the fit's spans plus 3), at most
+    /// [`MAX_CONTROL_VALUES`] = 10 million values in all.
     pub control_points: Vec<Vec<f64>>,
     /// For a motion imported from a capture: the unit, axes and calibration it was read with
     /// (so that an edit goes back onto the clip's rig the way it came).
@@ -92,6 +106,66 @@ pub enum MotionFileError {
 }
 
 impl MotionFile {
+    /// Checks the ranges and shapes documented on the fields.
+    ///
+    /// # Errors
+    /// [`MotionFileError::Invalid`] naming `path`, the field, the value and the range.
+    pub fn validate(&self, path: &Path) -> Result<(), MotionFileError> {
+        let bad = |field: &str, value: f64, expected: &str| {
+            Err(MotionFileError::Invalid {
+                path: path.to_owned(),
+                message: format!("`{field}` = {value}: expected {expected}"),
+            })
+        };
+        if !(self.sample_rate.is_finite() && self.sample_rate > 0.0 && self.sample_rate <= MAX_SAMPLE_RATE) {
+            return bad("sample_rate", self.sample_rate, "a rate within (0, 10000] Hz");
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= MAX_DURATION) {
+            return bad("duration", self.duration, "a duration within (0, 86400] s (24 h)");
+        }
+        if !(self.spacing.is_finite() && (SPACING_RANGE[0]..=SPACING_RANGE[1]).contains(&self.spacing)) {
+            return bad("spacing", self.spacing, "a spacing within [0.001, 10] s");
+        }
+        if !(self.smoothing.is_finite() && self.smoothing >= 0.0) {
+            return bad("smoothing", self.smoothing, "a finite penalty >= 0");
+        }
+        if let Some(x) = self.fit_rms.iter().find(|x| !x.is_finite()) {
+            return bad("fit_rms", *x, "finite values");
+        }
+        #[allow(clippy::cast_precision_loss)]
+        if self.control_points.len() != self.coordinates.len() {
+            return bad(
+                "control_points",
+                self.control_points.len() as f64,
+                "one list per coordinate (as many as `coordinates`)",
+            );
+        }
+        let n = self.control_points.first().map_or(0, Vec::len);
+        #[allow(clippy::cast_precision_loss)]
+        if let Some(c) = self.control_points.iter().find(|c| c.len() != n) {
+            return bad("control_points", c.len() as f64, "the same number of control points per coordinate");
+        }
+        // The fit has round(duration / spacing) spans (fewer for few samples), n = spans + 3.
+        #[allow(clippy::cast_precision_loss)]
+        let most = (self.duration / self.spacing).round() + 4.0;
+        #[allow(clippy::cast_precision_loss)]
+        if !self.control_points.is_empty() && (n < 4 || n as f64 > most) {
+            return bad(
+                "control_points",
+                n as f64,
+                "between 4 and round(duration / spacing) + 4 control points per coordinate",
+            );
+        }
+        #[allow(clippy::cast_precision_loss)]
+        if n.saturating_mul(self.control_points.len()) > MAX_CONTROL_VALUES {
+            return bad("control_points", (n * self.control_points.len()) as f64, "at most 10000000 values in all");
+        }
+        if let Some(x) = self.control_points.iter().flatten().find(|x| !x.is_finite()) {
+            return bad("control_points", *x, "finite values");
+        }
+        Ok(())
+    }
+
     /// Fits samples `q[k]` (model order) at `time[k]` and wraps them with their provenance.
     ///
     /// # Errors
@@ -170,7 +244,8 @@ impl MotionFile {
     /// Parses JSON (`path` for messages).
     ///
     /// # Errors
-    /// [`MotionFileError::Json`] with line and column, or `Invalid` for a wrong format tag.
+    /// [`MotionFileError::Json`] with line and column (an unknown field by name), or `Invalid`
+    /// for a wrong format tag or a value out of range ([`MotionFile::validate`]).
     pub fn from_json(text: &str, path: &Path) -> Result<Self, MotionFileError> {
         let m: MotionFile = serde_json::from_str(text).map_err(|e| MotionFileError::Json {
             path: path.to_owned(),
@@ -184,6 +259,7 @@ impl MotionFile {
                 message: format!("format is `{}`, expected `{MOTION_FORMAT}`", m.format),
             });
         }
+        m.validate(path)?;
         Ok(m)
     }
 
@@ -192,8 +268,8 @@ impl MotionFile {
     /// # Errors
     /// I/O or parse errors naming the file.
     pub fn read(path: &Path) -> Result<Self, MotionFileError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| MotionFileError::Io { path: path.to_owned(), source })?;
+        let text = sinew_io::read_text(path, sinew_io::MAX_INPUT_BYTES)
+            .map_err(|e| MotionFileError::Invalid { path: path.to_owned(), message: e.to_string() })?;
         Self::from_json(&text, path)
     }
 
@@ -202,7 +278,8 @@ impl MotionFile {
     /// # Errors
     /// I/O errors naming the file.
     pub fn write(&self, path: &Path) -> Result<(), MotionFileError> {
-        std::fs::write(path, self.to_json()).map_err(|source| MotionFileError::Io { path: path.to_owned(), source })
+        sinew_io::write_atomic(path, self.to_json().as_bytes())
+            .map_err(|e| MotionFileError::Invalid { path: path.to_owned(), message: e.to_string() })
     }
 }
 

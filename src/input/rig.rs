@@ -1286,7 +1286,8 @@ mod tests {
             joints.push(BvhJoint { name: name.to_owned(), parent, offset, channels, first_channel, end_site });
             first_channel += n;
         }
-        let bvh = Bvh { joints, frame_time: 1.0 / 30.0, frames: vec![vec![0.0; first_channel]] };
+        let bvh =
+            Bvh { joints, frame_time: 1.0 / 30.0, frames: vec![vec![0.0; first_channel]], frame_lines: Vec::new() };
         assert_eq!(parse_bvh(&bvh_to_string(&bvh), Path::new("synthetic.bvh")).unwrap(), bvh);
         bvh
     }

@@ -42,6 +42,12 @@ use std::fmt;
 
 use sinew_io::Storage;
 
+/// Lowest low-pass cutoff [`filter_coordinates`] accepts \[Hz\] (below it the IIR
+/// coefficients lose their precision: 0.006 Hz gave 2.9e6 N·m of torque).
+pub const MIN_CUTOFF_HZ: f64 = 0.5;
+/// Smallest time step between samples [`filter_coordinates`] accepts \[s\] (1 MHz).
+pub const MIN_TIME_STEP: f64 = 1e-6;
+
 /// Why coordinates could not be filtered.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
@@ -53,10 +59,20 @@ pub enum SignalError {
         /// Samples given.
         found: usize,
     },
-    /// A cutoff frequency that is not a positive finite number.
+    /// A cutoff frequency outside [[`MIN_CUTOFF_HZ`], Nyquist) (or not a number).
     InvalidCutoff {
         /// The cutoff \[Hz\].
         cutoff_hz: f64,
+        /// The Nyquist frequency of the samples \[Hz\]: half the sampling rate of the grid
+        /// the filter runs on (`0.5 / Δt_min`).
+        nyquist_hz: f64,
+    },
+    /// Times that do not increase by at least [`MIN_TIME_STEP`] (or are not finite).
+    InvalidTimeStep {
+        /// Index of the later sample of the step.
+        index: usize,
+        /// The step \[s\].
+        step: f64,
     },
     /// A requested time window that is empty, reversed, not finite, or outside the data.
     InvalidWindow {
@@ -82,9 +98,16 @@ impl fmt::Display for SignalError {
             Self::TooFewSamples { needed, found } => {
                 write!(f, "too few samples: {found}, but at least {needed} are needed")
             }
-            Self::InvalidCutoff { cutoff_hz } => {
-                write!(f, "low-pass cutoff {cutoff_hz} Hz: expected a positive frequency (or no filtering)")
-            }
+            Self::InvalidCutoff { cutoff_hz, nyquist_hz } => write!(
+                f,
+                "`lowpass_hz` = {cutoff_hz}: expected a cutoff within [{MIN_CUTOFF_HZ}, {nyquist_hz}) Hz \
+                 (at least {MIN_CUTOFF_HZ} Hz and below the samples' Nyquist frequency), or no filtering"
+            ),
+            Self::InvalidTimeStep { index, step } => write!(
+                f,
+                "`time` step {step} s before row {index}: expected finite times increasing by at least \
+                 {MIN_TIME_STEP} s"
+            ),
             Self::InvalidWindow { t0, t1, first, last } => write!(
                 f,
                 "time window [{t0}, {t1}] s is empty, reversed or outside the data's range [{first}, {last}] s"
@@ -483,7 +506,10 @@ fn find_index(time: &[f64], t: f64) -> usize {
 /// first time 0.5 s).
 ///
 /// # Errors
-/// [`SignalError::InvalidCutoff`] for a cutoff that is not positive and finite;
+/// [`SignalError::InvalidCutoff`] for a cutoff outside [[`MIN_CUTOFF_HZ`], Nyquist) = [0.5 Hz,
+/// half the (resampled) sampling rate);
+/// [`SignalError::InvalidTimeStep`] for times that are not finite or do not increase by at
+/// least [`MIN_TIME_STEP`] (1e-6 s);
 /// [`SignalError::InvalidWindow`] if `t0 > t1`, either is NaN, or the window misses the
 /// processed grid (the padded one when filtering);
 /// [`SignalError::TooFewSamples`] for fewer than 6 rows.
@@ -499,6 +525,15 @@ pub fn filter_coordinates(
         return Err(SignalError::TooFewSamples { needed: 6, found: n });
     }
     let raw_time = storage.time();
+    if !raw_time[0].is_finite() {
+        return Err(SignalError::InvalidTimeStep { index: 0, step: raw_time[0] });
+    }
+    for (k, w) in raw_time.windows(2).enumerate() {
+        let step = w[1] - w[0];
+        if !(step.is_finite() && step >= MIN_TIME_STEP) {
+            return Err(SignalError::InvalidTimeStep { index: k + 1, step });
+        }
+    }
     if t0.is_nan() || t1.is_nan() || t0 > t1 {
         return Err(SignalError::InvalidWindow { t0, t1, first: raw_time[0], last: raw_time[n - 1] });
     }
@@ -507,13 +542,20 @@ pub fn filter_coordinates(
     let (time, mut columns) = match cutoff_hz {
         None => (raw_time.to_vec(), storage.columns().to_vec()),
         Some(fc) => {
-            if !(fc > 0.0 && fc.is_finite()) {
-                return Err(SignalError::InvalidCutoff { cutoff_hz: fc });
+            // Odd padding repeats the steps, so the smallest step (the resampled grid's) is
+            // the raw data's.
+            let dt_min = raw_time.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+            if !(fc.is_finite() && fc >= MIN_CUTOFF_HZ && fc < 0.5 / dt_min) {
+                return Err(SignalError::InvalidCutoff { cutoff_hz: fc, nyquist_hz: 0.5 / dt_min });
             }
             let pad = n / 2;
             let time = pad_mirror(raw_time, pad);
             let columns: Vec<Vec<f64>> = storage.columns().iter().map(|c| pad_mirror(c, pad)).collect();
             let grid = resample_if_nonuniform(time, columns)?;
+            let nyquist_hz = 0.5 / grid.dt;
+            if fc >= nyquist_hz {
+                return Err(SignalError::InvalidCutoff { cutoff_hz: fc, nyquist_hz });
+            }
             let filtered = grid.columns.iter().map(|c| lowpass_zero_phase(c, grid.dt, fc)).collect();
             (grid.time, filtered)
         }

@@ -155,7 +155,7 @@ pub fn export_motion(path: &Path, export: &Export) -> Result<(), OutputError> {
         Format::Glb => {
             let (time, q) = export.motion.resample(export.rate).map_err(spline)?;
             let bytes = sinew_io::glb::glb_bytes(export.model, export.name, &time, &q);
-            std::fs::write(path, bytes).map_err(|source| OutputError::Io { path: path.to_owned(), source })?;
+            sinew_io::write_atomic(path, &bytes)?;
         }
         Format::Json => {
             let (time, q) = export.motion.resample(export.rate).map_err(spline)?;

@@ -43,7 +43,10 @@ mod scaling;
 
 pub use objective::{FrameResults, Terms};
 pub use optimizer::{Control, Iterate, Observer, Solution, Status, no_observer, optimize};
-pub use options::{BalanceTerm, SpacetimeOptions, Weights, World};
+pub use options::{
+    BalanceTerm, MAX_CONTACT_THRESHOLD, MAX_FRAMES, MAX_ITERATIONS, MAX_MEMORY, MAX_SAMPLE_RATE, MIN_SPACING,
+    SpacetimeOptions, Weights, World,
+};
 pub use problem::Problem;
 
 use sinew_solver::motion::SplineError;

@@ -7,7 +7,21 @@ use sinew_model::Model;
 
 use crate::frame::FrameOptions;
 
-/// Weights of the terms that keep the motion (all integrands, per second).
+/// Largest objective sample rate \[Hz\] ([`SpacetimeOptions::sample_rate`]).
+pub const MAX_SAMPLE_RATE: f64 = 1000.0;
+/// Smallest control-point spacing \[s\] ([`SpacetimeOptions::spacing`]).
+pub const MIN_SPACING: f64 = 1e-3;
+/// Largest number of frames (duration × sample rate) of one problem.
+pub const MAX_FRAMES: usize = 200_000;
+/// Largest L-BFGS iteration limit ([`SpacetimeOptions::max_iterations`]).
+pub const MAX_ITERATIONS: usize = 1_000_000;
+/// Largest L-BFGS memory ([`SpacetimeOptions::memory`]).
+pub const MAX_MEMORY: usize = 1000;
+/// Largest contact threshold (height \[m\] or speed \[m/s\]) of the contact plan.
+pub const MAX_CONTACT_THRESHOLD: f64 = 1000.0;
+
+/// Weights of the terms that keep the motion (all integrands, per second). Each is finite
+/// and ≥ 0 (checked when the problem is set up).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Weights {
     /// Tracking `w_t` \[N²·m² per rad² or m²\]: deviation from the reference pose.
@@ -55,26 +69,34 @@ const ZMP_ROOT_WEIGHT: f64 = 1e-9;
 pub struct SpacetimeOptions {
     /// Which balance term `J` uses. Default [`BalanceTerm::RootResidual`].
     pub balance: BalanceTerm,
-    /// Frames per second of the objective's samples \[Hz\]. Default 100.
+    /// Frames per second of the objective's samples \[Hz\], within
+    /// (0, [`MAX_SAMPLE_RATE`]] = (0, 1000] Hz, with at most [`MAX_FRAMES`] = 200 000 frames
+    /// (reference duration × rate). Default 100.
     pub sample_rate: f64,
-    /// Control-point spacing of the optimized splines \[s\]. Default 0.05.
+    /// Control-point spacing of the optimized splines \[s\], finite and ≥ [`MIN_SPACING`] =
+    /// 0.001 s. Default 0.05.
     pub spacing: f64,
-    /// Term weights.
+    /// Term weights (each finite, ≥ 0).
     pub weights: Weights,
     /// The per-frame problem's weights and cone (its `gravity` is replaced by the world's).
+    /// Its `effort_weight`, `contact_weight` and `root_weight` must be finite and ≥ 0, its
+    /// `thresholds` as [`SpacetimeOptions::thresholds`].
     pub so: FrameOptions,
-    /// Which contact points count as touching in the contact plan (detected on the reference).
+    /// Which contact points count as touching in the contact plan (detected on the
+    /// reference): `max_height` \[m\] and `max_speed` \[m/s\] each finite within
+    /// [0, [`MAX_CONTACT_THRESHOLD`]] = [0, 1000] (NaN would plan no contact at all).
     pub thresholds: ContactThresholds,
     /// Optimize the duration `T` too. Default true.
     pub optimize_duration: bool,
-    /// L-BFGS iteration limit. Default 200.
+    /// L-BFGS iteration limit, at most [`MAX_ITERATIONS`] = 1 000 000. Default 200.
     pub max_iterations: usize,
-    /// Stop when `‖∇‖ / ‖∇₀‖` falls below this (relative to the start). Default 1e-5.
+    /// Stop when `‖∇‖ / ‖∇₀‖` falls below this (relative to the start); finite, ≥ 0.
+    /// Default 1e-5.
     pub gradient_tolerance: f64,
     /// Stop when an iteration changes the total by less than this fraction of the start's
-    /// total. Default 1e-12.
+    /// total; finite, ≥ 0. Default 1e-12.
     pub cost_tolerance: f64,
-    /// L-BFGS memory. Default 20.
+    /// L-BFGS memory, within [1, [`MAX_MEMORY`]] = [1, 1000]. Default 20.
     pub memory: usize,
     /// Worker threads (0: rayon's default pool).
     pub threads: usize,

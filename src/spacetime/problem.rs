@@ -259,12 +259,59 @@ fn validate(
     reference: &Motion,
     options: &SpacetimeOptions,
 ) -> Result<(), SpacetimeError> {
+    use super::options::{MAX_CONTACT_THRESHOLD, MAX_FRAMES, MAX_ITERATIONS, MAX_MEMORY, MAX_SAMPLE_RATE, MIN_SPACING};
     let bad = |field, value, expected| Err(SpacetimeError::Options { field, value, expected });
-    if !(options.sample_rate.is_finite() && options.sample_rate > 0.0) {
-        return bad("sample_rate", options.sample_rate, "a rate > 0 Hz");
+    if !(options.sample_rate.is_finite() && options.sample_rate > 0.0 && options.sample_rate <= MAX_SAMPLE_RATE) {
+        return bad("sample_rate", options.sample_rate, "a rate within (0, 1000] Hz");
     }
-    if !(options.spacing.is_finite() && options.spacing > 0.0) {
-        return bad("spacing", options.spacing, "a spacing > 0 s");
+    if !(options.spacing.is_finite() && options.spacing >= MIN_SPACING) {
+        return bad("spacing", options.spacing, "a finite spacing >= 0.001 s");
+    }
+    let frames = reference.duration * options.sample_rate;
+    #[allow(clippy::cast_precision_loss)]
+    if !(frames.is_finite() && frames <= MAX_FRAMES as f64) {
+        return bad("sample_rate", options.sample_rate, "at most 200000 frames (duration × rate)");
+    }
+    let w = &options.weights;
+    for (field, value) in [
+        ("weights.tracking", w.tracking),
+        ("weights.plant", w.plant),
+        ("weights.slide", w.slide),
+        ("weights.ground", w.ground),
+        ("weights.limits", w.limits),
+        ("weights.tempo", w.tempo),
+        ("so.effort_weight", options.so.effort_weight),
+        ("so.contact_weight", options.so.contact_weight),
+        ("so.root_weight", options.so.root_weight),
+    ] {
+        if !(value.is_finite() && value >= 0.0) {
+            return bad(field, value, "a finite weight >= 0");
+        }
+    }
+    for (field, value) in [
+        ("thresholds.max_height", options.thresholds.max_height),
+        ("thresholds.max_speed", options.thresholds.max_speed),
+        ("so.thresholds.max_height", options.so.thresholds.max_height),
+        ("so.thresholds.max_speed", options.so.thresholds.max_speed),
+    ] {
+        if !(value.is_finite() && (0.0..=MAX_CONTACT_THRESHOLD).contains(&value)) {
+            return bad(field, value, "a finite threshold within [0, 1000] (m or m/s)");
+        }
+    }
+    #[allow(clippy::cast_precision_loss)]
+    if options.max_iterations > MAX_ITERATIONS {
+        return bad("max_iterations", options.max_iterations as f64, "at most 1000000 iterations");
+    }
+    #[allow(clippy::cast_precision_loss)]
+    if !(1..=MAX_MEMORY).contains(&options.memory) {
+        return bad("memory", options.memory as f64, "an L-BFGS memory within [1, 1000]");
+    }
+    for (field, value) in
+        [("gradient_tolerance", options.gradient_tolerance), ("cost_tolerance", options.cost_tolerance)]
+    {
+        if !(value.is_finite() && value >= 0.0) {
+            return bad(field, value, "a finite tolerance >= 0");
+        }
     }
     if model.contact_points().is_empty() {
         return Err(SpacetimeError::NoContactPoints);

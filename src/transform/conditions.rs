@@ -9,11 +9,12 @@ use sinew_model::{Model, ModelSpec, ScaleSet, Strength};
 
 /// Gravity: a vector, or the standard gravity tilted about a horizontal axis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Gravity {
     /// The model's own gravity.
     Model,
-    /// An explicit vector in ground \[m/s²\].
+    /// An explicit vector in ground \[m/s²\]: finite components, magnitude ≤
+    /// [`MAX_GRAVITY`] (1000 m/s²).
     Vector([f64; 3]),
     /// The model's gravity rotated by `degrees` about ground's z axis (the lateral axis of a
     /// subject walking along +x): positive tilts gravity backwards (a −x component), which
@@ -25,37 +26,63 @@ pub enum Gravity {
     },
 }
 
+/// Largest number of repetitions ([`Repetitions::count`]).
+pub const MAX_REPETITIONS: usize = 1000;
+/// Largest rest between repetitions \[s\] (one hour).
+pub const MAX_REST: f64 = 3600.0;
+/// Largest fatigability factor.
+pub const MAX_FATIGABILITY: f64 = 1000.0;
+/// Range of the body-size factors (`height_factor`, `segment_factors`).
+pub const SIZE_FACTOR_RANGE: [f64; 2] = [0.3, 3.0];
+/// Range of the total mass \[kg\]: more than the first, at most the second.
+pub const MASS_RANGE: [f64; 2] = [10.0, 500.0];
+/// Largest strength factor.
+pub const MAX_STRENGTH: f64 = 10.0;
+/// Largest gravity magnitude \[m/s²\] (about 100 g).
+pub const MAX_GRAVITY: f64 = 1000.0;
+/// Largest band stiffness \[N/m\].
+pub const MAX_BAND_STIFFNESS: f64 = 1e6;
+/// Largest band rest length, attachment or anchor coordinate \[m\].
+pub const MAX_BAND_LENGTH: f64 = 1000.0;
+
 /// Fatigue over repetitions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Repetitions {
-    /// Number of repetitions (≥ 1).
+    /// Number of repetitions, within [1, [`MAX_REPETITIONS`]] = [1, 1000].
     pub count: usize,
-    /// Rest between repetitions \[s\] (≥ 0; default 1 s).
+    /// Rest between repetitions \[s\], within [0, [`MAX_REST`]] = [0, 3600] s (default 1 s).
     pub rest: f64,
     /// Which fatigue model.
     pub model: FatigueModel,
-    /// The fatigability factor (multiplies F or 1/τ_f; 1 = calibrated; > 0).
+    /// The fatigability factor (multiplies F or 1/τ_f; 1 = calibrated), within
+    /// (0, [`MAX_FATIGABILITY`]] = (0, 1000].
     pub fatigability: f64,
 }
 
-/// Everything a user can change.
+/// Everything a user can change. Unknown fields (a typo such as `strenght`) are errors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Conditions {
-    /// Strength multipliers `(group or muscle, factor ≥ 0)`, applied in order.
+    /// Strength multipliers `(group or muscle, factor)`, applied in order; each factor within
+    /// [0, [`MAX_STRENGTH`]] = [0, 10].
     #[serde(default)]
     pub strength: Vec<(String, f64)>,
     /// Gravity.
     pub gravity: Gravity,
-    /// Elastic bands.
+    /// Elastic bands: stiffness finite within [0, [`MAX_BAND_STIFFNESS`]] = [0, 1e6] N/m,
+    /// rest length within [0, [`MAX_BAND_LENGTH`]] m, attachment and anchor finite.
     #[serde(default)]
     pub bands: Vec<ElasticBand>,
-    /// Body size: a uniform height factor (1 = unchanged; > 0).
+    /// Body size: a uniform height factor (1 = unchanged), within [`SIZE_FACTOR_RANGE`] =
+    /// [0.3, 3].
     pub height_factor: f64,
     /// Body size per segment: `(body, [sx, sy, sz])` factors along the body's axes, on top of
-    /// `height_factor` (each > 0; OpenSim's Scale-tool rule for everything attached).
+    /// `height_factor` (each within [`SIZE_FACTOR_RANGE`] = [0.3, 3]; OpenSim's Scale-tool rule
+    /// for everything attached).
     #[serde(default)]
     pub segment_factors: Vec<(String, [f64; 3])>,
-    /// Total mass \[kg\] (`None` keeps the model's).
+    /// Total mass \[kg\] (`None` keeps the model's), within [`MASS_RANGE`] = (10, 500] kg.
     pub mass: Option<f64>,
     /// Fatigue over repetitions (`None`: one fresh repetition).
     pub repetitions: Option<Repetitions>,
@@ -92,6 +119,18 @@ pub enum ConditionsError {
     /// A name the model does not have (group, muscle, body).
     #[error("conditions: {0}")]
     Model(#[from] sinew_model::ModelError),
+    /// The JSON is malformed or has an unknown field (serde's message names it).
+    #[error("line {line}, column {column}: {message} ({path})")]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// The conditions resolved against a model.
@@ -108,6 +147,23 @@ pub struct Resolved {
 }
 
 impl Conditions {
+    /// Parses a conditions JSON (`path` for messages) and checks its ranges
+    /// ([`Conditions::validate`]).
+    ///
+    /// # Errors
+    /// [`ConditionsError::Json`] naming the file, line and column (and an unknown field by
+    /// name), or [`ConditionsError::OutOfRange`].
+    pub fn from_json(text: &str, path: &std::path::Path) -> Result<Self, ConditionsError> {
+        let c: Self = serde_json::from_str(text).map_err(|e| ConditionsError::Json {
+            path: path.to_owned(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        c.validate()?;
+        Ok(c)
+    }
+
     /// Checks every value's range.
     ///
     /// # Errors
@@ -117,25 +173,36 @@ impl Conditions {
             Err(ConditionsError::OutOfRange { field, value, expected })
         };
         for (name, f) in &self.strength {
-            if !(f.is_finite() && *f >= 0.0) {
-                return bad(format!("strength.{name}"), *f, "a finite factor >= 0");
+            if !(f.is_finite() && (0.0..=MAX_STRENGTH).contains(f)) {
+                return bad(format!("strength.{name}"), *f, "a finite factor within [0, 10]");
             }
         }
         match &self.gravity {
             Gravity::Tilt { degrees } if !(degrees.is_finite() && degrees.abs() <= 90.0) => {
-                return bad("gravity.tilt".into(), *degrees, "a tilt within ±90°");
+                return bad("gravity.tilt".into(), *degrees, "a tilt within [-90, 90] deg");
             }
-            Gravity::Vector(v) if v.iter().any(|x| !x.is_finite()) => {
-                return bad("gravity".into(), v[0], "finite components");
+            Gravity::Vector(v) => {
+                if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                    return bad("gravity.vector".into(), *x, "finite components [m/s²]");
+                }
+                let norm = Vector3::from(*v).norm();
+                if norm > MAX_GRAVITY {
+                    return bad("gravity.vector".into(), norm, "a magnitude within [0, 1000] m/s²");
+                }
             }
             _ => {}
         }
         for (k, b) in self.bands.iter().enumerate() {
-            if !(b.stiffness.is_finite() && b.stiffness >= 0.0) {
-                return bad(format!("bands[{k}].stiffness"), b.stiffness, "a finite stiffness >= 0 N/m");
+            if !(b.stiffness.is_finite() && (0.0..=MAX_BAND_STIFFNESS).contains(&b.stiffness)) {
+                return bad(format!("bands[{k}].stiffness"), b.stiffness, "a finite stiffness within [0, 1e6] N/m");
             }
-            if !(b.rest_length.is_finite() && b.rest_length >= 0.0) {
-                return bad(format!("bands[{k}].rest_length"), b.rest_length, "a finite length >= 0 m");
+            if !(b.rest_length.is_finite() && (0.0..=MAX_BAND_LENGTH).contains(&b.rest_length)) {
+                return bad(format!("bands[{k}].rest_length"), b.rest_length, "a finite length within [0, 1000] m");
+            }
+            for (what, p) in [("attachment", &b.attachment), ("anchor", &b.anchor)] {
+                if let Some(x) = p.iter().find(|x| !(x.is_finite() && x.abs() <= MAX_BAND_LENGTH)) {
+                    return bad(format!("bands[{k}].{what}"), *x, "finite coordinates within [-1000, 1000] m");
+                }
             }
             if b.stiffness == 0.0 && b.rest_length > 0.0 {
                 return bad(
@@ -145,29 +212,30 @@ impl Conditions {
                 );
             }
         }
-        if !(self.height_factor.is_finite() && self.height_factor > 0.0) {
-            return bad("height_factor".into(), self.height_factor, "a finite factor > 0");
+        let size = |x: f64| x.is_finite() && (SIZE_FACTOR_RANGE[0]..=SIZE_FACTOR_RANGE[1]).contains(&x);
+        if !size(self.height_factor) {
+            return bad("height_factor".into(), self.height_factor, "a factor within [0.3, 3]");
         }
         for (body, f) in &self.segment_factors {
-            if let Some(x) = f.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
-                return bad(format!("segment_factors.{body}"), *x, "finite factors > 0");
+            if let Some(x) = f.iter().find(|x| !size(**x)) {
+                return bad(format!("segment_factors.{body}"), *x, "factors within [0.3, 3]");
             }
         }
         if let Some(m) = self.mass
-            && !(m.is_finite() && m > 0.0)
+            && !(m.is_finite() && m > MASS_RANGE[0] && m <= MASS_RANGE[1])
         {
-            return bad("mass".into(), m, "a mass > 0 kg");
+            return bad("mass".into(), m, "a mass within (10, 500] kg");
         }
         if let Some(r) = &self.repetitions {
             #[allow(clippy::cast_precision_loss)]
-            if r.count == 0 {
-                return bad("repetitions.count".into(), r.count as f64, "at least 1");
+            if !(1..=MAX_REPETITIONS).contains(&r.count) {
+                return bad("repetitions.count".into(), r.count as f64, "a count within [1, 1000]");
             }
-            if !(r.rest.is_finite() && r.rest >= 0.0) {
-                return bad("repetitions.rest".into(), r.rest, "a rest >= 0 s");
+            if !(r.rest.is_finite() && (0.0..=MAX_REST).contains(&r.rest)) {
+                return bad("repetitions.rest".into(), r.rest, "a rest within [0, 3600] s");
             }
-            if !(r.fatigability.is_finite() && r.fatigability > 0.0) {
-                return bad("repetitions.fatigability".into(), r.fatigability, "a factor > 0");
+            if !(r.fatigability.is_finite() && r.fatigability > 0.0 && r.fatigability <= MAX_FATIGABILITY) {
+                return bad("repetitions.fatigability".into(), r.fatigability, "a factor within (0, 1000]");
             }
         }
         Ok(())

@@ -6,6 +6,7 @@
 //! skipped with a printed `SKIPPED` line on a fresh clone, failed when `CI` is set.
 
 mod cli_import;
+mod cli_reliability;
 mod cli_transform;
 mod common;
 mod dynamics_checks;
@@ -13,6 +14,8 @@ mod experiments;
 mod golden_id;
 mod golden_model;
 mod golden_scale;
+mod limits;
+mod long_clip;
 mod mocap;
 mod model_checks;
 mod pipeline_errors;

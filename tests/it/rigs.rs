@@ -307,7 +307,7 @@ fn wrong_units_axes_and_feet_are_caught_by_a_check() {
         return;
     };
     let bandai = sinew::io::bvh::read_bvh(&path).unwrap();
-    let given = |o: sinew::input::detect::Overrides| BvhImportOptions { overrides: o, rig: None };
+    let given = |o: sinew::input::detect::Overrides| BvhImportOptions { overrides: o, rig: None, window: None };
     let failed = |bvh: &Bvh, o: sinew::input::detect::Overrides| -> Vec<(String, String)> {
         let imp = import_bvh(bvh, &sinew::gait2392(), &given(o)).unwrap();
         imp.failed_checks().map(|c| (c.name.clone(), c.warning())).collect()
@@ -374,4 +374,67 @@ fn an_edit_goes_back_onto_a_bandai_clip_at_its_hip_height() {
     let dk = back.q.iter().zip(&edited).map(|(x, y)| (x[knees[0]] - y[knees[0]]).abs()).fold(0.0, f64::max);
     println!("re-imported: right knee within {:.2}° of the edit", dk.to_degrees());
     assert!(dk.to_degrees() < 2.0, "{dk}");
+}
+
+/// Issue 14: a window of a BVH clip fits only the window's frames, with the motion it has in
+/// the whole clip's fit.
+#[test]
+fn issue_14_a_bvh_window_fits_only_its_frames() {
+    let Some(path) = shared("mocap/jump_cmu_01_01.bvh", "BVH window") else { return };
+    let base = sinew::gait2392();
+    let whole = sinew::input::open_motion(path.to_str().unwrap(), &base, "gait2392", &Default::default()).unwrap();
+    let options = sinew::input::OpenOptions { window: Some((2.0, 3.6)), ..Default::default() };
+    let part = sinew::input::open_motion(path.to_str().unwrap(), &base, "gait2392", &options).unwrap();
+    let imp = part.bvh.as_ref().unwrap();
+    assert!((imp.time.len() as f64 - 1.6 * 120.0).abs() <= 2.0, "{} frames", imp.time.len());
+    assert!((part.motion.duration - 1.6).abs() < 0.01, "{}", part.motion.duration);
+    // The same motion as the whole clip's fit over the window (a window clear of the frames the
+    // `no_jumps` check flags in this capture, where the fit depends on its history).
+    let (mut q, mut v, mut a) = (vec![0.0; 23], vec![0.0; 23], vec![0.0; 23]);
+    let (mut qw, mut vw, mut aw) = (vec![0.0; 23], vec![0.0; 23], vec![0.0; 23]);
+    let mut worst: f64 = 0.0;
+    for k in 10..150 {
+        let t = k as f64 / 100.0;
+        part.motion.eval(t, &mut q, &mut v, &mut a);
+        whole.motion.eval(2.0 + t, &mut qw, &mut vw, &mut aw);
+        for c in 0..23 {
+            worst = worst.max((q[c] - qw[c]).abs());
+        }
+    }
+    println!("BVH window 2–3.6 s against the whole clip's fit: largest coordinate difference {worst:.2e}");
+    // Measured 1.1e-2 rad (0.65°, a poorly observed subtalar or lumbar angle whose IK depends
+    // a little on the frames before the window).
+    assert!(worst < 0.03, "{worst}");
+}
+
+/// Issue 14: one glitch frame in a BVH (the root thrown to the origin) is reported with its
+/// file line and bridged; the frames after it are fitted as if it were not there.
+#[test]
+fn issue_14_a_glitch_frame_is_reported_and_does_not_corrupt_later_frames() {
+    let Some(path) = shared("mocap/walk_cmu_02_01.bvh", "BVH glitch") else { return };
+    let clean = sinew::io::bvh::read_bvh(&path).unwrap();
+    let mut glitched = clean.clone();
+    let root = glitched.joints[0].first_channel;
+    glitched.frames[100][root..root + 3].copy_from_slice(&[0.0, 0.0, 0.0]);
+    let a = import(&clean);
+    let b = import(&glitched);
+    let check = b.report.checks.iter().find(|c| c.name == "clip_glitches").unwrap();
+    println!("{}", check.warning());
+    assert!(!check.passed && check.frames == vec![100]);
+    assert!(check.hint.contains(&format!("line {}", clean.frame_lines[100])), "{}", check.hint);
+    assert!(a.report.checks.iter().any(|c| c.name == "clip_glitches" && c.passed));
+    // Motion frame 99 is clip frame 100 (CMU's frame 0 is the T-pose): bridged from its
+    // neighbours; the later frames unchanged.
+    let mut later: f64 = 0.0;
+    for k in 105..a.q.len() {
+        for c in 0..a.q[k].len() {
+            later = later.max((a.q[k][c] - b.q[k][c]).abs());
+        }
+    }
+    let bridged = (0..a.q[99].len()).map(|c| (a.q[99][c] - b.q[99][c]).abs()).fold(0.0, f64::max);
+    println!("glitch bridged within {bridged:.2e}; later frames within {later:.2e}");
+    // Measured 1.7e-5: the warm starts after the bridged frame differ, and each frame's IK stops
+    // at its step tolerance. The bridged frame itself: 1.1e-2 (interpolated, not fitted).
+    assert!(later < 1e-4, "{later}");
+    assert!(bridged < 0.05, "{bridged}");
 }

@@ -372,7 +372,8 @@ impl eframe::App for App {
 }
 
 fn read_session(path: &Path) -> anyhow::Result<Session> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = sinew::io::read_text(path, sinew::io::MAX_INPUT_BYTES)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     let s: Session =
         serde_json::from_str(&text).with_context(|| format!("{} is not a Sinew session", path.display()))?;
     anyhow::ensure!(

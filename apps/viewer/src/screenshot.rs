@@ -62,9 +62,8 @@ pub fn screenshot(options: &ScreenshotOptions) -> Result<image::RgbaImage> {
                 }
             }
         } else {
-            let text = std::fs::read_to_string(conditions).with_context(|| format!("reading {conditions}"))?;
-            let parsed: sinew::transform::Conditions =
-                serde_json::from_str(&text).with_context(|| format!("{conditions} is not a Conditions JSON"))?;
+            let text = sinew::io::read_text(std::path::Path::new(conditions), sinew::io::MAX_INPUT_BYTES)?;
+            let parsed = sinew::transform::Conditions::from_json(&text, std::path::Path::new(conditions))?;
             c = crate::settings::ConditionsUi::from_conditions(&parsed);
         }
         app.apply(Command::SetConditions(c));

@@ -27,7 +27,7 @@ pub const STRENGTH_GROUPS: [&str; 10] = [
 
 /// The conditions panel's values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ConditionsUi {
     /// Strength factor per group (0..2, 1 = unchanged), in [`STRENGTH_GROUPS`] order.
     pub strength: Vec<(String, f64)>,
@@ -134,7 +134,7 @@ impl ConditionsUi {
 
 /// Optimizer settings of the Transform button.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct JobSettings {
     /// Frames per second of the objective \[Hz\].
     pub sample_rate: f64,
@@ -191,7 +191,7 @@ pub enum GhostMode {
 
 /// View options.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ViewSettings {
     /// The camera.
     pub camera: OrbitCamera,
@@ -225,7 +225,7 @@ impl Default for ViewSettings {
 
 /// Playback options.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Playback {
     /// Speed factor, 0.05..4.
     pub speed: f64,
@@ -241,7 +241,7 @@ impl Default for Playback {
 
 /// Everything persisted between runs.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Settings {
     /// The conditions panel.
     pub conditions: ConditionsUi,
@@ -254,7 +254,9 @@ pub struct Settings {
 }
 
 /// A saved session: what was opened and the conditions, enough to reproduce a result.
+/// Unknown fields (here and in the conditions and job settings) are errors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Session {
     /// Always `sinew-session`.
     pub format: String,

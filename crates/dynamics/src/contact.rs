@@ -20,6 +20,7 @@ use crate::spatial::Motion;
 /// floor, marker placement and the foot model do not agree to the centimetre). Raise the speed
 /// for treadmill walking (the belt carries the planted foot at walking speed).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ContactThresholds {
     /// Largest height above the ground \[m\].
     pub max_height: f64,

@@ -23,6 +23,7 @@ pub struct PointLoad {
 /// `f = −k (ℓ − ℓ₀) d/ℓ` when its length `ℓ = |p − anchor|` exceeds the rest length `ℓ₀`,
 /// zero when slack. With `ℓ₀ = 0` this is the linear spring `−k (p − anchor)` of the method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ElasticBand {
     /// Name of the body the band is tied to.
     pub body: String,

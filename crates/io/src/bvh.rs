@@ -51,6 +51,14 @@ pub const CMU_METRES_PER_UNIT: f64 = 0.0254 / 0.45;
 /// The most channels a joint can have (three positions and three rotations).
 pub const MAX_CHANNELS_PER_JOINT: usize = 6;
 
+/// The most frame lines a BVH file may hold: 2²² = 4 194 304, over 9 hours at 120 Hz. Frames
+/// are stored as they are read (the `Frames: N` count sizes nothing); this bounds the memory of
+/// a file of many tiny frame lines.
+pub const MAX_FRAMES: usize = 1 << 22;
+
+/// The most joints a BVH hierarchy may have (2²⁰; real skeletons have tens to a few hundred).
+pub const MAX_JOINTS: usize = 1 << 20;
+
 /// One animated degree of freedom of a joint, as named in a `CHANNELS` line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Channel {
@@ -150,7 +158,7 @@ pub struct BvhJoint {
 /// children; the joints' channel ranges `first_channel .. first_channel + channels.len()` tile
 /// `0 .. channel_count()`; every frame row has [`Bvh::channel_count`] finite values; and
 /// `frame_time` is finite and positive.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Bvh {
     /// The joints, parents before children, in file (depth-first) order.
     pub joints: Vec<BvhJoint>,
@@ -160,6 +168,17 @@ pub struct Bvh {
     /// One row per frame, each with all channel values in file order: positions in file units,
     /// rotations in degrees. Dimension: frames × [`Bvh::channel_count`].
     pub frames: Vec<Vec<f64>>,
+    /// The file line (1-based) of each frame, for messages about a frame; empty for a clip
+    /// built in memory.
+    pub frame_lines: Vec<usize>,
+}
+
+/// Two clips are equal when their skeletons, frame times and frames are (where their frames
+/// stood in a file does not count).
+impl PartialEq for Bvh {
+    fn eq(&self, other: &Self) -> bool {
+        self.joints == other.joints && self.frame_time == other.frame_time && self.frames == other.frames
+    }
 }
 
 /// A joint's pose in the file's world frame, in file units and file axes:
@@ -342,25 +361,112 @@ fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
-/// Reads a `.bvh` file.
+/// Reads a `.bvh` file (a regular file of at most [`crate::MAX_INPUT_BYTES`]).
 ///
 /// # Errors
-/// [`ImportError::Io`] if the file cannot be read (or is not UTF-8), otherwise as
-/// [`parse_bvh`].
+/// [`ImportError::Io`] if the file cannot be read (or is not UTF-8), [`ImportError::NotAFile`]
+/// / [`ImportError::TooLarge`] as [`crate::read_text`], otherwise as [`parse_bvh`].
 pub fn read_bvh(path: &Path) -> Result<Bvh, ImportError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    let text = crate::read_text(path, crate::MAX_INPUT_BYTES)?;
     parse_bvh(&text, path)
 }
 
-/// Writes `bvh` to `path` in the format of [`bvh_to_string`].
+/// Writes `bvh` to `path` in the format of [`bvh_to_string`], atomically
+/// ([`crate::write_atomic`]). The clip is checked first, so this never panics.
 ///
 /// # Errors
-/// [`ImportError::Io`] if the file cannot be written.
-///
-/// # Panics
-/// As [`bvh_to_string`].
+/// [`ImportError::InvalidData`] naming the file (and the joint channel, frame and value where
+/// they apply) for a clip that breaks the [`Bvh`] invariants: a NaN or infinite value or
+/// offset, a `frame_time` that is not finite and positive, a frame row of the wrong length,
+/// channel ranges that do not tile the row, a repeated channel or more than
+/// [`MAX_CHANNELS_PER_JOINT`], a parent not before its child, or a joint name that is empty,
+/// repeated, or would not read back (line breaks, braces, runs of spaces). Nothing is written
+/// then. [`ImportError::Io`] if the file cannot be written.
 pub fn write_bvh(bvh: &Bvh, path: &Path) -> Result<(), ImportError> {
-    std::fs::write(path, bvh_to_string(bvh)).map_err(|source| ImportError::Io { path: path.to_owned(), source })
+    check_writable(bvh, path)?;
+    crate::write_atomic(path, bvh_to_string(bvh).as_bytes())
+}
+
+/// The [`Bvh`] invariants that [`bvh_to_string`] and [`parse_bvh`] rely on.
+fn check_writable(bvh: &Bvh, path: &Path) -> Result<(), ImportError> {
+    let invalid = |column: Option<String>, row: Option<usize>, value: Option<f64>, message: String| {
+        ImportError::InvalidData { path: Some(path.to_owned()), column, row, value, message }
+    };
+    if !(bvh.frame_time.is_finite() && bvh.frame_time > 0.0) {
+        return Err(invalid(None, None, Some(bvh.frame_time), "the frame time must be finite and positive".to_owned()));
+    }
+    let n = bvh.channel_count();
+    let mut covered = vec![false; n];
+    let mut names = HashMap::with_capacity(bvh.joints.len());
+    for (i, joint) in bvh.joints.iter().enumerate() {
+        let name = &joint.name;
+        let readable = !name.is_empty()
+            && !name.contains(['{', '}'])
+            && name.split_whitespace().collect::<Vec<_>>().join(" ") == *name;
+        if !readable {
+            return Err(invalid(
+                Some(name.clone()),
+                None,
+                None,
+                format!(
+                    "joint {i}: the name `{}` is empty or would not read back (line breaks, braces, \
+                     or spaces other than single ones between words)",
+                    name.escape_debug()
+                ),
+            ));
+        }
+        if let Some(other) = names.insert(name.as_str(), i) {
+            return Err(invalid(Some(name.clone()), None, None, format!("joints {other} and {i} have the same name")));
+        }
+        if joint.parent.is_some_and(|p| p >= i) {
+            return Err(invalid(Some(name.clone()), None, None, format!("joint {i} does not come after its parent")));
+        }
+        if let Some(v) = joint.offset.iter().chain(joint.end_site.iter().flatten()).find(|v| !v.is_finite()) {
+            return Err(invalid(Some(name.clone()), None, Some(*v), "an OFFSET value is NaN or infinite".to_owned()));
+        }
+        if joint.channels.len() > MAX_CHANNELS_PER_JOINT
+            || joint.channels.iter().enumerate().any(|(k, c)| joint.channels[..k].contains(c))
+        {
+            return Err(invalid(
+                Some(name.clone()),
+                None,
+                None,
+                format!("more than {MAX_CHANNELS_PER_JOINT} channels, or a channel listed twice"),
+            ));
+        }
+        let range = joint.first_channel..joint.first_channel.saturating_add(joint.channels.len());
+        if range.end > n || covered[range.clone()].iter().any(|&c| c) {
+            return Err(invalid(
+                Some(name.clone()),
+                None,
+                None,
+                format!(
+                    "channels {}..{} overlap another joint's or lie outside the frame row of {n} values",
+                    range.start, range.end
+                ),
+            ));
+        }
+        covered[range].iter_mut().for_each(|c| *c = true);
+    }
+    for (k, row) in bvh.frames.iter().enumerate() {
+        if row.len() != n {
+            return Err(invalid(
+                None,
+                Some(k),
+                None,
+                format!("the frame has {} values, but the joints have {n} channels", row.len()),
+            ));
+        }
+        if let Some(c) = row.iter().position(|v| !v.is_finite()) {
+            return Err(invalid(
+                Some(channel_at(&bvh.joints, c).replace('`', "")),
+                Some(k),
+                Some(row[c]),
+                "the value is NaN or infinite".to_owned(),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The text of a `.bvh` file: the hierarchy with tab indentation (one tab per level, at most
@@ -557,7 +663,8 @@ type LineError<'e> = dyn Fn(usize, String) -> ImportError + 'e;
 /// `OFFSET`, `CHANNELS` or `End Site`, or one after a child joint; an `OFFSET` without three
 /// numbers; a channel count that is not 0–6 or disagrees with the channels listed; an unknown
 /// or repeated channel; a duplicate joint name; no `MOTION` section, `Frames:` or
-/// `Frame Time:` line (a truncated file); a `Frame Time` that is not positive; fewer or more
+/// `Frame Time:` line (a truncated file); more than [`MAX_JOINTS`] joints or [`MAX_FRAMES`]
+/// frame lines; a `Frame Time` that is not positive; fewer or more
 /// frame lines than `Frames:` says; a frame line with the wrong number of values; and any
 /// value that is not a number or is NaN/infinite.
 pub fn parse_bvh(text: &str, path: &Path) -> Result<Bvh, ImportError> {
@@ -571,8 +678,8 @@ pub fn parse_bvh(text: &str, path: &Path) -> Result<Bvh, ImportError> {
     let channel_count = hierarchy.channel_count;
     let mut lines = lex.lines.map(|(i, l)| (i + 1, l)).filter(|(_, l)| channel_count == 0 || !l.trim().is_empty());
     let header = MotionHeader::parse(&mut lines, motion_line, last_line, &err)?;
-    let frames = frame_rows(lines, &hierarchy, &header, last_line, &err)?;
-    Ok(Bvh { joints: hierarchy.joints, frame_time: header.frame_time, frames })
+    let (frames, frame_lines) = frame_rows(lines, &hierarchy, &header, last_line, &err)?;
+    Ok(Bvh { joints: hierarchy.joints, frame_time: header.frame_time, frames, frame_lines })
 }
 
 /// The first token: `HIERARCHY`.
@@ -666,6 +773,9 @@ impl Hierarchy {
             }
             None => None,
         };
+        if self.joints.len() == MAX_JOINTS {
+            return Err(err(line, format!("more than {MAX_JOINTS} joints: is this a BVH file?")));
+        }
         let name = block_name(lex, line, tok, err)?;
         if let Some(&other) = self.names.get(&name) {
             return Err(err(
@@ -876,10 +986,15 @@ fn frame_rows<'a>(
     header: &MotionHeader,
     last_line: usize,
     err: &LineError<'_>,
-) -> Result<Vec<Vec<f64>>, ImportError> {
+) -> Result<(Vec<Vec<f64>>, Vec<usize>), ImportError> {
     let MotionHeader { nframes, frames_line, .. } = *header;
-    let mut frames: Vec<Vec<f64>> = Vec::with_capacity(nframes.min(1 << 16));
+    // Grown as lines are read: `Frames:` is not trusted to size anything.
+    let mut frames: Vec<Vec<f64>> = Vec::new();
+    let mut frame_lines = Vec::new();
     for (line, text) in lines {
+        if frames.len() == MAX_FRAMES {
+            return Err(err(line, format!("more than {MAX_FRAMES} frame lines, the limit (`Frames: {nframes}`)")));
+        }
         if frames.len() == nframes {
             return Err(err(
                 line,
@@ -887,6 +1002,7 @@ fn frame_rows<'a>(
             ));
         }
         frames.push(frame_row(text, line, frames.len(), hierarchy, err)?);
+        frame_lines.push(line);
     }
     if frames.len() != nframes {
         return Err(err(
@@ -897,7 +1013,7 @@ fn frame_rows<'a>(
             ),
         ));
     }
-    Ok(frames)
+    Ok((frames, frame_lines))
 }
 
 /// Frame `frame`'s values (the text of line `line`): one finite number per channel.

@@ -152,6 +152,58 @@ pub enum ImportError {
         /// The last time of the data \[s\].
         last: f64,
     },
+    /// An input path that is not a regular file (a directory, device, pipe or socket): reading
+    /// it could block or never end (`/dev/zero`).
+    #[error("not a regular file ({kind}): expected a data file ({path})")]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is instead: "a directory", "a character device", ….
+        kind: &'static str,
+    },
+    /// An input file larger than the reader accepts.
+    #[error("the file is {size} bytes, more than the limit of {limit} bytes ({path})")]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size \[bytes\] (at least this much, for a file that grew while being read).
+        size: u64,
+        /// The limit \[bytes\] (see [`crate::MAX_INPUT_BYTES`]).
+        limit: u64,
+    },
+    /// Data in memory that cannot be stored or written: a NaN or infinite value (for example
+    /// torques computed from absurd inputs), times that do not strictly increase, a label that
+    /// is empty, repeated or holds a tab or line break, or shapes that disagree.
+    #[error("{}{message} ({})", data_location(.column, .row, .value), .path.as_ref().map_or_else(|| "in memory".to_owned(), |p| p.display().to_string()))]
+    InvalidData {
+        /// The file being written, or `None` for data checked in memory
+        /// ([`crate::Storage::try_new`]).
+        path: Option<PathBuf>,
+        /// The column label (a storage) or `joint channel` (a BVH clip), when the problem is
+        /// in one column.
+        column: Option<String>,
+        /// The 0-based row (a storage's sample, a BVH frame), when the problem is in one row.
+        row: Option<usize>,
+        /// The offending number, if the problem is a number.
+        value: Option<f64>,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// `row 3, column `knee`, value NaN: ` (the parts that are known) for [`ImportError::InvalidData`].
+fn data_location(column: &Option<String>, row: &Option<usize>, value: &Option<f64>) -> String {
+    let mut parts = Vec::new();
+    if let Some(r) = row {
+        parts.push(format!("row {r}"));
+    }
+    if let Some(c) = column {
+        parts.push(format!("column `{c}`"));
+    }
+    if let Some(v) = value {
+        parts.push(format!("value {v}"));
+    }
+    if parts.is_empty() { String::new() } else { parts.join(", ") + ": " }
 }
 
 /// `, column `name`` for messages about a column, nothing otherwise.

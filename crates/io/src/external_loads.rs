@@ -118,7 +118,8 @@ pub struct ExternalLoads {
 /// # Errors
 /// [`ImportError::Io`] for an unreadable file; otherwise as [`parse_external_loads`].
 pub fn read_external_loads(path: &Path) -> Result<ExternalLoads, ImportError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    // Bounded: a device, a pipe or an oversized file is refused, not read forever.
+    let text = crate::read_text(path, crate::MAX_INPUT_BYTES)?;
     parse_external_loads(&text, path)
 }
 

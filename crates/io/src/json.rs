@@ -67,7 +67,8 @@ pub fn model_from_json(text: &str, path: &Path) -> Result<ModelSpec, ImportError
 /// # Errors
 /// As [`model_from_json`], or [`ImportError::Io`].
 pub fn read_model_json(path: &Path) -> Result<ModelSpec, ImportError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    // Bounded: a device, a pipe or an oversized file is refused, not read forever.
+    let text = crate::read_text(path, crate::MAX_INPUT_BYTES)?;
     model_from_json(&text, path)
 }
 
@@ -76,5 +77,5 @@ pub fn read_model_json(path: &Path) -> Result<ModelSpec, ImportError> {
 /// # Errors
 /// [`ImportError::Io`].
 pub fn write_model_json(spec: &ModelSpec, path: &Path) -> Result<(), ImportError> {
-    std::fs::write(path, model_to_json(spec) + "\n").map_err(|source| ImportError::Io { path: path.to_owned(), source })
+    crate::write_atomic(path, (model_to_json(spec) + "\n").as_bytes())
 }

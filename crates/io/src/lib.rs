@@ -14,6 +14,7 @@
 // Errors are cold and carry file, line and element context; boxing them buys nothing.
 #![allow(clippy::result_large_err)]
 
+mod atomic;
 pub mod bvh;
 mod error;
 pub mod external_loads;
@@ -24,6 +25,7 @@ pub mod storage;
 pub mod table;
 mod xml;
 
+pub use atomic::write_atomic;
 pub use bvh::{Bvh, BvhJoint, BvhPose, Channel, bvh_to_string, parse_bvh, read_bvh, write_bvh};
 pub use error::ImportError;
 pub use external_loads::{AppliedLoad, ExternalLoads, read_external_loads};
@@ -31,9 +33,71 @@ pub use json::{model_from_json, model_to_json, read_model_json, write_model_json
 pub use osim::{OsimImport, parse_osim, read_osim};
 pub use storage::{Storage, read_storage, write_storage};
 
+use std::io::Read as _;
 use std::path::Path;
 
 use sinew_model::ModelSpec;
+
+/// The largest input file the readers accept \[bytes\]: 512 MiB. Motion, model and load files
+/// are far smaller (a 30-minute, 120 Hz, 100-column `.mot` is about 300 MB); the limit keeps a
+/// wrong path (a disk image, `/dev/zero`) from exhausting memory.
+pub const MAX_INPUT_BYTES: u64 = 512 * 1024 * 1024;
+
+/// Reads a UTF-8 text file of at most `limit` bytes (the readers use [`MAX_INPUT_BYTES`]).
+/// Directories, devices (`/dev/zero`), pipes and sockets are refused before they are opened;
+/// a file that grows past the limit while being read is refused too, having read at most
+/// `limit + 1` bytes.
+///
+/// # Errors
+/// [`ImportError::NotAFile`] for a path that is not a regular file (after following
+/// symbolic links), [`ImportError::TooLarge`] for a file above `limit` bytes (naming its size
+/// and the limit), [`ImportError::Io`] if it cannot be read or is not UTF-8.
+pub fn read_text(path: &Path, limit: u64) -> Result<String, ImportError> {
+    let io = |source: std::io::Error| ImportError::Io { path: path.to_owned(), source };
+    let check = |meta: &std::fs::Metadata| -> Result<(), ImportError> {
+        if !meta.is_file() {
+            return Err(ImportError::NotAFile { path: path.to_owned(), kind: file_kind(&meta.file_type()) });
+        }
+        if meta.len() > limit {
+            return Err(ImportError::TooLarge { path: path.to_owned(), size: meta.len(), limit });
+        }
+        Ok(())
+    };
+    // Check the path before opening it (opening a FIFO blocks), and the opened file again.
+    check(&std::fs::metadata(path).map_err(io)?)?;
+    let file = std::fs::File::open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    check(&meta)?;
+    #[allow(clippy::cast_possible_truncation)]
+    let mut bytes = Vec::with_capacity(meta.len().min(limit) as usize);
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
+    let read = bytes.len() as u64;
+    if read > limit {
+        return Err(ImportError::TooLarge { path: path.to_owned(), size: read, limit });
+    }
+    String::from_utf8(bytes).map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))
+}
+
+/// What a non-regular file is, for [`ImportError::NotAFile`].
+fn file_kind(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt as _;
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_fifo() {
+            return "a named pipe";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() { "a directory" } else { "not a regular file" }
+}
 
 /// The embedded default model file (see `assets/models/CREDITS.md`).
 pub const GAIT2392_JSON: &str = include_str!("../../../assets/models/gait2392.json");
@@ -52,18 +116,20 @@ pub fn gait2392() -> ModelSpec {
         .expect("the embedded gait2392 model is valid")
 }
 
-/// Loads a model from a path (`.osim` or the project's `.json`) or the word `gait2392`.
+/// Loads a model from a path (`.osim` or the project's `.json`) or the word `gait2392`. The
+/// file is read with [`read_text`] (regular files of at most [`MAX_INPUT_BYTES`]).
 ///
 /// # Errors
-/// [`ImportError`] for unreadable or invalid files, or an unknown extension.
+/// [`ImportError`] for unreadable, non-regular, too large or invalid files, or an unknown
+/// extension.
 pub fn load_model(name_or_path: &str) -> Result<ModelSpec, ImportError> {
     if name_or_path == "gait2392" {
         return Ok(gait2392());
     }
     let path = Path::new(name_or_path);
     match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
-        Some("osim") => read_osim(path).map(|i| i.spec),
-        Some("json") => read_model_json(path),
+        Some("osim") => parse_osim(&read_text(path, MAX_INPUT_BYTES)?, path).map(|i| i.spec),
+        Some("json") => model_from_json(&read_text(path, MAX_INPUT_BYTES)?, path),
         _ => Err(ImportError::Table {
             path: path.to_owned(),
             line: 0,

@@ -34,7 +34,8 @@ pub struct OsimImport {
 /// # Errors
 /// [`ImportError`] naming the file, line and element.
 pub fn read_osim(path: &Path) -> Result<OsimImport, ImportError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    // Bounded: a device, a pipe or an oversized file is refused, not read forever.
+    let text = crate::read_text(path, crate::MAX_INPUT_BYTES)?;
     parse_osim(&text, path)
 }
 

@@ -28,8 +28,11 @@ use crate::ImportError;
 
 /// A table of samples over time, as in an OpenSim `.mot` / `.sto` file.
 ///
-/// Invariants (checked by the parser and by [`Storage::new`]): `time` is finite and strictly
-/// increasing, there is one column per label, and every column has one finite value per time.
+/// Shape (always): one column per label, one value per time in every column. Content
+/// invariants, guaranteed by [`parse_storage`] and [`Storage::try_new`] and checked by
+/// [`write_storage`] (not by [`Storage::new`], whose data may come from a computation that
+/// went wrong): `time` is finite and strictly increasing, every value is finite, and labels
+/// are non-empty, unique, not `time`, and free of tabs and line breaks.
 /// Values are in the file's units: angles are in degrees when [`Storage::in_degrees`] says so
 /// (use [`Storage::to_si`] to convert); everything else is SI in OpenSim's files.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,16 +46,23 @@ pub struct Storage {
     columns: Vec<Vec<f64>>,
 }
 
+/// The most data columns (besides `time`) a `.mot` / `.sto` file may have: far more than any
+/// model's coordinates, muscles and states, and small enough that a label line of garbage
+/// cannot make the reader allocate gigabytes before the first row.
+pub const MAX_STORAGE_COLUMNS: usize = 1 << 20;
+
 impl Storage {
     /// A storage from columns: `labels[j]` names `columns[j]` (the time column is separate and
     /// has no label here). The header is empty; the writer generates `version`, `nRows`,
     /// `nColumns` and `inDegrees`.
     ///
+    /// The content is not checked here (values may be NaN or huge, times may repeat, labels
+    /// may be odd): [`write_storage`] reports such data as [`ImportError::InvalidData`]
+    /// naming the column and row, and [`Storage::try_new`] checks it up front.
+    ///
     /// # Panics
-    /// If the shapes disagree, a time or value is not finite, the times do not strictly
-    /// increase, or a label is empty, duplicated, or contains a tab or line break: these are
-    /// bugs in the caller (file data goes through [`parse_storage`], which reports them as
-    /// errors).
+    /// Only if the shapes disagree (not one label per column, or a column whose length is
+    /// not the number of times): a bug in the caller, never a property of the data.
     #[must_use]
     pub fn new(
         name: impl Into<String>,
@@ -62,21 +72,76 @@ impl Storage {
         in_degrees: bool,
     ) -> Self {
         assert_eq!(labels.len(), columns.len(), "Storage::new: one label per column");
-        assert!(time.iter().all(|t| t.is_finite()), "Storage::new: times must be finite");
-        assert!(time.windows(2).all(|w| w[0] < w[1]), "Storage::new: times must strictly increase");
         for (label, column) in labels.iter().zip(&columns) {
             assert_eq!(column.len(), time.len(), "Storage::new: column `{label}` has the wrong length");
-            assert!(column.iter().all(|v| v.is_finite()), "Storage::new: column `{label}` has a non-finite value");
-            assert!(
-                !label.is_empty() && !label.contains(['\t', '\n', '\r']),
-                "Storage::new: label `{label}` is empty or contains a tab or line break"
-            );
-        }
-        for (i, label) in labels.iter().enumerate() {
-            assert!(!labels[..i].contains(label), "Storage::new: duplicate label `{label}`");
         }
         let name = name.into().replace(['\n', '\r'], " ");
         Self { name, header: Vec::new(), description: Vec::new(), in_degrees, labels, time, columns }
+    }
+
+    /// [`Storage::new`] with every invariant checked: shapes, finite and strictly increasing
+    /// times, finite values, and valid, unique labels.
+    ///
+    /// # Errors
+    /// [`ImportError::InvalidData`] (with `path: None`) naming the column, row and value.
+    pub fn try_new(
+        name: impl Into<String>,
+        labels: Vec<String>,
+        time: Vec<f64>,
+        columns: Vec<Vec<f64>>,
+        in_degrees: bool,
+    ) -> Result<Self, ImportError> {
+        let invalid = |column: Option<&str>, message: String| ImportError::InvalidData {
+            path: None,
+            column: column.map(str::to_owned),
+            row: None,
+            value: None,
+            message,
+        };
+        if labels.len() != columns.len() {
+            return Err(invalid(None, format!("{} labels for {} columns", labels.len(), columns.len())));
+        }
+        for (label, column) in labels.iter().zip(&columns) {
+            if column.len() != time.len() {
+                return Err(invalid(Some(label), format!("{} values for {} times", column.len(), time.len())));
+            }
+        }
+        let storage = Self::new(name, labels, time, columns, in_degrees);
+        storage.check(None)?;
+        Ok(storage)
+    }
+
+    /// Checks the content invariants (see [`Storage`]); `path` names the file being written.
+    fn check(&self, path: Option<&Path>) -> Result<(), ImportError> {
+        let invalid =
+            |column: Option<&str>, row: Option<usize>, value: Option<f64>, message: &str| ImportError::InvalidData {
+                path: path.map(Path::to_owned),
+                column: column.map(str::to_owned),
+                row,
+                value,
+                message: message.to_owned(),
+            };
+        if let Some(i) = self.time.iter().position(|t| !t.is_finite()) {
+            return Err(invalid(Some("time"), Some(i), Some(self.time[i]), "the time is NaN or infinite"));
+        }
+        if let Some(i) = self.time.windows(2).position(|w| w[0] >= w[1]) {
+            let message = format!("the time does not increase after {} s (times must strictly increase)", self.time[i]);
+            return Err(invalid(Some("time"), Some(i + 1), Some(self.time[i + 1]), &message));
+        }
+        let mut seen = std::collections::HashSet::with_capacity(self.labels.len());
+        for (label, column) in self.labels.iter().zip(&self.columns) {
+            if label.is_empty() || label.contains(['\t', '\n', '\r']) {
+                return Err(invalid(Some(label), None, None, "the label is empty or contains a tab or line break"));
+            }
+            if label.eq_ignore_ascii_case("time") || !seen.insert(label.as_str()) {
+                return Err(invalid(Some(label), None, None, "duplicate column label"));
+            }
+            if let Some(i) = column.iter().position(|v| !v.is_finite()) {
+                let message = format!("the value at time {} s is NaN or infinite", self.time[i]);
+                return Err(invalid(Some(label), Some(i), Some(column[i]), &message));
+            }
+        }
+        Ok(())
     }
 
     /// The name (the file's first line, e.g. `Coordinates`).
@@ -155,8 +220,8 @@ impl Storage {
         self.column_index(label).map(|j| self.columns[j].as_slice())
     }
 
-    /// The column labelled `label`, mutable (its length is fixed). Keep the values finite: the
-    /// writer does not check them.
+    /// The column labelled `label`, mutable (its length is fixed). Keep the values finite:
+    /// [`write_storage`] refuses NaN and infinite values.
     pub fn column_mut(&mut self, label: &str) -> Option<&mut [f64]> {
         self.column_index(label).map(|j| self.columns[j].as_mut_slice())
     }
@@ -210,12 +275,13 @@ impl Storage {
     }
 }
 
-/// Reads a `.mot` / `.sto` file.
+/// Reads a `.mot` / `.sto` file (a regular file of at most [`crate::MAX_INPUT_BYTES`]).
 ///
 /// # Errors
-/// [`ImportError::Io`] if the file cannot be read, otherwise as [`parse_storage`].
+/// [`ImportError::Io`] if the file cannot be read, [`ImportError::NotAFile`] /
+/// [`ImportError::TooLarge`] as [`crate::read_text`], otherwise as [`parse_storage`].
 pub fn read_storage(path: &Path) -> Result<Storage, ImportError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    let text = crate::read_text(path, crate::MAX_INPUT_BYTES)?;
     parse_storage(&text, path)
 }
 
@@ -230,7 +296,8 @@ type CellError<'e> = dyn Fn(usize, Option<&str>, String) -> ImportError + 'e;
 /// # Errors
 /// [`ImportError::Motion`] naming the line (and the column where it applies) for: no
 /// `endheader` line, no label line, a first column other than `time`, an empty or duplicated
-/// label, a row with the wrong number of values, a value that is not a number or is NaN/inf,
+/// label, more than [`MAX_STORAGE_COLUMNS`] columns, a row with the wrong number of values,
+/// a value that is not a number or is NaN/inf,
 /// times that do not strictly increase, no data rows, an `nRows` / `nColumns` that disagrees
 /// with the data, an `inDegrees` other than yes/no, or a `DataType` other than `double`.
 pub fn parse_storage(text: &str, path: &Path) -> Result<Storage, ImportError> {
@@ -394,9 +461,17 @@ impl<'a> Labels<'a> {
                 ));
             }
         }
+        if all.len() - 1 > MAX_STORAGE_COLUMNS {
+            return Err(err(
+                label_line,
+                None,
+                format!("{} column labels, more than the limit of {MAX_STORAGE_COLUMNS}", all.len() - 1),
+            ));
+        }
         let labels = &all[1..];
-        for (i, label) in labels.iter().enumerate() {
-            if labels[..i].contains(label) || label.eq_ignore_ascii_case("time") {
+        let mut seen = std::collections::HashSet::with_capacity(labels.len());
+        for label in labels {
+            if !seen.insert(*label) || label.eq_ignore_ascii_case("time") {
                 return Err(err(label_line, Some(label), "duplicate column label".to_owned()));
             }
         }
@@ -487,7 +562,8 @@ fn push_number(out: &mut String, v: f64) {
 /// The text of an OpenSim-readable `.sto`/`.mot` file: the name line, `version=1`, `nRows`,
 /// `nColumns` (including time), `inDegrees=yes|no`, the storage's other header pairs and
 /// description lines, `endheader`, the tab-separated labels, and one tab-separated row per
-/// time with every number at full (round-trip) precision.
+/// time with every number at full (round-trip) precision. The content is not checked (a NaN
+/// is written as `NaN`, which no reader accepts): [`write_storage`] checks it.
 #[must_use]
 pub fn storage_to_string(storage: &Storage) -> String {
     let mut s = String::with_capacity(64 + storage.nrows() * (storage.ncolumns() + 1) * 20);
@@ -521,12 +597,17 @@ pub fn storage_to_string(storage: &Storage) -> String {
     s
 }
 
-/// Writes `storage` to `path` in the format of [`storage_to_string`].
+/// Writes `storage` to `path` in the format of [`storage_to_string`], atomically
+/// ([`crate::write_atomic`]: an existing file is replaced only by the complete new one).
 ///
 /// # Errors
-/// [`ImportError::Io`] if the file cannot be written.
+/// [`ImportError::InvalidData`] naming the file, column, row and value if the storage breaks
+/// its content invariants (a NaN or infinite value or time, times that do not strictly
+/// increase, a bad or repeated label; nothing is written then); [`ImportError::Io`] if the
+/// file cannot be written.
 pub fn write_storage(storage: &Storage, path: &Path) -> Result<(), ImportError> {
-    std::fs::write(path, storage_to_string(storage)).map_err(|source| ImportError::Io { path: path.to_owned(), source })
+    storage.check(Some(path))?;
+    crate::write_atomic(path, storage_to_string(storage).as_bytes())
 }
 
 /// Where a parse error points, for tests: `(line, column)`.
@@ -638,8 +719,13 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "strictly increase")]
-    fn new_rejects_unsorted_time() {
-        let _ = Storage::new("x", vec!["a".into()], vec![1.0, 0.0], vec![vec![0.0, 0.0]], false);
+    fn try_new_rejects_unsorted_time() {
+        let e = Storage::try_new("x", vec!["a".into()], vec![1.0, 0.0], vec![vec![0.0, 0.0]], false).unwrap_err();
+        assert!(
+            matches!(&e, ImportError::InvalidData { path: None, column: Some(c), row: Some(1), value: Some(v), .. }
+                if c == "time" && *v == 0.0),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("strictly increase"), "{e}");
     }
 }

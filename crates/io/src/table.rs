@@ -22,7 +22,8 @@ pub struct Table {
 /// # Errors
 /// [`ImportError::Io`] or [`ImportError::Table`] naming the line.
 pub fn read_csv(path: &Path) -> Result<Table, ImportError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    // Bounded: a device, a pipe or an oversized file is refused, not read forever.
+    let text = crate::read_text(path, crate::MAX_INPUT_BYTES)?;
     parse_csv(&text, path)
 }
 

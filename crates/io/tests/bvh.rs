@@ -136,6 +136,7 @@ fn writer_reorders_joints_that_are_not_depth_first() {
         ],
         frame_time: 0.01,
         frames: vec![vec![1.0, 30.0, 45.0, 10.0, -60.0]],
+        frame_lines: Vec::new(),
     };
     let back = parse_bvh(&bvh_to_string(&bvh), Path::new(FILE)).unwrap();
     let names: Vec<&str> = back.joints.iter().map(|j| j.name.as_str()).collect();

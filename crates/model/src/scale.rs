@@ -24,6 +24,7 @@ use crate::spec::{GROUND, ModelSpec, PathPointKind};
 
 /// Scale factors for a model.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ScaleSet {
     /// Factors `(sx, sy, sz)` along each body's own axes; bodies not listed use `default_factors`.
     pub body_factors: Vec<(String, [f64; 3])>,

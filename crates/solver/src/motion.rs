@@ -48,6 +48,16 @@ pub enum SplineError {
         /// What it must be.
         expected: &'static str,
     },
+    /// A sample row with a different number of values than the first row.
+    #[error("sample row {row} has {found} values, but the first row has {expected}")]
+    Ragged {
+        /// The row (0-based).
+        row: usize,
+        /// Its number of values.
+        found: usize,
+        /// The first row's number of values.
+        expected: usize,
+    },
 }
 
 /// The uniform cubic B-spline basis at one local parameter `s`: the weights of a span's four
@@ -265,9 +275,14 @@ pub struct FitReport {
 /// Fits a motion to samples `y[k][c]` (sample `k`, coordinate `c`) at times `times` (strictly
 /// increasing, starting anywhere: the motion's time 0 is `times[0]`).
 ///
+/// The normal equations are banded (each sample touches four control points), so the fit is
+/// solved by a banded Cholesky factorization: time and memory are linear in the number of
+/// samples (a 30-minute clip at 60 Hz fits in well under a second of solve time).
+///
 /// # Errors
 /// [`SplineError`] for fewer than 4 samples, non-increasing or non-finite times, non-finite
-/// values, or a non-positive spacing or negative smoothing.
+/// values, rows of different lengths ([`SplineError::Ragged`]), or a non-positive spacing or
+/// negative smoothing.
 pub fn fit(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> Result<(Motion, FitReport), SplineError> {
     let ns = times.len();
     if ns < 4 || y.len() != ns {
@@ -293,6 +308,9 @@ pub fn fit(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> Result<(Motio
         }
     }
     let nc = y[0].len();
+    if let Some((row, values)) = y.iter().enumerate().find(|(_, r)| r.len() != nc) {
+        return Err(SplineError::Ragged { row, found: values.len(), expected: nc });
+    }
     if let Some(v) = y.iter().flatten().find(|v| !v.is_finite()) {
         return Err(SplineError::Invalid { what: "sample value", value: *v, expected: "finite" });
     }
@@ -300,40 +318,15 @@ pub fn fit(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> Result<(Motio
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let spans = ((duration / options.spacing).round() as usize).clamp(1, ns.saturating_sub(3).max(1));
     let n = spans + 3;
-    // Normal equations BᵀB + λ' DᵀD (banded, solved densely: n is at most a few hundred).
-    let mut normal = DMatrix::zeros(n, n);
-    let mut rhs = DMatrix::zeros(n, nc);
-    let mut rows = Vec::with_capacity(ns);
-    for (k, &t) in times.iter().enumerate() {
-        #[allow(clippy::cast_precision_loss)]
-        let (first, s) = locate(n, (t - times[0]) / duration);
-        let b = basis(s).value;
-        for i in 0..4 {
-            for j in 0..4 {
-                normal[(first + i, first + j)] += b[i] * b[j];
-            }
-            for c in 0..nc {
-                rhs[(first + i, c)] += b[i] * y[k][c];
-            }
-        }
-        rows.push((first, b));
-    }
     #[allow(clippy::cast_precision_loss)]
     let lambda = options.smoothing * ns as f64 / spans as f64;
-    for j in 0..n - 2 {
-        let d = [1.0, -2.0, 1.0];
-        for a in 0..3 {
-            for b in 0..3 {
-                normal[(j + a, j + b)] += lambda * d[a] * d[b];
-            }
-        }
-    }
+    let (normal, rhs, rows) = normal_equations(times, y, n, duration, lambda);
     let chol = normal.cholesky().ok_or(SplineError::Invalid {
         what: "fit",
         value: f64::NAN,
         expected: "a solvable fit (too few samples per span?)",
     })?;
-    let control = chol.solve(&rhs);
+    let control = chol.solve(rhs);
     // Fit error.
     let mut rms = vec![0.0; nc];
     let mut max = vec![0.0_f64; nc];
@@ -348,6 +341,137 @@ pub fn fit(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> Result<(Motio
     #[allow(clippy::cast_precision_loss)]
     rms.iter_mut().for_each(|r| *r = (*r / ns as f64).sqrt());
     Ok((Motion::new(duration, control)?, FitReport { rms, max }))
+}
+
+/// Half-bandwidth of the fit's normal equations: a sample couples four consecutive control
+/// points (`|i − j| ≤ 3`) and the second-difference penalty three (`|i − j| ≤ 2`).
+const BANDWIDTH: usize = 3;
+/// Stored entries per row of a band matrix (the diagonal and `BANDWIDTH` below it).
+const BAND_ROW: usize = BANDWIDTH + 1;
+
+/// A symmetric matrix with half-bandwidth [`BANDWIDTH`], its lower band stored row by row:
+/// `band[i · BAND_ROW + d] = A[i][i − d]` for `d = 0 ..= BANDWIDTH` (slots with `d > i` stay
+/// zero). `n · (BANDWIDTH + 1)` numbers, whatever `n`.
+#[derive(Debug, Clone, PartialEq)]
+struct SymmetricBand {
+    n: usize,
+    band: Vec<f64>,
+}
+
+impl SymmetricBand {
+    fn zeros(n: usize) -> Self {
+        Self { n, band: vec![0.0; n * BAND_ROW] }
+    }
+
+    /// `A[i][j] += v` (and so `A[j][i]`), for `j ≤ i ≤ j + BANDWIDTH`.
+    #[inline]
+    fn add_lower(&mut self, i: usize, j: usize, v: f64) {
+        debug_assert!(j <= i && i - j <= BANDWIDTH);
+        self.band[i * BAND_ROW + (i - j)] += v;
+    }
+
+    /// The Cholesky factor `L` (`A = L Lᵀ`, `L` lower triangular with the same band), computed
+    /// in place in `O(n · BANDWIDTH²)`; `None` if the matrix is not positive definite (a
+    /// pivot that is not > 0, or not finite).
+    fn cholesky(mut self) -> Option<BandCholesky> {
+        let (n, l) = (self.n, &mut self.band);
+        for i in 0..n {
+            let k0 = i.saturating_sub(BANDWIDTH);
+            // Columns j = i − d from the leftmost in the band to the diagonal: L[i][k] for k < j
+            // (larger offsets) are final when L[i][j] is computed.
+            for d in (0..=i.min(BANDWIDTH)).rev() {
+                let j = i - d;
+                let mut sum = l[i * BAND_ROW + d];
+                for k in k0..j {
+                    sum -= l[i * BAND_ROW + (i - k)] * l[j * BAND_ROW + (j - k)];
+                }
+                if d == 0 {
+                    if !(sum > 0.0 && sum.is_finite()) {
+                        return None;
+                    }
+                    l[i * BAND_ROW] = sum.sqrt();
+                } else {
+                    l[i * BAND_ROW + d] = sum / l[j * BAND_ROW];
+                }
+            }
+        }
+        Some(BandCholesky { n, l: self.band })
+    }
+}
+
+/// The Cholesky factor of a [`SymmetricBand`], in the same layout.
+#[derive(Debug, Clone, PartialEq)]
+struct BandCholesky {
+    n: usize,
+    l: Vec<f64>,
+}
+
+impl BandCholesky {
+    /// Solves `L Lᵀ X = B` for every column of `b` (`n` rows), in place: `O(n · BANDWIDTH)`
+    /// per column, no allocation.
+    fn solve(&self, mut b: DMatrix<f64>) -> DMatrix<f64> {
+        let (n, l) = (self.n, &self.l);
+        debug_assert_eq!(b.nrows(), n);
+        for mut col in b.column_iter_mut() {
+            let x = col.as_mut_slice();
+            for i in 0..n {
+                let mut s = x[i];
+                for k in i.saturating_sub(BANDWIDTH)..i {
+                    s -= l[i * BAND_ROW + (i - k)] * x[k];
+                }
+                x[i] = s / l[i * BAND_ROW];
+            }
+            for i in (0..n).rev() {
+                let mut s = x[i];
+                for k in i + 1..n.min(i + BANDWIDTH + 1) {
+                    s -= l[k * BAND_ROW + (k - i)] * x[k];
+                }
+                x[i] = s / l[i * BAND_ROW];
+            }
+        }
+        b
+    }
+}
+
+/// One sample's span: its first control point and the four basis weights.
+type SampleRow = (usize, [f64; 4]);
+
+/// The fit's normal equations `(BᵀB + λ DᵀD) P = Bᵀ Y` for `n` control points: the banded
+/// matrix, the right-hand sides (`n × n_coordinates`) and each sample's span. Linear in the
+/// number of samples and control points (a sample touches four control points).
+fn normal_equations(
+    times: &[f64],
+    y: &[Vec<f64>],
+    n: usize,
+    duration: f64,
+    lambda: f64,
+) -> (SymmetricBand, DMatrix<f64>, Vec<SampleRow>) {
+    let nc = y.first().map_or(0, Vec::len);
+    let mut normal = SymmetricBand::zeros(n);
+    let mut rhs = DMatrix::zeros(n, nc);
+    let mut rows = Vec::with_capacity(times.len());
+    for (&t, yk) in times.iter().zip(y) {
+        let (first, s) = locate(n, (t - times[0]) / duration);
+        let b = basis(s).value;
+        for i in 0..4 {
+            for j in 0..=i {
+                normal.add_lower(first + i, first + j, b[i] * b[j]);
+            }
+            for (c, &v) in yk.iter().enumerate() {
+                rhs[(first + i, c)] += b[i] * v;
+            }
+        }
+        rows.push((first, b));
+    }
+    let d = [1.0, -2.0, 1.0];
+    for j in 0..n - 2 {
+        for a in 0..3 {
+            for b in 0..=a {
+                normal.add_lower(j + a, j + b, lambda * d[a] * d[b]);
+            }
+        }
+    }
+    (normal, rhs, rows)
 }
 
 /// A column vector of one coordinate's samples (helper for callers holding columns).
@@ -452,6 +576,86 @@ mod tests {
         assert!((a[1] - 0.6).abs() < 1e-2);
     }
 
+    /// The fit as it was before issue 14: dense normal equations and nalgebra's dense Cholesky.
+    fn fit_dense_reference(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> DMatrix<f64> {
+        let ns = times.len();
+        let nc = y[0].len();
+        let duration = times[ns - 1] - times[0];
+        let spans = ((duration / options.spacing).round() as usize).clamp(1, ns.saturating_sub(3).max(1));
+        let n = spans + 3;
+        let mut normal = DMatrix::zeros(n, n);
+        let mut rhs = DMatrix::zeros(n, nc);
+        for (k, &t) in times.iter().enumerate() {
+            let (first, s) = locate(n, (t - times[0]) / duration);
+            let b = basis(s).value;
+            for i in 0..4 {
+                for j in 0..4 {
+                    normal[(first + i, first + j)] += b[i] * b[j];
+                }
+                for c in 0..nc {
+                    rhs[(first + i, c)] += b[i] * y[k][c];
+                }
+            }
+        }
+        let lambda = options.smoothing * ns as f64 / spans as f64;
+        let d = [1.0, -2.0, 1.0];
+        for j in 0..n - 2 {
+            for a in 0..3 {
+                for b in 0..3 {
+                    normal[(j + a, j + b)] += lambda * d[a] * d[b];
+                }
+            }
+        }
+        normal.cholesky().unwrap().solve(&rhs)
+    }
+
+    /// Issue 14 (reliability, <https://example.invalid/sinew/issues/14>): the banded Cholesky
+    /// fit gives the dense solve's control points to round-off, on uneven sampling, with and
+    /// without smoothing, and with few samples per span.
+    #[test]
+    fn issue_14_banded_fit_matches_dense_solve() {
+        for (ns, options) in [
+            (241, FitOptions::default()),
+            (97, FitOptions { spacing: 0.01, smoothing: 0.0 }),
+            (400, FitOptions { spacing: 0.07, smoothing: 0.5 }),
+            (6, FitOptions { spacing: 0.5, smoothing: 1e-3 }),
+        ] {
+            // Uneven, strictly increasing times.
+            let times: Vec<f64> = (0..ns).map(|k| f64::from(k) / 120.0 + 0.002 * (f64::from(k) * 1.3).sin()).collect();
+            let y: Vec<Vec<f64>> =
+                times.iter().map(|t| vec![(2.0 * t).sin(), 0.3 * t * t - 1.0, (7.0 * t).cos() * 40.0]).collect();
+            let (m, _) = fit(&times, &y, &options).unwrap();
+            let dense = fit_dense_reference(&times, &y, &options);
+            assert_eq!(m.control.shape(), dense.shape());
+            let scale = dense.amax();
+            let diff = (&m.control - &dense).amax();
+            assert!(diff <= 1e-10 * scale, "ns {ns}: banded and dense differ by {diff:e} (scale {scale})");
+        }
+    }
+
+    /// Issue 14 (reliability, <https://example.invalid/sinew/issues/14>): the normal equations
+    /// are stored as a band of `n · 4` numbers, and their factor has the same size.
+    #[test]
+    fn issue_14_normal_equations_are_stored_banded() {
+        let ns = 5000;
+        let times: Vec<f64> = (0..ns).map(|k| f64::from(k) / 60.0).collect();
+        let y: Vec<Vec<f64>> = times.iter().map(|t| vec![t.sin(); 3]).collect();
+        let n = 2085;
+        let (normal, rhs, rows) = normal_equations(&times, &y, n, times[ns as usize - 1], 0.1);
+        assert_eq!(normal.band.len(), n * (BANDWIDTH + 1));
+        assert_eq!(rhs.shape(), (n, 3));
+        assert_eq!(rows.len(), ns as usize);
+        let chol = normal.cholesky().unwrap();
+        assert_eq!(chol.l.len(), n * (BANDWIDTH + 1));
+        // Not positive definite: a zero matrix, and a negative pivot.
+        assert!(SymmetricBand::zeros(5).cholesky().is_none());
+        let mut a = SymmetricBand::zeros(2);
+        a.add_lower(0, 0, 1.0);
+        a.add_lower(1, 0, 2.0);
+        a.add_lower(1, 1, 1.0);
+        assert!(a.cholesky().is_none());
+    }
+
     #[test]
     fn bad_input_is_an_error() {
         assert!(Motion::new(0.0, DMatrix::zeros(5, 1)).is_err());
@@ -462,5 +666,11 @@ mod tests {
         assert!(fit(&t[..3], &y[..3], &FitOptions::default()).is_err());
         let y_nan = vec![vec![f64::NAN]; 5];
         assert!(fit(&[0.0, 0.1, 0.2, 0.3, 0.4], &y_nan, &FitOptions::default()).is_err());
+        let mut ragged = vec![vec![0.0, 1.0]; 5];
+        ragged[3].pop();
+        assert_eq!(
+            fit(&[0.0, 0.1, 0.2, 0.3, 0.4], &ragged, &FitOptions::default()).unwrap_err(),
+            SplineError::Ragged { row: 3, found: 1, expected: 2 }
+        );
     }
 }

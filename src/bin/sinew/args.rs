@@ -1,7 +1,7 @@
 //! What the subcommands share: argument parsers, the motion arguments, model loading, the
-//! progress bar.
+//! progress bar, the output checks made before anything is computed, atomic writes.
 
-pub use std::path::PathBuf;
+pub use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
@@ -14,17 +14,17 @@ pub struct MotionArgs {
     /// Coordinates over time (.mot/.sto: one column per coordinate).
     #[arg(long)]
     pub motion: PathBuf,
-    /// Zero-phase low-pass cutoff for the coordinates [Hz] (OpenSim's ID tool uses 6).
-    #[arg(long = "lowpass-hz")]
+    /// Zero-phase low-pass cutoff for the coordinates [Hz] (OpenSim's ID tool uses 6), within [0.5, 1000].
+    #[arg(long = "lowpass-hz", value_parser = parse_lowpass, allow_hyphen_values = true)]
     pub lowpass_hz: Option<f64>,
     /// First time [s] (default: the motion's start).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_finite, allow_hyphen_values = true)]
     pub start: Option<f64>,
     /// Last time [s] (default: the motion's end).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_finite, allow_hyphen_values = true)]
     pub end: Option<f64>,
-    /// Gravity in ground, `gx,gy,gz` [m/s²] (default: the model's).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Gravity in ground, `gx,gy,gz` [m/s²] (default: the model's), magnitude at most 1000.
+    #[arg(long, value_parser = parse_gravity, allow_hyphen_values = true)]
     pub gravity: Option<[f64; 3]>,
 }
 
@@ -45,6 +45,93 @@ pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
     match v.as_slice() {
         [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
         _ => Err(format!("expected three finite numbers gx,gy,gz, got `{s}`")),
+    }
+}
+
+/// A number as typed (the parsers below bound it).
+fn number(s: &str) -> Result<f64, String> {
+    s.trim().parse::<f64>().map_err(|e| format!("`{s}`: {e}"))
+}
+
+/// A number within `[lo, hi]` (`(lo, hi]` when `open_lo`), `unit` after the range in the error.
+fn within(s: &str, lo: f64, open_lo: bool, hi: f64, unit: &str) -> Result<f64, String> {
+    let x = number(s)?;
+    let above = if open_lo { x > lo } else { x >= lo };
+    if x.is_finite() && above && x <= hi {
+        Ok(x)
+    } else {
+        Err(format!("must be within {}{lo}, {hi}]{unit}, got `{s}`", if open_lo { "(" } else { "[" }))
+    }
+}
+
+/// An integer within `lo..=hi`.
+fn count_within(s: &str, lo: usize, hi: usize) -> Result<usize, String> {
+    let n: usize = s.trim().parse().map_err(|e| format!("`{s}`: {e}"))?;
+    if (lo..=hi).contains(&n) { Ok(n) } else { Err(format!("must be within {lo}..={hi}, got {n}")) }
+}
+
+/// clap value parser: a finite number (no NaN, no infinity).
+pub fn parse_finite(s: &str) -> Result<f64, String> {
+    let x = number(s)?;
+    if x.is_finite() { Ok(x) } else { Err(format!("must be a finite number, got `{s}`")) }
+}
+
+/// clap value parser: a finite number >= 0 (weights, factors, thresholds, stiffness, rest).
+pub fn parse_nonneg(s: &str) -> Result<f64, String> {
+    let x = number(s)?;
+    if x.is_finite() && x >= 0.0 { Ok(x) } else { Err(format!("must be a finite number >= 0, got `{s}`")) }
+}
+
+/// clap value parser: a finite number > 0.
+pub fn parse_positive(s: &str) -> Result<f64, String> {
+    let x = number(s)?;
+    if x.is_finite() && x > 0.0 { Ok(x) } else { Err(format!("must be a finite number > 0, got `{s}`")) }
+}
+
+/// clap value parser: a sample rate within (0, 1000] Hz.
+pub fn parse_rate(s: &str) -> Result<f64, String> {
+    within(s, 0.0, true, 1000.0, " Hz")
+}
+
+/// clap value parser: a low-pass cutoff within [0.5, 1000] Hz.
+pub fn parse_lowpass(s: &str) -> Result<f64, String> {
+    within(s, 0.5, false, 1000.0, " Hz")
+}
+
+/// clap value parser: a height factor within [0.3, 3].
+pub fn parse_scale_height(s: &str) -> Result<f64, String> {
+    within(s, 0.3, false, 3.0, "")
+}
+
+/// clap value parser: a body mass within (10, 500] kg.
+pub fn parse_mass(s: &str) -> Result<f64, String> {
+    within(s, 10.0, true, 500.0, " kg")
+}
+
+/// clap value parser: repetitions within 1..=1000.
+pub fn parse_repetitions(s: &str) -> Result<usize, String> {
+    count_within(s, 1, 1000)
+}
+
+/// clap value parser: iterations per pass within 0..=100000.
+pub fn parse_iterations(s: &str) -> Result<usize, String> {
+    count_within(s, 0, 100_000)
+}
+
+/// clap value parser: a step interval >= 1.
+pub fn parse_step_interval(s: &str) -> Result<usize, String> {
+    let n: usize = s.trim().parse().map_err(|e| format!("`{s}`: {e}"))?;
+    if n >= 1 { Ok(n) } else { Err(format!("must be an integer >= 1, got {n}")) }
+}
+
+/// clap value parser: gravity `gx,gy,gz`, finite, magnitude at most 1000 m/s².
+pub fn parse_gravity(s: &str) -> Result<[f64; 3], String> {
+    let g = parse_vec3(s)?;
+    let norm = g.iter().map(|c| c * c).sum::<f64>().sqrt();
+    if norm <= 1000.0 {
+        Ok(g)
+    } else {
+        Err(format!("magnitude must be within [0, 1000] m/s², got {norm:.4e} (`{s}`)"))
     }
 }
 
@@ -79,8 +166,8 @@ pub fn parse_band(s: &str) -> Result<sinew::dynamics::ElasticBand, String> {
                 anchor = true;
             }
             "at" => band.attachment = triple(v)?,
-            "k" => band.stiffness = v.trim().parse().map_err(|e| format!("k `{v}`: {e}"))?,
-            "rest" => band.rest_length = v.trim().parse().map_err(|e| format!("rest `{v}`: {e}"))?,
+            "k" => band.stiffness = parse_nonneg(v).map_err(|e| format!("band k: {e}"))?,
+            "rest" => band.rest_length = parse_nonneg(v).map_err(|e| format!("band rest: {e}"))?,
             other => return Err(format!("unknown band key `{other}` (body, anchor, at, k, rest)")),
         }
     }
@@ -119,7 +206,7 @@ pub fn load_spec(name: &str) -> Result<sinew::model::ModelSpec> {
 #[derive(clap::Args, Clone, Default)]
 pub struct BvhArgs {
     /// Metres per BVH unit (default: detected from the leg length; CMU: 0.056444, cm: 0.01).
-    #[arg(long = "unit-scale")]
+    #[arg(long = "unit-scale", value_parser = parse_positive, allow_hyphen_values = true)]
     pub unit_scale: Option<f64>,
     /// The file's up axis `x,y,z` (default: detected; most files 0,1,0, some 0,0,1).
     #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
@@ -160,7 +247,7 @@ impl BvhArgs {
             calibration_frame: self.calibration_frame,
             first_frame: self.first_frame,
         };
-        Ok(sinew::input::bvh::BvhImportOptions { overrides, rig })
+        Ok(sinew::input::bvh::BvhImportOptions { overrides, rig, window: None })
     }
 
     /// Imports `clip` (read from `path`) onto `base`: prints the rig and the decisions, warns
@@ -203,4 +290,118 @@ pub fn report_import(imp: &sinew::input::bvh::BvhImport, path: &std::path::Path,
         anyhow::bail!("{}: {} plausibility check(s) failed (--strict)", path.display(), failed.len());
     }
     Ok(())
+}
+
+/// Extensions of a motion output (`sinew::output::Format::of`).
+pub const MOTION: &[&str] = &["mot", "sto", "glb", "json", "bvh"];
+/// Extensions of an OpenSim table (static optimization, inverse dynamics).
+pub const TABLE: &[&str] = &["sto", "mot"];
+/// A CSV output.
+pub const CSV: &[&str] = &["csv"];
+/// A JSON output (reports, models).
+pub const JSON: &[&str] = &["json"];
+/// A joint map (`--write-joint-map`).
+pub const JOINT_MAP: &[&str] = &["toml"];
+/// An output folder (created if missing), not a file.
+pub const FOLDER: &[&str] = &[];
+
+/// Checks every output before anything is read or computed: no output is one of the `inputs`
+/// or another output, each has an extension in its allowed list (a [`FOLDER`] output is a
+/// folder), and its folder exists and is writable. Errors name the flag and the path.
+pub fn check_outputs(inputs: &[&Path], outputs: &[(&str, &Path, &[&str])]) -> Result<()> {
+    let inputs: Vec<(&Path, PathBuf)> = inputs.iter().map(|p| (*p, identity(p))).collect();
+    let mut seen: Vec<(&str, PathBuf)> = Vec::new();
+    for &(flag, path, allowed) in outputs {
+        let id = identity(path);
+        if let Some((input, _)) = inputs.iter().find(|(_, i)| *i == id) {
+            anyhow::bail!(
+                "{flag} {}: is the input {} (an output never overwrites an input; choose another path)",
+                path.display(),
+                input.display()
+            );
+        }
+        if let Some((other, _)) = seen.iter().find(|(_, s)| *s == id) {
+            anyhow::bail!("{flag} {}: is also the path of {other} (each output needs its own path)", path.display());
+        }
+        seen.push((flag, id));
+        if allowed.is_empty() {
+            check_folder_output(flag, path)?;
+        } else {
+            check_extension(flag, path, allowed)?;
+            check_file_output(flag, path)?;
+        }
+    }
+    Ok(())
+}
+
+/// The path as the file system sees it: canonical when it exists, else its folder's canonical
+/// path joined with its name, else the absolute path.
+fn identity(p: &Path) -> PathBuf {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return c;
+    }
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_owned());
+    match (abs.parent(), abs.file_name()) {
+        (Some(dir), Some(name)) => std::fs::canonicalize(dir).map_or_else(|_| abs.clone(), |d| d.join(name)),
+        _ => abs,
+    }
+}
+
+fn check_extension(flag: &str, path: &Path, allowed: &[&str]) -> Result<()> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if ext.as_deref().is_some_and(|e| allowed.contains(&e)) {
+        return Ok(());
+    }
+    let list = allowed.iter().map(|e| format!(".{e}")).collect::<Vec<_>>().join(", ");
+    match ext {
+        Some(e) => anyhow::bail!("{flag} {}: unknown output extension `.{e}` (use {list})", path.display()),
+        None => anyhow::bail!("{flag} {}: no file extension (use {list})", path.display()),
+    }
+}
+
+/// The folder of a file output exists and is writable, and the path is not a folder.
+fn check_file_output(flag: &str, path: &Path) -> Result<()> {
+    anyhow::ensure!(!path.is_dir(), "{flag} {}: is a folder, not a file", path.display());
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    anyhow::ensure!(dir.is_dir(), "{flag} {}: the folder {} does not exist", path.display(), dir.display());
+    probe(flag, path, dir)
+}
+
+/// An output folder: an existing folder, or a path whose nearest existing ancestor is a
+/// folder (it is created); writable either way.
+fn check_folder_output(flag: &str, path: &Path) -> Result<()> {
+    if path.exists() {
+        anyhow::ensure!(path.is_dir(), "{flag} {}: exists and is not a folder", path.display());
+        return probe(flag, path, path);
+    }
+    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_owned());
+    let Some(dir) = abs.ancestors().skip(1).find(|a| a.exists()) else {
+        anyhow::bail!("{flag} {}: no existing folder above it", path.display());
+    };
+    anyhow::ensure!(dir.is_dir(), "{flag} {}: {} is not a folder", path.display(), dir.display());
+    probe(flag, path, dir)
+}
+
+/// Creates and removes a probe file in `dir`.
+fn probe(flag: &str, path: &Path, dir: &Path) -> Result<()> {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let p = dir.join(format!(".sinew-probe-{}-{n}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&p) {
+        Ok(f) => {
+            drop(f);
+            let _ = std::fs::remove_file(&p);
+            Ok(())
+        }
+        Err(e) => anyhow::bail!("{flag} {}: cannot write in the folder {}: {e}", path.display(), dir.display()),
+    }
+}
+
+/// Writes `bytes` to `path` atomically (`sinew::io::write_atomic`: a temporary file beside
+/// it, then a rename; a failed write leaves the old file).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    Ok(sinew::io::write_atomic(path, bytes)?)
 }

@@ -13,23 +13,28 @@ pub struct DemoArgs {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
-    /// Repetitions for the fatigue experiments.
-    #[arg(long, default_value_t = 50)]
+    /// Repetitions for the fatigue experiments, at most 1000.
+    #[arg(long, default_value_t = 50, value_parser = parse_repetitions, allow_hyphen_values = true)]
     pub repetitions: usize,
     /// Fatigability factor for the fatigue experiments (1 = calibrated).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub fatigability: f64,
-    /// Objective sample rate [Hz].
-    #[arg(long, default_value_t = 60.0)]
+    /// Objective sample rate [Hz], within (0, 1000].
+    #[arg(long, default_value_t = 60.0, value_parser = parse_rate, allow_hyphen_values = true)]
     pub rate: f64,
-    /// L-BFGS iterations per pass.
-    #[arg(long, default_value_t = 400)]
+    /// L-BFGS iterations per pass, at most 100000.
+    #[arg(long, default_value_t = 400, value_parser = parse_iterations, allow_hyphen_values = true)]
     pub iterations: usize,
+    /// When a pass fails, still write the outputs (best iterates); the exit status is non-zero
+    /// all the same.
+    #[arg(long = "keep-best")]
+    pub keep_best: bool,
 }
 
 /// Runs `sinew demo`.
 pub fn run(args: DemoArgs) -> Result<()> {
-    let DemoArgs { experiment, out, repetitions, fatigability, rate, iterations } = args;
+    let DemoArgs { experiment, out, repetitions, fatigability, rate, iterations, keep_best } = args;
+    check_outputs(&[], &[("--out", &out, FOLDER)])?;
     let exp = sinew::experiments::Experiment::from_name(&experiment).context("unknown experiment")?;
     let options = sinew::experiments::ExperimentOptions {
         transform: sinew::transform::TransformOptions {
@@ -58,7 +63,27 @@ pub fn run(args: DemoArgs) -> Result<()> {
     for c in &outcome.checks {
         println!("[{}] {}", if c.holds { "holds" } else { "FAILS" }, c.claim);
     }
+    let failures: Vec<String> = outcome
+        .runs
+        .iter()
+        .flat_map(|r| {
+            crate::transform::pass_failures(&r.result.report.passes).into_iter().map(|f| format!("{}: {f}", r.label))
+        })
+        .collect();
+    if !failures.is_empty() && !keep_best {
+        anyhow::bail!(
+            "the experiment failed, nothing written ({}); --keep-best writes the best iterates anyway",
+            failures.join("; ")
+        );
+    }
     let files = sinew::experiments::write_outcome(&outcome, &out)?;
     eprintln!("{} files in {} ({:.1} s)", files.len(), out.display(), start.elapsed().as_secs_f64());
+    if !failures.is_empty() {
+        anyhow::bail!(
+            "the experiment failed ({}); {} holds the best iterates of failed runs (--keep-best)",
+            failures.join("; "),
+            out.display()
+        );
+    }
     Ok(())
 }

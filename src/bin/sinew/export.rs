@@ -23,8 +23,8 @@ pub struct ExportArgs {
     /// default: the motion itself when it is a `.bvh`).
     #[arg(long)]
     pub bvh: Option<PathBuf>,
-    /// Sampling rate [Hz] (default: the source's).
-    #[arg(long)]
+    /// Sampling rate [Hz] (default: the source's), within (0, 1000].
+    #[arg(long, value_parser = parse_rate, allow_hyphen_values = true)]
     pub rate: Option<f64>,
     #[command(flatten)]
     pub clip: BvhArgs,
@@ -32,6 +32,15 @@ pub struct ExportArgs {
 
 /// Runs `sinew export`.
 pub fn run(args: ExportArgs) -> Result<()> {
+    let mut inputs: Vec<&Path> = vec![Path::new(&args.motion)];
+    inputs.extend(args.model.as_deref().map(Path::new));
+    inputs.extend(args.bvh.as_deref());
+    inputs.extend(args.clip.joints.as_deref());
+    let mut outputs: Vec<(&str, &Path, &[&str])> = vec![("--out", &args.out, MOTION)];
+    if let Some(p) = &args.clip.write_joint_map {
+        outputs.push(("--write-joint-map", p, JOINT_MAP));
+    }
+    check_outputs(&inputs, &outputs)?;
     let format = sinew::output::Format::of(&args.out)?;
     // The base model: given, or the one a Sinew motion names.
     let embedded = sinew::input::motion_file::embedded(&args.motion);

@@ -1,6 +1,6 @@
 //! Inverse dynamics: generalized forces of a motion (`--motion`) or of prescribed states (`--states`).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 use crate::args::*;
 
@@ -23,16 +23,16 @@ pub struct IdArgs {
     #[arg(long = "external-forces", requires = "states")]
     pub external_forces: Option<PathBuf>,
     /// Zero-phase low-pass cutoff [Hz] (with --motion).
-    #[arg(long = "lowpass-hz")]
+    #[arg(long = "lowpass-hz", value_parser = parse_lowpass, allow_hyphen_values = true)]
     pub lowpass_hz: Option<f64>,
     /// First time [s] (with --motion).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_finite, allow_hyphen_values = true)]
     pub start: Option<f64>,
     /// Last time [s] (with --motion).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_finite, allow_hyphen_values = true)]
     pub end: Option<f64>,
-    /// Gravity in ground `gx,gy,gz` [m/s²] (default: the model's).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Gravity in ground `gx,gy,gz` [m/s²] (default: the model's), magnitude at most 1000.
+    #[arg(long, value_parser = parse_gravity, allow_hyphen_values = true)]
     pub gravity: Option<[f64; 3]>,
     /// Output file (.sto for --motion, .csv for --states).
     #[arg(long)]
@@ -42,6 +42,12 @@ pub struct IdArgs {
 /// Runs `sinew id`.
 pub fn run(args: IdArgs) -> Result<()> {
     let IdArgs { model, motion, states, external_loads, external_forces, lowpass_hz, start, end, gravity, out } = args;
+    let mut inputs: Vec<&Path> = vec![Path::new(&model)];
+    inputs.extend(motion.as_deref());
+    inputs.extend(states.as_deref());
+    inputs.extend(external_loads.as_deref());
+    inputs.extend(external_forces.as_deref());
+    check_outputs(&inputs, &[("--out", &out, if motion.is_some() { TABLE } else { CSV })])?;
     let model = load(&model)?;
     let g = gravity.map_or(model.gravity, nalgebra::Vector3::from);
     if let Some(path) = motion {
@@ -59,7 +65,7 @@ pub fn run(args: IdArgs) -> Result<()> {
         );
     } else if let Some(path) = states {
         let csv = sinew::output::tables::id_states_csv(&model, &path, external_forces.as_deref(), &g)?;
-        std::fs::write(&out, csv).with_context(|| format!("writing {}", out.display()))?;
+        write_atomic(&out, csv.as_bytes())?;
     }
     Ok(())
 }

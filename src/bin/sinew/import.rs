@@ -1,6 +1,6 @@
 //! Import a BVH clip onto the model (scaled to the skeleton, fitted by inverse kinematics).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 use crate::args::*;
 
@@ -24,13 +24,23 @@ pub struct ImportArgs {
     #[arg(long)]
     pub credit: Option<String>,
     /// Knot spacing of the spline fit for `.json` output [s].
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = 0.02, value_parser = parse_positive, allow_hyphen_values = true)]
     pub spacing: f64,
 }
 
 /// Runs `sinew import`.
 pub fn run(args: ImportArgs) -> Result<()> {
     let ImportArgs { bvh, model, out, report, clip: clip_args, credit, spacing } = args;
+    let mut inputs: Vec<&Path> = vec![&bvh, Path::new(&model)];
+    inputs.extend(clip_args.joints.as_deref());
+    let mut outputs: Vec<(&str, &Path, &[&str])> = vec![("--out", &out, &["mot", "sto", "json"])];
+    if let Some(p) = &report {
+        outputs.push(("--report", p, JSON));
+    }
+    if let Some(p) = &clip_args.write_joint_map {
+        outputs.push(("--write-joint-map", p, JOINT_MAP));
+    }
+    check_outputs(&inputs, &outputs)?;
     let base = sinew::load_model(&model)?;
     let clip = sinew::io::bvh::read_bvh(&bvh)?;
     let start = std::time::Instant::now();
@@ -48,7 +58,7 @@ pub fn run(args: ImportArgs) -> Result<()> {
     let imp = imp?;
     let scaled = imp.model.compile()?;
     let name = bvh.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    if out.extension().is_some_and(|e| e == "json") {
+    if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
         let fit = sinew::solver::motion::FitOptions { spacing, smoothing: 1e-4 };
         let (mut file, _) = sinew::input::motion_file::MotionFile::from_samples(&scaled, &imp.time, &imp.q, &fit)?;
         file.name.clone_from(&name);
@@ -66,8 +76,7 @@ pub fn run(args: ImportArgs) -> Result<()> {
         sinew::io::write_storage(&sinew::input::motion_file::mot_storage(&scaled, &name, &imp.time, &imp.q), &out)?;
     }
     if let Some(p) = report {
-        std::fs::write(&p, serde_json::to_string_pretty(&imp.report)? + "\n")
-            .with_context(|| format!("writing {}", p.display()))?;
+        write_atomic(&p, (serde_json::to_string_pretty(&imp.report)? + "\n").as_bytes())?;
     }
     eprintln!(
         "{} frames in {:.0} ms; RMS joint-centre error {:.4} m (max {:.4} m) -> {}",

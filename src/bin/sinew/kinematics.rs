@@ -1,6 +1,6 @@
 //! Musculotendon lengths and moment arms (and body poses) at given poses.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 use crate::args::*;
 
@@ -24,13 +24,18 @@ pub struct KinematicsArgs {
 /// Runs `sinew kinematics`.
 pub fn run(args: KinematicsArgs) -> Result<()> {
     let KinematicsArgs { model, poses, out, bodies } = args;
+    let mut outputs: Vec<(&str, &Path, &[&str])> = vec![("--out", &out, CSV)];
+    if let Some(p) = &bodies {
+        outputs.push(("--bodies", p, CSV));
+    }
+    check_outputs(&[&poses, Path::new(&model)], &outputs)?;
     let model = load(&model)?;
     let table = sinew::io::table::read_csv(&poses)?;
     let poses = sinew::output::tables::read_poses(&model, &table)?;
     let (csv, body_csv) = sinew::output::tables::kinematics_csv(&model, &poses, bodies.is_some());
-    std::fs::write(&out, csv).with_context(|| format!("writing {}", out.display()))?;
+    write_atomic(&out, csv.as_bytes())?;
     if let (Some(path), Some(text)) = (bodies, body_csv) {
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        write_atomic(&path, text.as_bytes())?;
     }
     Ok(())
 }

@@ -30,6 +30,7 @@ pub fn run(command: ModelCommand) -> Result<()> {
             print!("{}", sinew::output::tables::model_info(&load(&model)?));
         }
         ModelCommand::Convert { model, out } => {
+            check_outputs(&[Path::new(&model)], &[("--out", &out, JSON)])?;
             let spec = if std::path::Path::new(&model).extension().is_some_and(|e| e == "osim") {
                 let import = sinew::io::read_osim(std::path::Path::new(&model))?;
                 for note in &import.notes {

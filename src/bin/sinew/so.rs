@@ -16,16 +16,16 @@ pub struct SoArgs {
     #[arg(long = "strength", value_parser = parse_strength)]
     pub strength: Vec<(String, f64)>,
     /// Contact: largest height of a touching point [m].
-    #[arg(long = "contact-height", default_value_t = 0.06)]
+    #[arg(long = "contact-height", default_value_t = 0.06, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub contact_height: f64,
     /// Contact: largest speed of a touching point [m/s] (raise it for treadmill walking).
-    #[arg(long = "contact-speed", default_value_t = 0.5)]
+    #[arg(long = "contact-speed", default_value_t = 0.5, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub contact_speed: f64,
     /// Effort weight on Σ (f/F0)².
-    #[arg(long = "effort-weight", default_value_t = 1.0)]
+    #[arg(long = "effort-weight", default_value_t = 1.0, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub effort_weight: f64,
     /// Solve every N-th frame of the motion (OpenSim's step_interval; the subject01 setup uses 10).
-    #[arg(long = "step-interval", default_value_t = 1)]
+    #[arg(long = "step-interval", default_value_t = 1, value_parser = parse_step_interval, allow_hyphen_values = true)]
     pub step_interval: usize,
     /// Include passive fiber forces in the muscle bounds (the paper's rigid-tendon model).
     #[arg(long = "passive-forces")]
@@ -60,6 +60,17 @@ pub fn run(args: SoArgs) -> Result<()> {
         out_residuals,
         out_grf,
     } = args;
+    let mut inputs: Vec<&Path> = vec![&motion.motion, Path::new(&motion.model)];
+    inputs.extend(external_loads.as_deref());
+    let mut outputs: Vec<(&str, &Path, &[&str])> =
+        vec![("--out-forces", &out_forces, TABLE), ("--out-activations", &out_activations, TABLE)];
+    if let Some(p) = &out_residuals {
+        outputs.push(("--out-residuals", p, TABLE));
+    }
+    if let Some(p) = &out_grf {
+        outputs.push(("--out-grf", p, TABLE));
+    }
+    check_outputs(&inputs, &outputs)?;
     let model = load(&motion.model)?;
     let storage = sinew::io::read_storage(&motion.motion)?;
     let st =

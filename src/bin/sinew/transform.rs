@@ -17,47 +17,48 @@ pub struct TransformArgs {
     /// applied to it; a `.mot` must be of this model.
     #[arg(long, default_value = "gait2392")]
     pub model: String,
-    /// Conditions from a JSON file (as saved in a report or by the viewer); flags below add to it.
+    /// Conditions from a JSON file: a conditions object, or a `--report` of an earlier run (its
+    /// `conditions`); flags below add to it.
     #[arg(long)]
     pub conditions: Option<PathBuf>,
     /// Strength multiplier on the active part of a group or muscle, `GROUP=FACTOR` (repeatable).
     #[arg(long = "strength", value_parser = parse_strength)]
     pub strength: Vec<(String, f64)>,
     /// Gravity tilted by DEG about the lateral axis (positive: uphill), within ±90.
-    #[arg(long = "gravity-tilt", allow_hyphen_values = true)]
+    #[arg(long = "gravity-tilt", value_parser = parse_finite, allow_hyphen_values = true)]
     pub gravity_tilt: Option<f64>,
     /// Elastic band `body=calcn_r,anchor=X:Y:Z,k=N_PER_M[,at=X:Y:Z][,rest=M]` (repeatable; anchor in ground, `at` in the body).
     #[arg(long = "band", value_parser = parse_band)]
     pub band: Vec<sinew::dynamics::ElasticBand>,
-    /// Body height factor (uniform scaling).
-    #[arg(long = "scale-height")]
+    /// Body height factor (uniform scaling), within [0.3, 3].
+    #[arg(long = "scale-height", value_parser = parse_scale_height, allow_hyphen_values = true)]
     pub scale_height: Option<f64>,
-    /// Body mass [kg].
-    #[arg(long)]
+    /// Body mass [kg], within (10, 500].
+    #[arg(long, value_parser = parse_mass, allow_hyphen_values = true)]
     pub mass: Option<f64>,
-    /// Repetitions (fatigue between them).
-    #[arg(long)]
+    /// Repetitions (fatigue between them), at most 1000.
+    #[arg(long, value_parser = parse_repetitions, allow_hyphen_values = true)]
     pub repetitions: Option<usize>,
     /// Rest between repetitions [s].
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub rest: f64,
     /// Fatigue model: `3cc` (three-compartment) or `ph` (the paper's, reconstructed).
     #[arg(long = "fatigue-model", default_value = "3cc", value_parser = ["3cc", "ph", "pH"])]
     pub fatigue_model: String,
     /// Fatigability factor (1 = calibrated endurance parameters).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub fatigability: f64,
     /// Only the part `T0,T1` of the motion [s].
     #[arg(long, value_parser = parse_window)]
     pub window: Option<(f64, f64)>,
-    /// Objective sample rate [Hz].
-    #[arg(long, default_value_t = 60.0)]
+    /// Objective sample rate [Hz], within (0, 1000].
+    #[arg(long, default_value_t = 60.0, value_parser = parse_rate, allow_hyphen_values = true)]
     pub rate: f64,
-    /// L-BFGS iterations per pass.
-    #[arg(long, default_value_t = 400)]
+    /// L-BFGS iterations per pass, at most 100000.
+    #[arg(long, default_value_t = 400, value_parser = parse_iterations, allow_hyphen_values = true)]
     pub iterations: usize,
     /// Weight of the tracking term [N²·m² per rad²] (lower: the motion may change more).
-    #[arg(long = "tracking-weight")]
+    #[arg(long = "tracking-weight", value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub tracking_weight: Option<f64>,
     /// Balance term of J: `root` (the wrench the chosen ground reaction cannot supply) or
     /// `zmp` (the paper's τ₊ of the ZMP against the support polygon, no chosen ground reaction).
@@ -74,15 +75,31 @@ pub struct TransformArgs {
     /// JSON report: conditions, J and every term before and after each pass, iterations, time, signatures.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// When a pass fails, still write its best iterate (and the report); the exit status is
+    /// non-zero all the same.
+    #[arg(long = "keep-best")]
+    pub keep_best: bool,
 }
 
 /// Runs `sinew transform`.
 pub fn run(args: TransformArgs) -> Result<()> {
-    // The output's format is known before anything is computed.
-    sinew::output::Format::of(&args.out)?;
+    // The outputs are checked before anything is read or computed.
+    let mut inputs: Vec<&Path> = vec![Path::new(&args.motion), Path::new(&args.model)];
+    inputs.extend(args.conditions.as_deref());
+    inputs.extend(args.bvh.as_deref());
+    inputs.extend(args.clip.joints.as_deref());
+    let mut outputs: Vec<(&str, &Path, &[&str])> = vec![("--out", &args.out, MOTION)];
+    if let Some(p) = &args.report {
+        outputs.push(("--report", p, JSON));
+    }
+    if let Some(p) = &args.clip.write_joint_map {
+        outputs.push(("--write-joint-map", p, JOINT_MAP));
+    }
+    check_outputs(&inputs, &outputs)?;
     let base = load_spec(&args.model)?;
     let source = sinew::input::read_source(&args.motion)?;
-    let mut open = sinew::input::OpenOptions::default();
+    // The window is cut as the motion is opened: a long clip costs what the window costs.
+    let mut open = sinew::input::OpenOptions { window: args.window, ..Default::default() };
     if let sinew::input::Source::Bvh(clip, _) = &source {
         open.bvh = args.clip.options(clip)?;
     }
@@ -91,10 +108,7 @@ pub fn run(args: TransformArgs) -> Result<()> {
     if let Some(imp) = &opened.bvh {
         report_import(imp, std::path::Path::new(&args.motion), args.clip.strict)?;
     }
-    let motion = match args.window {
-        Some((t0, t1)) => sinew::input::crop(&opened.motion, t0, t1)?,
-        None => opened.motion.clone(),
-    };
+    let motion = opened.motion.clone();
     let cond = conditions(&args)?;
     let options = options(&args);
     let bar = progress_bar(1 + cond.repetitions.as_ref().map_or(1, |r| r.count));
@@ -115,23 +129,65 @@ pub fn run(args: TransformArgs) -> Result<()> {
             p.name, p.before.j, p.after.j, p.before.total, p.after.total, p.iterations, p.seconds, p.status
         );
     }
+    let failures = pass_failures(&r.passes);
+    if !failures.is_empty() && !args.keep_best {
+        anyhow::bail!(
+            "the transformation failed, nothing written ({}); --keep-best writes the best iterate anyway",
+            failures.join("; ")
+        );
+    }
     write_result(&args, &base, &opened, &cond, &result)?;
     eprintln!("-> {}", args.out.display());
     if let Some(p) = &args.report {
-        std::fs::write(p, serde_json::to_string_pretty(r)? + "\n")
-            .with_context(|| format!("writing {}", p.display()))?;
+        write_atomic(p, (serde_json::to_string_pretty(r)? + "\n").as_bytes())?;
         eprintln!("report -> {}", p.display());
     }
+    if !failures.is_empty() {
+        anyhow::bail!(
+            "the transformation failed ({}); {} holds the best iterate of a failed run (--keep-best)",
+            failures.join("; "),
+            args.out.display()
+        );
+    }
     Ok(())
+}
+
+/// The passes that failed (status `Failed` or `Cancelled`, or non-finite terms), one message
+/// each; a warning for each pass that stopped at its iteration limit.
+pub fn pass_failures(passes: &[sinew::transform::PassReport]) -> Vec<String> {
+    use sinew::spacetime::Status;
+    let mut failures = Vec::new();
+    for p in passes {
+        let finite = p.after.j.is_finite() && p.after.total.is_finite();
+        match p.status {
+            Status::Failed | Status::Cancelled => {
+                failures.push(format!("{}: {:?}: {}", p.name, p.status, p.reason));
+            }
+            _ if !finite => {
+                failures.push(format!("{}: non-finite terms (J {}, total {})", p.name, p.after.j, p.after.total));
+            }
+            Status::MaxIterations => eprintln!(
+                "warning: {}: {:?} after {} iterations, J {:.4e}: not converged (raise --iterations)",
+                p.name, p.status, p.iterations, p.after.j
+            ),
+            Status::Converged => {}
+        }
+    }
+    failures
 }
 
 /// The conditions: a conditions file, then the flags added to it.
 fn conditions(args: &TransformArgs) -> Result<sinew::transform::Conditions> {
     let mut cond = match &args.conditions {
-        Some(p) => serde_json::from_str::<sinew::transform::Conditions>(
-            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
-        )
-        .with_context(|| format!("{}: not a conditions JSON", p.display()))?,
+        Some(p) => {
+            let text = sinew::io::read_text(p, sinew::io::MAX_INPUT_BYTES)?;
+            // A report of an earlier run carries its conditions: take them (strictly parsed).
+            let report = serde_json::from_str::<serde_json::Value>(&text)
+                .ok()
+                .filter(|v| v.get("passes").is_some())
+                .and_then(|v| v.get("conditions").map(ToString::to_string));
+            sinew::transform::Conditions::from_json(report.as_deref().unwrap_or(&text), p)?
+        }
         None => sinew::transform::Conditions::default(),
     };
     cond.strength.extend(args.strength.iter().cloned());
