@@ -394,14 +394,20 @@ fn planted_heights(model: &Model, samples: &[Vec<f64>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The range the limits term holds per coordinate: rotations and short translations their
-/// model range, long translations (the root's) none.
+/// The range the limits term holds per coordinate. The root's coordinates have none: a heading,
+/// a tilt of the whole body or its place in the room is no joint (gait2392's ±90° on
+/// `pelvis_rotation` would turn a turning walk back). Every other coordinate keeps its model
+/// range as an anatomical soft limit, whether the model clamps it or not (gait2392 clamps none;
+/// its ranges are its authors' joint ranges).
 fn limits(model: &Model) -> Vec<[f64; 2]> {
     model
         .coordinates()
         .iter()
-        .map(|c| {
-            if c.motion_type == MotionType::Rotational || c.range[1] - c.range[0] < 5.0 { c.range } else { [-1e9, 1e9] }
+        .enumerate()
+        .map(|(i, c)| {
+            let free = model.is_root_coordinate(i)
+                || (c.motion_type != MotionType::Rotational && c.range[1] - c.range[0] >= 5.0);
+            if free { [-1e9, 1e9] } else { c.range }
         })
         .collect()
 }

@@ -209,3 +209,36 @@ fn spacetime_iteration_limit_returns_the_best_iterate() {
     assert!(sol.after.total < sol.before.total);
     assert!(!sol.reason.is_empty());
 }
+
+/// Issue 13: a heading is not a joint. The walk turned by 143° (beyond gait2392's ±90° range of
+/// `pelvis_rotation`) keeps its heading through a base transform.
+#[test]
+fn issue_13_a_heading_beyond_the_pelvis_range_is_kept() {
+    let base = sinew::gait2392();
+    let walk = sinew::input::open_motion("walk", &base, "gait2392", &Default::default()).unwrap();
+    let mut m = crop(&walk.motion, 0.2, 1.0).unwrap();
+    let model = walk.spec.compile().unwrap();
+    let yaw = model.coordinate_id("pelvis_rotation").unwrap().index();
+    let turn = 2.5; // rad
+    m.control.column_mut(yaw).add_scalar_mut(turn);
+    let options = sinew::transform::TransformOptions {
+        sample_rate: 30.0,
+        first_pass_iterations: 20,
+        iterations: 1,
+        ..Default::default()
+    };
+    let r =
+        sinew::transform::transform(&walk.spec, &m, &Default::default(), &options, &mut |_| Control::Continue).unwrap();
+    let (mut q, mut v, mut a) = (vec![0.0; 23], vec![0.0; 23], vec![0.0; 23]);
+    let (mut qr, mut vr, mut ar) = (vec![0.0; 23], vec![0.0; 23], vec![0.0; 23]);
+    let mut worst: f64 = 0.0;
+    for k in 0..=20 {
+        let s = f64::from(k) / 20.0;
+        r.first_pass.eval(s * r.first_pass.duration, &mut q, &mut v, &mut a);
+        m.eval(s * m.duration, &mut qr, &mut vr, &mut ar);
+        worst = worst.max((q[yaw] - qr[yaw]).abs());
+    }
+    println!("heading turned by {turn} rad: largest change in the first pass {:.2}°", worst.to_degrees());
+    // Measured 2.4° (and 14.1° with the pelvis range still held after these 20 iterations).
+    assert!(worst.to_degrees() < 6.0, "{}", worst.to_degrees());
+}
