@@ -1,4 +1,5 @@
-//! Issue 6's speed targets: the spacetime objective and its exact gradient for a 1.2 s walk
+//! Issue 6's and 13's speed targets: the spacetime objective and its exact gradient (and the
+//! Gauss–Newton normal equations) for a 1.2 s walk
 //! sampled at 100 Hz (at most 10 ms on this 2-core machine), the limp transformation end to
 //! end (at most 10 s), and one fatigued front-kick repetition (the 50-kick experiment, at most
 //! 2 minutes, is 50 of them plus the first pass; its wall time is recorded from `sinew demo`).
@@ -39,7 +40,25 @@ fn bench(c: &mut Criterion) {
     g.bench_function("objective_and_gradient/walk_1.2s_100Hz", |b| {
         b.iter(|| black_box(problem.evaluate(black_box(&x), Some(&mut grad)).unwrap()))
     });
+    // The same with the Gauss–Newton normal equations (what one Levenberg–Marquardt step costs
+    // besides its banded solve).
+    let mut normal = problem.normal_equations();
+    g.bench_function("objective_gradient_normal/walk_1.2s_100Hz", |b| {
+        b.iter(|| black_box(problem.evaluate_normal(black_box(&x), &mut grad, &mut normal).unwrap()))
+    });
     g.sample_size(10);
+    // Issue 13: a converged base transform of 1.6 s of the walk at 60 Hz (one pass).
+    let base_window = crop(&walk, 0.0, 1.6).unwrap();
+    g.bench_function("transform/base_walk_1.6s", |b| {
+        b.iter(|| {
+            black_box(
+                transform(&spec, &base_window, &Conditions::default(), &TransformOptions::default(), &mut |_| {
+                    Control::Continue
+                })
+                .unwrap(),
+            )
+        })
+    });
     // The limp, end to end: both passes on the demo's 1.6 s of the walk.
     let limp = crop(&walk, 0.0, 1.6).unwrap();
     let cond = Conditions { strength: vec![("right_leg".into(), 0.2)], ..Conditions::default() };

@@ -34,7 +34,7 @@ fn bench(c: &mut Criterion) {
     };
     let states = fixture_states(&model);
     let mut options = FrameOptions::new(&model);
-    options.thresholds = sinew::dynamics::ContactThresholds { max_height: 0.06, max_speed: 1.6 };
+    options.thresholds = sinew::dynamics::ContactThresholds { max_height: 0.06, max_speed: 1.6, belt: [0.0; 3] };
     let mut g = c.benchmark_group("static_opt");
     // One frame: the QP alone, warm-started from the previous frame (alternating two frames).
     let mut so = FrameProblem::new(&model, options.clone());

@@ -11,6 +11,7 @@
 //! | the model | [`model`], [`io`] | [`gait2392`], [`load_model`] → `ModelSpec::compile` |
 //! | the motion | [`input`] | [`input::open_motion`] (embedded, `.json`, `.bvh`, `.mot`/`.sto`) |
 //! | states, inverse dynamics, balance | [`states`] | [`states::motion_states`], [`states::inverse_dynamics`] |
+//! | which feet may push, the treadmill belt | [`contact_plan`] | [`contact_plan::plan_contacts`], [`contact_plan::estimate_belt`] |
 //! | one frame: can the muscles do it? | [`frame`] | [`frame::FrameProblem`] |
 //! | every frame | [`static_opt`] | [`static_opt::static_optimization`] |
 //! | the nearest feasible motion | [`spacetime`] | [`spacetime::Problem`], [`spacetime::optimize`] |
@@ -42,6 +43,7 @@
 
 #![allow(clippy::result_large_err)] // ImportError carries file, line and element context.
 
+pub mod contact_plan;
 #[cfg(feature = "experiments")]
 pub mod experiments;
 pub mod frame;

@@ -6,6 +6,7 @@ use std::time::Instant;
 use sinew_dynamics::Environment;
 use sinew_model::Model;
 
+use crate::contact_plan::{ContactSettings, plan_contacts_states};
 use crate::frame::{BalanceMode, Contacts, FrameInput, FrameOptions, FrameProblem, FrameSolution, Request};
 use crate::states::{MotionStates, StatesError, load_bodies, loads_at};
 
@@ -21,8 +22,10 @@ pub struct SoRun {
 }
 
 /// Runs the per-frame problem over `states`; with `loads` the measured loads are applied and
-/// no ground reaction is chosen, otherwise the contact points detected under
-/// `options.thresholds` supply it. `strength` holds one factor per muscle (`None`: full).
+/// no ground reaction is chosen, otherwise the contact points of the contact plan under
+/// `options.thresholds` supply it ([`crate::contact_plan::plan_contacts_states`]: the height
+/// and belt-relative speed tests with hysteresis and cleanup; the belt is the thresholds', so a
+/// caller that wants `--treadmill auto` resolves it first and passes the resolved thresholds). `strength` holds one factor per muscle (`None`: full).
 ///
 /// # Errors
 /// A loads file that does not cover the frames or names unknown bodies, a strength vector of
@@ -46,13 +49,18 @@ pub fn static_optimization(
         });
     }
     let t = &options.thresholds;
-    if !(t.max_height.is_finite() && t.max_height >= 0.0 && t.max_speed.is_finite() && t.max_speed >= 0.0) {
+    if !(t.max_height.is_finite()
+        && t.max_height >= 0.0
+        && t.max_speed.is_finite()
+        && t.max_speed >= 0.0
+        && t.belt.iter().all(|b| b.is_finite()))
+    {
         // NaN thresholds would silently turn every contact off.
         return Err(StatesError::InvalidArgument {
             what: "thresholds",
             message: format!(
-                "contact thresholds must be finite and >= 0, got height {} m, speed {} m/s",
-                t.max_height, t.max_speed
+                "contact thresholds must be finite and >= 0, got height {} m, speed {} m/s, belt {:?} m/s",
+                t.max_height, t.max_speed, t.belt
             ),
         });
     }
@@ -63,6 +71,14 @@ pub fn static_optimization(
         });
     }
     let gravity = options.gravity;
+    // The contact plan, for the frames without measured loads.
+    let plan = if loads.is_some_and(|l| !l.forces().is_empty()) {
+        None
+    } else {
+        let mut settings = ContactSettings::new(options.thresholds);
+        settings.gravity = Some(gravity.into());
+        Some(plan_contacts_states(model, states, &settings).plan)
+    };
     let mut problem = FrameProblem::new(model, options);
     let mut frames = vec![FrameSolution::new(model); states.time.len()];
     let mut applied = Vec::new();
@@ -77,7 +93,10 @@ pub fn static_optimization(
             a: &states.a[f],
             env: Environment { gravity, loads: &point_loads, bands: &[] },
             strength: &strength,
-            contacts: if point_loads.is_empty() { Contacts::Detect } else { Contacts::None },
+            contacts: match &plan {
+                Some(p) if point_loads.is_empty() => Contacts::Plan(&p[f]),
+                _ => Contacts::None,
+            },
         };
         problem
             .solve(model, &input, request)

@@ -308,6 +308,10 @@ pub struct FrameProblem {
     root_grad: Force,
     solution: FrameSolution,
     gradient: FrameGradient,
+    /// The QP's active set at the last solve.
+    bounds: Vec<sinew_solver::qp::BoundState>,
+    /// Gauss–Newton scratch and result (see [`FrameProblem::gauss_newton`]).
+    gn: sensitivity::GaussNewton,
 }
 
 impl FrameProblem {
@@ -341,6 +345,8 @@ impl FrameProblem {
             root_grad: Force::ZERO,
             solution: FrameSolution::new(model),
             gradient: FrameGradient { dq: DVector::zeros(nv), dv: DVector::zeros(nv), da: DVector::zeros(nv) },
+            bounds: vec![sinew_solver::qp::BoundState::Free; ncol],
+            gn: sensitivity::GaussNewton::new(nv, ncol),
             options,
         }
     }
@@ -496,6 +502,7 @@ impl FrameProblem {
         out.weighted_residual_sq = sol.residual.iter().zip(&qp.weight).map(|(r, w)| w * r * r).sum();
         out.residuals.copy_from_slice(sol.residual.as_slice());
         self.x.copy_from_slice(sol.x);
+        self.bounds.copy_from_slice(sol.bounds);
         for i in 0..model.nv() {
             self.g[i] = sol.dvalue_dtarget(i);
         }

@@ -17,7 +17,7 @@
 //! structure does not jump between evaluations. Under the paper's ZMP balance term the smooth
 //! cost `s²(W, polygon)` adds its own chain (see [`FrameProblem::add_balance_gradient`]).
 
-use nalgebra::{Matrix6, Vector2, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix6, Vector2, Vector3, Vector6};
 use sinew_dynamics::contact::{add_contact_force_derivative, same_joint_column_derivative};
 use sinew_dynamics::muscle_derivatives::add_muscle_speed_gradient;
 use sinew_dynamics::zmp::smooth_balance_polygon_gradient;
@@ -113,9 +113,135 @@ impl FrameProblem {
             self.tmp.gemv_tr(1.0, &self.contact_d, &self.g, 0.0);
             grad.dq -= &self.tmp;
         }
-        if zmp_objective && sol.balance.cost > 0.0 {
+        self.gn.balance_cost = 0.0;
+        let cost = self.solution.balance.cost;
+        if zmp_objective && cost > 0.0 {
+            // The balance cost's own state gradient, kept for its Gauss–Newton term.
+            let nv = model.nv();
+            let g = &self.gradient;
+            self.gn.balance.rows_mut(0, nv).copy_from(&g.dq);
+            self.gn.balance.rows_mut(nv, nv).copy_from(&g.dv);
+            self.gn.balance.rows_mut(2 * nv, nv).copy_from(&g.da);
             self.add_balance_gradient(model);
+            let g = &self.gradient;
+            for c in 0..nv {
+                self.gn.balance[c] = g.dq[c] - self.gn.balance[c];
+                self.gn.balance[nv + c] = g.dv[c] - self.gn.balance[nv + c];
+                self.gn.balance[2 * nv + c] = g.da[c] - self.gn.balance[2 * nv + c];
+            }
+            self.gn.balance_cost = cost;
         }
+    }
+
+    /// The Gauss–Newton curvature of the frame's optimal value `V` in the state
+    /// `s = (q, v, a)` (`3 nv × 3 nv`), after a solve with the gradient:
+    ///
+    /// ```text
+    /// H = D̃ᵀ ∇²_τ V D̃,   ∇²_τ V = 2 (W⁻¹ + C_F E_F⁻¹ C_Fᵀ)⁻¹,   D̃ = [∂τ/∂q − ∂(J_cᵀ f)/∂q, ∂τ/∂v, M]
+    /// ```
+    ///
+    /// `∇²_τ V` is exact for the QP's active set (free columns `F`; Woodbury's identity turns the
+    /// projection `W − W C_F (C_Fᵀ W C_F + E_F)⁻¹ C_Fᵀ W` into this small form). Left out, as in any
+    /// Gauss–Newton model: the second derivatives of `τ_ID`, the capacities' change with the
+    /// pose, and the forces' own response to the moment arms (a term proportional to the
+    /// residual); the gradient keeps them all exactly. Under the paper's ZMP term the
+    /// smooth cost `s²` adds its rank-one Gauss–Newton term `∇s² ∇s²ᵀ / (2 s²)`.
+    pub fn gauss_newton(&mut self, model: &Model, q: &[f64]) -> &mut DMatrix<f64> {
+        let nv = model.nv();
+        let nm = model.nmuscles();
+        let gn = &mut self.gn;
+        // M = W⁻¹ + C_F E_F⁻¹ C_Fᵀ = W⁻¹ + SᵀS with the rows of S the free columns of C scaled
+        // by 1/√e.
+        let ncol = self.qp.c.ncols();
+        for j in 0..ncol {
+            let scale = if self.bounds[j] == BoundState::Free {
+                1.0 / self.qp.regularization[j].max(1e-12).sqrt()
+            } else {
+                0.0
+            };
+            for r in 0..nv {
+                gn.scaled[(j, r)] = scale * self.qp.c[(r, j)];
+            }
+        }
+        gn.m.gemm_tr(1.0, &gn.scaled, &gn.scaled, 0.0);
+        for i in 0..nv {
+            gn.m[(i, i)] += 1.0 / self.qp.weight[i];
+        }
+        let d = &self.deriv;
+        for r in 0..nv {
+            for c in 0..nv {
+                gn.d[(r, c)] = d.dtau_dq[(r, c)] - self.contact_d[(r, c)];
+                gn.d[(r, nv + c)] = d.dtau_dv[(r, c)];
+                gn.d[(r, 2 * nv + c)] = d.dtau_da[(r, c)];
+            }
+        }
+        // The muscles' part of the pose Jacobian at fixed forces: −∂(A f)/∂q = Σₘ fₘ ∇²Lₘ, one
+        // Hessian-vector product per coordinate.
+        if self.x[..nm].iter().any(|f| *f != 0.0) {
+            for j in 0..nv {
+                // A coordinate no muscle spans has no column (its moment-arm row is zero).
+                if d.dynamics.kin.moment_arm.row(j).iter().all(|a| *a == 0.0) {
+                    continue;
+                }
+                gn.unit.fill(0.0);
+                gn.unit[j] = 1.0;
+                gn.column.fill(0.0);
+                add_muscle_speed_gradient(
+                    model,
+                    &d.dynamics.kin,
+                    &mut self.muscle,
+                    q,
+                    &gn.unit,
+                    &self.x[..nm],
+                    &mut gn.column,
+                );
+                for r in 0..nv {
+                    gn.d[(r, j)] += gn.column[r];
+                }
+            }
+        }
+        // Muscles held at a bound that moves with the pose: r = τ − Aₘ bₘ(L, L̇) − …, so
+        // ∂r/∂q = b′_L Aₘ Aₘᵀ and ∂r/∂q̇ = b′_L̇ Aₘ Aₘᵀ (∂L/∂q = ∂L̇/∂q̇ = −Aₘᵀ; the bound's
+        // change through ∂L̇/∂q is left out).
+        let kin = &d.dynamics.kin;
+        for m in 0..nm {
+            let cap = &kin.capacity[m];
+            let (b_l, b_s) = match self.bounds[m] {
+                BoundState::Upper if self.options.passive_forces => (cap.df_max_dlength, cap.df_max_dspeed),
+                BoundState::Upper => (cap.df_max_dlength - cap.df_min_dlength, cap.df_max_dspeed),
+                BoundState::Lower if self.options.passive_forces => (cap.df_min_dlength, 0.0),
+                _ => continue,
+            };
+            let a = kin.moment_arm.column(m);
+            for c in 0..nv {
+                let ac = a[c];
+                if ac == 0.0 {
+                    continue;
+                }
+                for r in 0..nv {
+                    gn.d[(r, c)] += b_l * a[r] * ac;
+                    gn.d[(r, nv + c)] += b_s * a[r] * ac;
+                }
+            }
+        }
+        gn.x.copy_from(&gn.d);
+        // H = 2 D̃ᵀ M⁻¹ D̃ = 2 (L⁻¹ D̃)ᵀ (L⁻¹ D̃) with M = L Lᵀ.
+        if cholesky_in_place(&mut gn.m) && gn.m.solve_lower_triangular_mut(&mut gn.x) {
+            gn.hessian.gemm_tr(2.0, &gn.x, &gn.x, 0.0);
+        } else {
+            gn.hessian.fill(0.0);
+        }
+        if gn.balance_cost > 1e-300 {
+            let k = 0.5 / gn.balance_cost;
+            gn.hessian.ger(k, &gn.balance, &gn.balance, 1.0);
+        }
+        &mut gn.hessian
+    }
+
+    /// Where [`FrameProblem::gauss_newton`] writes (for callers that took it out to add their
+    /// own terms and put it back).
+    pub fn gauss_newton_storage(&mut self) -> &mut DMatrix<f64> {
+        &mut self.gn.hessian
     }
 
     /// Adds the gradient of the smooth balance cost `s²(W, polygon)` (`W` the root wrench of
@@ -178,4 +304,66 @@ impl FrameProblem {
             }
         }
     }
+}
+
+/// Scratch and result of [`FrameProblem::gauss_newton`].
+#[derive(Debug, Clone)]
+pub(super) struct GaussNewton {
+    /// `W⁻¹ + C_F E_F⁻¹ C_Fᵀ`, then its Cholesky factor (`nv × nv`).
+    m: DMatrix<f64>,
+    /// The free columns of `C` scaled by `1/√e`, as rows (`ncol × nv`; zero rows elsewhere).
+    scaled: DMatrix<f64>,
+    /// `D̃` (`nv × 3nv`).
+    d: DMatrix<f64>,
+    /// `M⁻¹ D̃`.
+    x: DMatrix<f64>,
+    /// The curvature (`3nv × 3nv`).
+    hessian: DMatrix<f64>,
+    /// `∇_s s²` of the ZMP balance cost (`3nv`) and the cost.
+    balance: DVector<f64>,
+    balance_cost: f64,
+    /// Scratch for the Hessian-vector products (`nv` each).
+    unit: Vec<f64>,
+    column: Vec<f64>,
+}
+
+impl GaussNewton {
+    pub(super) fn new(nv: usize, ncol: usize) -> Self {
+        Self {
+            m: DMatrix::zeros(nv, nv),
+            scaled: DMatrix::zeros(ncol, nv),
+            d: DMatrix::zeros(nv, 3 * nv),
+            x: DMatrix::zeros(nv, 3 * nv),
+            hessian: DMatrix::zeros(3 * nv, 3 * nv),
+            balance: DVector::zeros(3 * nv),
+            balance_cost: 0.0,
+            unit: vec![0.0; nv],
+            column: vec![0.0; nv],
+        }
+    }
+}
+
+/// Cholesky factor of a small SPD matrix in place (lower triangle; the upper is left as is);
+/// `false` if it is not positive definite. No allocation.
+fn cholesky_in_place(m: &mut DMatrix<f64>) -> bool {
+    let n = m.nrows();
+    for j in 0..n {
+        let mut d = m[(j, j)];
+        for k in 0..j {
+            d -= m[(j, k)] * m[(j, k)];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        m[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = m[(i, j)];
+            for k in 0..j {
+                s -= m[(i, k)] * m[(j, k)];
+            }
+            m[(i, j)] = s / d;
+        }
+    }
+    true
 }

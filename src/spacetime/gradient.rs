@@ -9,14 +9,15 @@ use super::problem::{DURATION_RANGE, FrameSlot, Problem};
 impl Problem {
     /// Writes `∂ total/∂x` into `g`: each frame's state gradient (times its quadrature weight)
     /// through the B-spline weights of the four control points that frame touches, and for the
-    /// duration the velocities and accelerations at fixed phase, the slide speeds (∝ 1/T²) and
-    /// the tempo term, through `T = T₀ exp(ρ tanh x_T)`.
+    /// duration the velocities and accelerations at fixed phase, the slide speeds (`slide_t` =
+    /// `Σ w_s h r·(r + b)`, so `∂slide/∂T = −2 slide_t / T`) and the tempo term, through
+    /// `T = T₀ exp(ρ tanh x_T)`.
     pub(super) fn chain_to_variables(
         &self,
         x: &DVector<f64>,
         motion: &Motion,
         frames: &[FrameSlot],
-        slide: f64,
+        slide_t: f64,
         log_ratio: f64,
         g: &mut DVector<f64>,
     ) {
@@ -41,7 +42,7 @@ impl Problem {
         }
         if self.options.optimize_duration {
             let w_tempo = self.options.weights.tempo;
-            let d_total_dt = -2.0 * slide / t + dt_sum + 2.0 * w_tempo * log_ratio / t;
+            let d_total_dt = -2.0 * slide_t / t + dt_sum + 2.0 * w_tempo * log_ratio / t;
             let th = x[n * nq].tanh();
             g[n * nq] = d_total_dt * t * DURATION_RANGE * (1.0 - th * th);
         }

@@ -15,7 +15,8 @@
 //!                                        + ε Σ (f/F0)² + ε_c ‖λ‖² (= effort)
 //! tracking   = w_t Σᵢ hᵢ ‖qᵢ − q_ref(σᵢ)‖²                      keep the motion's identity
 //! plant      = w_p Σᵢ hᵢ Σ_{k planted at i} (y_k − y_k,ref)²      stance foot does not sink
-//! slide      = w_s Σᵢ hᵢ Σ_{k planted at i, i+1} ‖Δ(x, z)_k / Δt‖²  nor slide (Δt = T/(N−1))
+//! slide      = w_s Σᵢ hᵢ Σ_{k planted at i, i+1} ‖Δ(x, z)_k / Δt − b‖²  nor slide (Δt = T/(N−1);
+//!                                                          b the belt velocity, 0 over ground)
 //! ground     = w_g Σᵢ hᵢ Σ_k min(0, y_k)²                         nothing below the ground
 //! limits     = w_l Σᵢ hᵢ Σ_c dist(q_c, range_c)²                   joint ranges
 //! tempo      = w_T ln²(T/T₀)                                       the duration
@@ -27,27 +28,36 @@
 //! either way ([`FrameResults`]). The gradient is
 //! exact (the per-frame chain is documented in `src/frame/sensitivity.rs`); frames are evaluated
 //! in parallel with one workspace per frame and summed in frame order, so results do not depend
-//! on the thread count. L-BFGS (argmin, Moré–Thuente line search) minimizes the total.
+//! on the thread count. Levenberg–Marquardt on the banded Gauss–Newton normal equations of
+//! the spline coefficients minimizes the total ([`Method::GaussNewton`], `normal.rs` and
+//! `gauss_newton.rs`): every term is a sum of squares, and the per-frame problem's curvature in
+//! the inverse-dynamics torques is exact for its active set. A pass is `converged` when the
+//! Gauss–Newton decrement (the decrease the model promises, damped by 10⁻³ of its diagonal) is at most [`SpacetimeOptions::decrement_tolerance`]
+//! times the total. L-BFGS (argmin) remains as [`Method::Lbfgs`].
 //!
 //! The module follows the data: [`options`](SpacetimeOptions) and the [`World`], the
 //! [`Problem`] (variables, contact plan, per-frame workspaces, preconditioning), the objective
 //! ([`Problem::evaluate`]: per-frame terms, then the terms over frames, then the gradient's chain
-//! to the spline coefficients), and the [`optimize`]r (L-BFGS with an observer).
+//! to the spline coefficients; [`Problem::evaluate_normal`] adds the normal equations), and the
+//! [`optimize`]r (Gauss–Newton or L-BFGS, with an observer).
 
+mod gauss_newton;
 mod gradient;
+mod normal;
 mod objective;
 mod optimizer;
 mod options;
 mod problem;
 mod scaling;
 
+pub use normal::Normal;
 pub use objective::{FrameResults, Terms};
 pub use optimizer::{Control, Iterate, Observer, Solution, Status, no_observer, optimize};
 pub use options::{
-    BalanceTerm, MAX_CONTACT_THRESHOLD, MAX_FRAMES, MAX_ITERATIONS, MAX_MEMORY, MAX_SAMPLE_RATE, MIN_SPACING,
+    BalanceTerm, MAX_CONTACT_THRESHOLD, MAX_FRAMES, MAX_ITERATIONS, MAX_MEMORY, MAX_SAMPLE_RATE, MIN_SPACING, Method,
     SpacetimeOptions, Weights, World,
 };
-pub use problem::Problem;
+pub use problem::{Problem, UNCLAMPED_RANGE_MARGIN, UNCLAMPED_TRANSLATION_MARGIN};
 
 use sinew_solver::motion::SplineError;
 

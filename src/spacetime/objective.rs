@@ -8,6 +8,7 @@ use sinew_dynamics::Environment;
 use sinew_solver::motion::Motion;
 
 use super::SpacetimeError;
+use super::normal::Normal;
 use super::options::BalanceTerm;
 use super::problem::{FrameSlot, Problem};
 use crate::frame::{BalanceMode, Contacts, FrameInput, Request};
@@ -98,12 +99,37 @@ impl Problem {
     /// # Errors
     /// [`SpacetimeError::Frame`] when a frame's problem gets non-finite data.
     pub fn evaluate(&self, x: &DVector<f64>, grad: Option<&mut DVector<f64>>) -> Result<Terms, SpacetimeError> {
+        self.evaluate_with(x, grad, None)
+    }
+
+    /// As [`Problem::evaluate`] with the gradient, and the Gauss–Newton normal equations at `x`
+    /// into `normal` (from [`Problem::normal_equations`]).
+    ///
+    /// # Errors
+    /// As [`Problem::evaluate`].
+    pub fn evaluate_normal(
+        &self,
+        x: &DVector<f64>,
+        grad: &mut DVector<f64>,
+        normal: &mut Normal,
+    ) -> Result<Terms, SpacetimeError> {
+        self.evaluate_with(x, Some(grad), Some(normal))
+    }
+
+    fn evaluate_with(
+        &self,
+        x: &DVector<f64>,
+        grad: Option<&mut DVector<f64>>,
+        normal: Option<&mut Normal>,
+    ) -> Result<Terms, SpacetimeError> {
         let motion = self.motion(x)?;
-        let want_grad = grad.is_some();
+        let want_grad = grad.is_some() || normal.is_some();
+        let x_t = if self.options.optimize_duration { x[self.n_control * self.model.nq()] } else { 0.0 };
         let mut frames = self.frames.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let parts = self.frame_terms(&motion, &mut frames, want_grad);
+        let parts = self.frame_terms(&motion, &mut frames, want_grad, normal.is_some().then_some(x_t));
         let mut terms = self.sum_frames(parts)?;
-        terms.slide = self.slide(&motion, &mut frames, want_grad);
+        let (slide, slide_t) = self.slide(&motion, &mut frames, want_grad);
+        terms.slide = slide;
         let log_ratio = (motion.duration / self.duration0).ln();
         terms.tempo = self.options.weights.tempo * log_ratio * log_ratio;
         terms.total = terms.j
@@ -115,7 +141,10 @@ impl Problem {
             + terms.slide
             + terms.tempo;
         if let Some(g) = grad {
-            self.chain_to_variables(x, &motion, &frames, terms.slide, log_ratio, g);
+            self.chain_to_variables(x, &motion, &frames, slide_t, log_ratio, g);
+        }
+        if let Some(n) = normal {
+            self.assemble_normal(&frames, &motion, x_t, n);
         }
         Ok(terms)
     }
@@ -135,6 +164,7 @@ impl Problem {
         motion: &Motion,
         frames: &mut [FrameSlot],
         want_grad: bool,
+        normal_at: Option<f64>,
     ) -> Vec<Result<FrameTerms, SpacetimeError>> {
         let model = &*self.model;
         let t = motion.duration;
@@ -154,7 +184,11 @@ impl Problem {
             slot.problem
                 .solve(model, &input, request)
                 .map_err(|e| SpacetimeError::Frame { frame: i, message: e.to_string() })?;
-            Ok(self.local_terms(i, slot, zmp, want_grad))
+            let terms = self.local_terms(i, slot, zmp, want_grad);
+            if let Some(x_t) = normal_at {
+                self.frame_normal(i, slot, motion, x_t);
+            }
+            Ok(terms)
         };
         match &self.pool {
             Some(pool) => pool.install(|| frames.par_iter_mut().enumerate().map(run).collect()),
@@ -245,18 +279,22 @@ impl Problem {
         Ok(terms)
     }
 
-    /// Slide: consecutive planted frames of a point, `‖Δ(x, z)/Δt‖²` (`Δt` the actual step);
-    /// its gradient is added to the frames' (divided by their quadrature weight, which the
-    /// chain multiplies back).
-    fn slide(&self, motion: &Motion, frames: &mut [FrameSlot], want_grad: bool) -> f64 {
+    /// Slide: consecutive planted frames of a point, `‖Δ(x, z)/Δt − b‖²` (`Δt` the actual step,
+    /// `b` the belt's horizontal velocity: zero over ground, the belt's on a treadmill, where a
+    /// planted foot moves with it); its gradient is added to the frames' (divided by their
+    /// quadrature weight, which the chain multiplies back). Returns the term and
+    /// `Σ w_s h r·(r + b)`, from which the chain takes the duration's derivative
+    /// (`∂r/∂T = −(r + b)/T`).
+    fn slide(&self, motion: &Motion, frames: &mut [FrameSlot], want_grad: bool) -> (f64, f64) {
         let nf = self.phases.len();
         let nq = self.model.nq();
         let w = self.options.weights;
+        let belt = self.options.thresholds.belt;
         #[allow(clippy::cast_precision_loss)]
         let dt = motion.duration / (nf - 1) as f64;
         #[allow(clippy::cast_precision_loss)]
         let dq = self.duration0 / (nf - 1) as f64;
-        let mut slide = 0.0;
+        let (mut slide, mut slide_t) = (0.0, 0.0);
         for i in 0..nf - 1 {
             for k in 0..self.model.contact_points().len() {
                 if !(self.plan[i][k] && self.plan[i + 1][k]) {
@@ -264,13 +302,15 @@ impl Problem {
                 }
                 let d =
                     frames[i + 1].problem.solution().contact_points[k] - frames[i].problem.solution().contact_points[k];
-                slide += w.slide * dq * (d.x * d.x + d.z * d.z) / (dt * dt);
+                let (rx, rz) = (d.x / dt - belt[0], d.z / dt - belt[2]);
+                slide += w.slide * dq * (rx * rx + rz * rz);
+                slide_t += w.slide * dq * (rx * (rx + belt[0]) + rz * (rz + belt[2]));
                 if !want_grad {
                     continue;
                 }
                 let (h_next, h_this) = (self.quadrature(i + 1), self.quadrature(i));
-                for (row, comp) in [(0, d.x), (2, d.z)] {
-                    let coef = 2.0 * w.slide * dq * comp / (dt * dt);
+                for (row, r) in [(0, rx), (2, rz)] {
+                    let coef = 2.0 * w.slide * dq * r / dt;
                     for c in 0..nq {
                         let next = frames[i + 1].problem.point_jacobians()[(3 * k + row, c)];
                         let this = frames[i].problem.point_jacobians()[(3 * k + row, c)];
@@ -280,7 +320,7 @@ impl Problem {
                 }
             }
         }
-        slide
+        (slide, slide_t)
     }
 
     /// Per-frame results at `x` (one evaluation without the gradient).

@@ -59,6 +59,11 @@ pub enum Status {
     Converged,
     /// The iteration limit was reached.
     MaxIterations,
+    /// No step lowers the objective although the Gauss–Newton model still promises a decrease:
+    /// the objective is not smooth at this point (a muscle's force–velocity curve at zero speed,
+    /// a muscle or contact switching between free and bounded). Not converged; the best iterate
+    /// is returned.
+    Stalled,
     /// The observer stopped the run.
     Cancelled,
     /// The solver failed (line search, non-finite values); the best iterate is returned.
@@ -214,12 +219,25 @@ impl<I: State<Param = DVector<f64>, Float = f64>> Observe<I> for Queue {
     }
 }
 
-/// Minimizes the problem's total from `x0` with L-BFGS; every iterate goes to `observer`.
+/// Minimizes the problem's total from `x0` with the optimizer of its options
+/// ([`super::Method`]: Gauss–Newton by default, or L-BFGS); every iterate goes to `observer`.
 /// Never fails: a run that cannot go on returns its best iterate with the reason.
 ///
 /// # Errors
 /// [`SpacetimeError`] only if the start itself cannot be evaluated.
 pub fn optimize(problem: &Problem, x0: &DVector<f64>, observer: &mut dyn Observer) -> Result<Solution, SpacetimeError> {
+    match problem.options.method {
+        super::Method::GaussNewton => super::gauss_newton::optimize(problem, x0, observer),
+        super::Method::Lbfgs => optimize_lbfgs(problem, x0, observer),
+    }
+}
+
+/// L-BFGS on the diagonally scaled variables.
+fn optimize_lbfgs(
+    problem: &Problem,
+    x0: &DVector<f64>,
+    observer: &mut dyn Observer,
+) -> Result<Solution, SpacetimeError> {
     let start = Instant::now();
     let mut g0 = DVector::zeros(x0.len());
     let before = problem.evaluate(x0, Some(&mut g0))?;

@@ -64,9 +64,31 @@ pub enum BalanceTerm {
 /// in the problem, with a positive weight).
 const ZMP_ROOT_WEIGHT: f64 = 1e-9;
 
+/// Which optimizer minimizes the total.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Levenberg–Marquardt on the banded Gauss–Newton normal equations of the spline
+    /// coefficients (converges in tens of iterations; a stated stationarity test). Default.
+    #[default]
+    GaussNewton,
+    /// L-BFGS (argmin, Moré–Thuente line search) on diagonally scaled variables: the first
+    /// optimizer, kept for comparison. Its long tail rarely meets a tolerance.
+    Lbfgs,
+}
+
 /// Settings of one optimization.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpacetimeOptions {
+    /// The optimizer. Default [`Method::GaussNewton`].
+    pub method: Method,
+    /// Gauss–Newton convergence: the pass has converged when the decrement (the decrease the
+    /// Gauss–Newton model predicts for a step damped by 10⁻³ of its diagonal) is at most this
+    /// fraction of the total;
+    /// finite, ≥ 0. Default 1e-4: what is left to gain is a hundredth of a per cent (on the
+    /// walk, the total then differs from a 1e-6 solution by 7e-5 of itself, in half the
+    /// iterations).
+    pub decrement_tolerance: f64,
     /// Which balance term `J` uses. Default [`BalanceTerm::RootResidual`].
     pub balance: BalanceTerm,
     /// Frames per second of the objective's samples \[Hz\], within
@@ -88,7 +110,8 @@ pub struct SpacetimeOptions {
     pub thresholds: ContactThresholds,
     /// Optimize the duration `T` too. Default true.
     pub optimize_duration: bool,
-    /// L-BFGS iteration limit, at most [`MAX_ITERATIONS`] = 1 000 000. Default 200.
+    /// Iteration limit (accepted Gauss–Newton steps, or L-BFGS iterations), at most
+    /// [`MAX_ITERATIONS`] = 1 000 000. Default 200.
     pub max_iterations: usize,
     /// Stop when `‖∇‖ / ‖∇₀‖` falls below this (relative to the start); finite, ≥ 0.
     /// Default 1e-5.
@@ -118,6 +141,8 @@ impl SpacetimeOptions {
     #[must_use]
     pub fn new(model: &Model) -> Self {
         Self {
+            method: Method::GaussNewton,
+            decrement_tolerance: 1e-4,
             balance: BalanceTerm::RootResidual,
             sample_rate: 100.0,
             spacing: 0.05,

@@ -26,6 +26,8 @@ pub(super) struct FrameSlot {
     pub v: Vec<f64>,
     pub a: Vec<f64>,
     pub problem: FrameProblem,
+    /// This frame's part of the Gauss–Newton normal equations (made on first use).
+    pub normal: Option<Box<super::normal::SlotNormal>>,
 }
 
 /// A spacetime problem: model, world, reference, contact plan and per-frame workspaces.
@@ -122,6 +124,7 @@ impl Problem {
                 v: vec![0.0; nq],
                 a: vec![0.0; nq],
                 problem: FrameProblem::new(&model, so.clone()),
+                normal: None,
             })
             .collect();
         let pool = if options.threads > 0 {
@@ -205,6 +208,12 @@ impl Problem {
         }
         self.world.strength.copy_from_slice(strength);
         Ok(())
+    }
+
+    /// The reference's duration `T₀` \[s\] (integrals are time averages times `T₀`).
+    #[must_use]
+    pub fn duration0(&self) -> f64 {
+        self.duration0
     }
 
     /// The contact plan (`plan[frame][point]`).
@@ -298,6 +307,10 @@ fn validate(
             return bad(field, value, "a finite threshold within [0, 1000] (m or m/s)");
         }
     }
+    let belt = options.thresholds.belt;
+    if !belt.iter().all(|b| b.is_finite()) || belt.iter().map(|b| b * b).sum::<f64>().sqrt() > MAX_CONTACT_THRESHOLD {
+        return bad("thresholds.belt", belt.iter().map(|b| b * b).sum::<f64>().sqrt(), "a finite belt velocity (m/s)");
+    }
     #[allow(clippy::cast_precision_loss)]
     if options.max_iterations > MAX_ITERATIONS {
         return bad("max_iterations", options.max_iterations as f64, "at most 1000000 iterations");
@@ -306,9 +319,11 @@ fn validate(
     if !(1..=MAX_MEMORY).contains(&options.memory) {
         return bad("memory", options.memory as f64, "an L-BFGS memory within [1, 1000]");
     }
-    for (field, value) in
-        [("gradient_tolerance", options.gradient_tolerance), ("cost_tolerance", options.cost_tolerance)]
-    {
+    for (field, value) in [
+        ("gradient_tolerance", options.gradient_tolerance),
+        ("cost_tolerance", options.cost_tolerance),
+        ("decrement_tolerance", options.decrement_tolerance),
+    ] {
         if !(value.is_finite() && value >= 0.0) {
             return bad(field, value, "a finite tolerance >= 0");
         }
@@ -394,37 +409,43 @@ fn planted_heights(model: &Model, samples: &[Vec<f64>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// How far beyond a model's unclamped range the soft limit lies \[rad\]: 30°.
+///
+/// OpenSim enforces a coordinate's range only where the model clamps it; an unclamped range
+/// (all 23 of gait2392's) is the range its authors fitted the model over, not an anatomical stop,
+/// and real motion leaves it: the CMU front kick flexes the knee to 152° and the hip to 132°
+/// (gait2392: 120° each). The soft limit there is the range widened by 30° on each side (0.1 m
+/// for translations), which still stops a result that folds a joint through itself.
+pub const UNCLAMPED_RANGE_MARGIN: f64 = std::f64::consts::PI / 6.0;
+/// [`UNCLAMPED_RANGE_MARGIN`] for translational coordinates \[m\].
+pub const UNCLAMPED_TRANSLATION_MARGIN: f64 = 0.1;
+
 /// The range the limits term holds per coordinate. The root's coordinates have none: a heading,
 /// a tilt of the whole body or its place in the room is no joint (gait2392's ±90° on
-/// `pelvis_rotation` would turn a turning walk back). Every other coordinate keeps its model
-/// range as an anatomical soft limit, whether the model clamps it or not (gait2392 clamps none;
-/// its ranges are its authors' joint ranges).
+/// `pelvis_rotation` would turn a turning walk back). A clamped coordinate keeps its model range
+/// (as OpenSim does); an unclamped one the range widened by [`UNCLAMPED_RANGE_MARGIN`] as an
+/// anatomical soft limit.
 fn limits(model: &Model) -> Vec<[f64; 2]> {
     model
         .coordinates()
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            let free = model.is_root_coordinate(i)
-                || (c.motion_type != MotionType::Rotational && c.range[1] - c.range[0] >= 5.0);
-            if free { [-1e9, 1e9] } else { c.range }
+            let rotational = c.motion_type == MotionType::Rotational;
+            let free = model.is_root_coordinate(i) || (!rotational && c.range[1] - c.range[0] >= 5.0);
+            if free {
+                [-1e9, 1e9]
+            } else if c.clamped {
+                c.range
+            } else {
+                let m = if rotational { UNCLAMPED_RANGE_MARGIN } else { UNCLAMPED_TRANSLATION_MARGIN };
+                [c.range[0] - m, c.range[1] + m]
+            }
         })
         .collect()
 }
 
 /// Which contact points touch at each frame of `motion` (height and speed thresholds).
 fn detect_plan(model: &Model, motion: &Motion, times: &[f64], thresholds: &ContactThresholds) -> Vec<Vec<bool>> {
-    let nq = model.nq();
-    let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
-    let mut kin = sinew_model::Data::new(model);
-    let mut states = Vec::new();
-    times
-        .iter()
-        .map(|&t| {
-            motion.eval(t, &mut q, &mut v, &mut a);
-            sinew_model::forward_kinematics(model, &mut kin, &q);
-            sinew_dynamics::contact::contact_states(model, &kin, &v, thresholds, &mut states);
-            states.iter().map(|s| s.touching).collect()
-        })
-        .collect()
+    crate::contact_plan::plan_contacts(model, motion, times, &(*thresholds).into()).plan
 }

@@ -102,6 +102,21 @@ impl Default for Conditions {
     }
 }
 
+impl Conditions {
+    /// Whether these conditions change nothing (the default body in the model's gravity, no
+    /// bands, one repetition): a base transform, which only makes the capture feasible.
+    #[must_use]
+    pub fn is_base(&self) -> bool {
+        self.strength.iter().all(|(_, f)| *f == 1.0)
+            && matches!(self.gravity, Gravity::Model)
+            && self.bands.is_empty()
+            && self.height_factor == 1.0
+            && self.segment_factors.iter().all(|(_, f)| *f == [1.0; 3])
+            && self.mass.is_none()
+            && self.repetitions.is_none()
+    }
+}
+
 /// Conditions out of range: names the field and what it must be.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 #[non_exhaustive]

@@ -13,8 +13,10 @@
 
 pub mod conditions;
 mod fatigue;
+pub mod fidelity;
 mod report;
 mod signature;
+mod window;
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -25,8 +27,9 @@ use sinew_solver::motion::Motion;
 
 pub use conditions::{Conditions, ConditionsError, Gravity, Repetitions};
 pub use fatigue::fatigue_params;
-pub use report::{PassReport, TransformReport};
+pub use report::{FEASIBLE_RESIDUAL_RMS, PassReport, ResidualSummary, TransformReport};
 pub use signature::{Signature, kick_window, signature};
+pub use window::{WINDOW_PADDING, WindowReport, padded_span, transform_window};
 
 use crate::spacetime::{
     Control, FrameResults, Iterate, Problem, SpacetimeError, SpacetimeOptions, Status, World, optimize,
@@ -54,6 +57,10 @@ pub struct TransformOptions {
     pub skip_first_pass: bool,
     /// Fatigue state to start the repetitions from (`None`: rested), one per muscle.
     pub initial_fatigue: Option<Vec<FatigueState>>,
+    /// Which contact points may push (height, belt-relative speed, the belt): the passes'
+    /// contact plans ([`SpacetimeOptions::thresholds`]). A treadmill's belt is resolved
+    /// before (`sinew::contact_plan`). Default: 6 cm, 0.5 m/s, a still floor.
+    pub contact: sinew_dynamics::ContactThresholds,
 }
 
 impl Default for TransformOptions {
@@ -68,6 +75,7 @@ impl Default for TransformOptions {
             threads: 0,
             skip_first_pass: false,
             initial_fatigue: None,
+            contact: sinew_dynamics::ContactThresholds::default(),
         }
     }
 }
@@ -159,17 +167,42 @@ pub fn transform(
     let start = Instant::now();
     conditions.validate()?;
     let model0 = Arc::new(base.compile().map_err(|e| TransformError::Model(e.to_string()))?);
-    let n_second = conditions.repetitions.as_ref().map_or(1, |r| r.count);
+    // Unchanged conditions ask for the first pass alone (a base transform): a second pass on
+    // the same body and world would repeat it.
+    let base_only = conditions.is_base() && !options.skip_first_pass;
+    let n_second = if base_only { 0 } else { conditions.repetitions.as_ref().map_or(1, |r| r.count) };
     let n_passes = n_second + usize::from(!options.skip_first_pass);
     let input = signature(&model0, motion, &problem_options(&model0, options, options.first_pass_iterations))?;
     // Resolved before any pass runs, so that bad conditions cost nothing.
     let resolved = conditions.resolve(base)?;
     let mut passes = Vec::new();
     let first = first_pass(&model0, motion, options, n_passes, &mut passes, observer)?;
+    if base_only {
+        return Ok(Transformed {
+            report: TransformReport {
+                conditions: conditions.clone(),
+                input,
+                passes,
+                seconds: start.elapsed().as_secs_f64(),
+                window: None,
+            },
+            model: model0.clone(),
+            first_pass: first.motion.clone(),
+            reference_model: model0,
+            motion: first.motion,
+            frames: first.frames.clone(),
+            first_frames: first.frames,
+            fatigue: vec![
+                FatigueState::fresh(FatigueModel::ThreeCompartment, &PhParams::default());
+                base.muscles.len()
+            ],
+        });
+    }
     let second = second_passes(
         resolved,
         &model0,
         &first.motion,
+        &first.plan,
         conditions,
         options,
         n_passes,
@@ -183,6 +216,7 @@ pub fn transform(
             input,
             passes,
             seconds: start.elapsed().as_secs_f64(),
+            window: None,
         },
         model: second.model,
         first_pass: first.motion,
@@ -198,6 +232,8 @@ pub fn transform(
 struct FirstPass {
     motion: Motion,
     frames: FrameResults,
+    /// The contact plan it ran with (the second pass keeps it when its frames match).
+    plan: Vec<Vec<bool>>,
     stopped: bool,
 }
 
@@ -215,15 +251,20 @@ fn first_pass(
     if options.skip_first_pass {
         let x = problem.start().clone();
         let (_, frames) = problem.frame_results(&x)?;
-        return Ok(FirstPass { motion: problem.motion(&x)?, frames, stopped: false });
+        return Ok(FirstPass { motion: problem.motion(&x)?, frames, plan: problem.plan().to_vec(), stopped: false });
     }
     let name = "first pass";
     let mut obs = |it: &Iterate| observer(&Progress { pass: 0, name, passes: n_passes, iterate: it });
     let sol = optimize(&problem, problem.start(), &mut obs)?;
     let (_, frames) = problem.frame_results(&sol.x)?;
     let sig = signature(model0, &sol.motion, &opts)?;
-    passes.push(pass_report(name, &sol, sig, 1.0, 1.0));
-    Ok(FirstPass { stopped: sol.status == Status::Cancelled, motion: sol.motion, frames })
+    passes.push(pass_report(name, &sol, sig, 1.0, 1.0, &frames, model0, problem.duration0()));
+    Ok(FirstPass {
+        stopped: sol.status == Status::Cancelled,
+        motion: sol.motion,
+        frames,
+        plan: problem.plan().to_vec(),
+    })
 }
 
 /// The second passes' outcome: the changed body, its motion and frames, the fatigue left.
@@ -241,6 +282,7 @@ fn second_passes(
     resolved: conditions::Resolved,
     model0: &Model,
     first: &Motion,
+    first_plan: &[Vec<bool>],
     conditions: &Conditions,
     options: &TransformOptions,
     n_passes: usize,
@@ -253,10 +295,20 @@ fn second_passes(
     let reps = conditions.repetitions.as_ref();
     let n_second = reps.map_or(1, |r| r.count);
     let reference = retarget(model0, first, conditions.height_factor);
-    let opts = problem_options(&model, options, options.iterations);
+    let mut opts = problem_options(&model, options, options.iterations);
+    // A belt runs at the retargeted speed: lengths × f, times × √f (same Froude number).
+    for b in &mut opts.thresholds.belt {
+        *b *= conditions.height_factor.sqrt();
+    }
     let world =
         World { gravity: resolved.gravity, bands: resolved.bands, strength: resolved.strength.factors().to_vec() };
-    let mut problem = Problem::new(model.clone(), world.clone(), &reference, opts.clone())?;
+    // The first pass's contact plan when the frames match (same duration): its result has
+    // the feet where that plan put them, and detecting again on it would move stance edges.
+    let plan = (conditions.height_factor == 1.0).then(|| first_plan.to_vec());
+    let mut problem = match Problem::with_plan(model.clone(), world.clone(), &reference, plan, opts.clone()) {
+        Ok(p) => p,
+        Err(_) => Problem::new(model.clone(), world.clone(), &reference, opts.clone())?,
+    };
     let ph = PhParams::default();
     let fatigue_model = reps.map_or(FatigueModel::ThreeCompartment, |r| r.model);
     let mut fatigue = match &options.initial_fatigue {
@@ -285,7 +337,7 @@ fn second_passes(
         #[allow(clippy::cast_precision_loss)]
         let mean_cap = caps.iter().sum::<f64>() / nm.max(1) as f64;
         let min_cap = caps.iter().copied().fold(1.0, f64::min);
-        passes.push(pass_report(&name, &sol, sig, mean_cap, min_cap));
+        passes.push(pass_report(&name, &sol, sig, mean_cap, min_cap, &frames, &model, problem.duration0()));
         if let Some(r) = reps {
             fatigue::integrate_repetition(&mut fatigue, &params, &ph, r, &frames, sol.motion.duration);
         }
@@ -307,6 +359,7 @@ fn problem_options(model: &Model, options: &TransformOptions, iterations: usize)
     o.balance = options.balance;
     o.max_iterations = iterations;
     o.threads = options.threads;
+    o.thresholds = options.contact;
     o
 }
 

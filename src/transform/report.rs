@@ -3,9 +3,94 @@
 
 use serde::{Deserialize, Serialize};
 
+use sinew_model::Model;
+
 use super::conditions::Conditions;
 use super::signature::Signature;
-use crate::spacetime::{Solution, Status, Terms};
+use super::window::WindowReport;
+use crate::spacetime::{FrameResults, Solution, Status, Terms};
+
+/// The residual RMS \[N·m or N\] at or below which a result counts as feasible: the body's
+/// muscles and the planned ground contact produce the motion up to this much generalized force
+/// on average (`√(J/T)`, the norm over all coordinates). 2 N·m is a few per cent of the
+/// joint torques of walking and below the residual actuators' typical reserve in OpenSim
+/// studies.
+pub const FEASIBLE_RESIDUAL_RMS: f64 = 2.0;
+
+/// Where the residual left by a pass is: its RMS, whether the result is feasible, the
+/// coordinates that carry most of it and the stretches of time where it is large.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResidualSummary {
+    /// `√(J/T)` \[N·m or N\]: the RMS over time of the residual's norm (all coordinates; the
+    /// root's is the wrench the ground could not supply).
+    pub rms: f64,
+    /// `rms ≤ FEASIBLE_RESIDUAL_RMS`.
+    pub feasible: bool,
+    /// The coordinates with the largest RMS residual, largest first (at most three):
+    /// `(name, RMS [N·m or N])`.
+    pub worst_coordinates: Vec<(String, f64)>,
+    /// Stretches of time \[s\] where the residual's norm exceeds twice the feasible RMS, with
+    /// their peak \[N·m or N\]: `(start, end, peak)`.
+    pub spans: Vec<(f64, f64, f64)>,
+}
+
+impl ResidualSummary {
+    /// The summary of `frames` (their residuals) on `model`'s coordinates, with `j` the pass's
+    /// `J` and `duration` the `T` its integrals use.
+    #[must_use]
+    pub fn of(frames: &FrameResults, model: &Model, j: f64, duration: f64) -> Self {
+        let rms = (j.max(0.0) / duration).sqrt();
+        let nq = model.nq();
+        let nf = frames.residuals.len().max(1);
+        let mut per = vec![0.0; nq];
+        for r in &frames.residuals {
+            for (p, v) in per.iter_mut().zip(r) {
+                *p += v * v;
+            }
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let mut worst: Vec<(String, f64)> = per
+            .iter()
+            .enumerate()
+            .map(|(c, s)| (model.coordinates()[c].name.clone(), (s / nf as f64).sqrt()))
+            .collect();
+        worst.sort_by(|a, b| b.1.total_cmp(&a.1));
+        worst.truncate(3);
+        worst.retain(|w| w.1 > 0.0);
+        let limit = 2.0 * FEASIBLE_RESIDUAL_RMS;
+        let mut spans: Vec<(f64, f64, f64)> = Vec::new();
+        let mut open: Option<(f64, f64, f64)> = None;
+        for (t, r) in frames.time.iter().zip(&frames.residuals) {
+            let norm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm > limit {
+                let s = open.get_or_insert((*t, *t, norm));
+                s.1 = *t;
+                s.2 = s.2.max(norm);
+            } else if let Some(s) = open.take() {
+                spans.push(s);
+            }
+        }
+        spans.extend(open);
+        Self { rms, feasible: rms <= FEASIBLE_RESIDUAL_RMS, worst_coordinates: worst, spans }
+    }
+
+    /// One line for a user: feasible, or how much residual is left, where and on what.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        if self.feasible {
+            return format!("feasible: residual RMS {:.2} ≤ {FEASIBLE_RESIDUAL_RMS} N·m", self.rms);
+        }
+        let coords: Vec<String> = self.worst_coordinates.iter().map(|(n, v)| format!("{n} {v:.1}")).collect();
+        let spans: Vec<String> =
+            self.spans.iter().take(4).map(|(a, b, p)| format!("{a:.2}–{b:.2} s (peak {p:.0})")).collect();
+        format!(
+            "NOT feasible: residual RMS {:.2} N·m (feasible ≤ {FEASIBLE_RESIDUAL_RMS}); most on {}; large at {}",
+            self.rms,
+            if coords.is_empty() { "-".to_string() } else { coords.join(", ") },
+            if spans.is_empty() { "no single stretch".to_string() } else { spans.join(", ") }
+        )
+    }
+}
 
 /// One optimization pass.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,6 +113,8 @@ pub struct PassReport {
     pub seconds: f64,
     /// `J` at every iteration.
     pub j_history: Vec<f64>,
+    /// The residual left: RMS, feasibility, where and on which coordinates.
+    pub residual: ResidualSummary,
     /// The result's signature.
     pub signature: Signature,
     /// Mean remaining active capacity over the muscles at the start of the pass (1 rested).
@@ -47,6 +134,10 @@ pub struct TransformReport {
     pub passes: Vec<PassReport>,
     /// Total wall time \[s\].
     pub seconds: f64,
+    /// For a window of a longer motion ([`super::transform_window`]): the window, the padded
+    /// span optimized and the padding (`None`: the motion given was transformed whole).
+    #[serde(default)]
+    pub window: Option<WindowReport>,
 }
 
 impl TransformReport {
@@ -63,12 +154,16 @@ impl TransformReport {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 pub(super) fn pass_report(
     name: &str,
     sol: &Solution,
     signature: Signature,
     mean_capacity: f64,
     min_capacity: f64,
+    frames: &FrameResults,
+    model: &Model,
+    duration: f64,
 ) -> PassReport {
     PassReport {
         name: name.to_string(),
@@ -80,6 +175,7 @@ pub(super) fn pass_report(
         reason: sol.reason.clone(),
         seconds: sol.seconds,
         j_history: sol.history.iter().map(|t| t.j).collect(),
+        residual: ResidualSummary::of(frames, model, sol.after.j, duration),
         signature,
         mean_capacity,
         min_capacity,

@@ -260,9 +260,9 @@ fn quick_transform(extra: &[&str], out: &Path, report: &Path) -> Output {
     c.output().unwrap()
 }
 
-/// A band this stiff (10⁶ N/m) makes the second pass fail at once (NaN bounds of the
-/// per-frame problem).
-const FAILING_BAND: &[&str] = &["--band", "body=calcn_r,anchor=0:0:0,k=1e6"];
+/// A band this stiff (10⁶ N/m, anchored at the origin) leaves the second pass far from
+/// feasible (residual RMS ~10⁶ N·m); with `--require-feasible` that is a failure.
+const FAILING_BAND: &[&str] = &["--band", "body=calcn_r,anchor=0:0:0,k=1e6", "--require-feasible"];
 
 /// Item 3 (and 2): a failed pass exits non-zero and writes nothing — a previous output
 /// survives byte for byte; `--keep-best` writes the best iterate (and the report) and still
@@ -272,7 +272,7 @@ fn issue_14_a_failed_pass_exits_non_zero_and_writes_nothing() {
     let dir = temp_dir("failed");
     let (out, report) = (dir.join("x.mot"), dir.join("r.json"));
     let o = quick_transform(FAILING_BAND, &out, &report);
-    refused(&o, &["second pass", "Failed", "nothing written", "--keep-best"]);
+    refused(&o, &["second pass", "not feasible", "nothing written", "--keep-best"]);
     assert!(!out.exists() && !report.exists());
     // A previous output survives a failed run.
     std::fs::write(&out, b"previous").unwrap();
@@ -287,7 +287,7 @@ fn issue_14_a_failed_pass_exits_non_zero_and_writes_nothing() {
     assert!(mot.column("knee_angle_r").is_some() && !mot.time().is_empty());
     let r: sinew::transform::TransformReport =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    assert!(r.passes.iter().any(|p| p.status == sinew::spacetime::Status::Failed));
+    assert!(r.passes.last().is_some_and(|p| !p.residual.feasible && p.residual.rms > 1e3), "{:?}", r.passes);
     assert!(strays(&dir, &["x.mot", "r.json"]).is_empty(), "{:?}", strays(&dir, &[]));
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -301,7 +301,10 @@ fn issue_14_an_iteration_limit_warns_and_succeeds() {
     let o = quick_transform(&[], &out, &report);
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("warning: first pass: MaxIterations") && err.contains("--iterations"), "{err}");
+    assert!(
+        err.contains("warning: first pass: not converged after 3 iterations") && err.contains("--iterations"),
+        "{err}"
+    );
     assert!(err.contains(" J "), "{err}");
     assert!(out.exists() && report.exists());
     assert!(strays(&dir, &["x.mot", "r.json"]).is_empty(), "{:?}", strays(&dir, &[]));

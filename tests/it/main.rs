@@ -5,10 +5,12 @@
 //! without failing. Tests that read `../shared/data` go through `shared_data::require_shared`:
 //! skipped with a printed `SKIPPED` line on a fresh clone, failed when `CI` is set.
 
+mod any_motion;
 mod cli_import;
 mod cli_reliability;
 mod cli_transform;
 mod common;
+mod contacts;
 mod dynamics_checks;
 mod experiments;
 mod golden_id;
@@ -24,3 +26,4 @@ mod rigs;
 mod shared_data;
 mod spacetime;
 mod static_opt;
+mod window;

@@ -71,14 +71,17 @@ fn spacetime_gradient_matches_finite_differences() {
         *s = 0.3;
     }
     use sinew::spacetime::BalanceTerm::{RootResidual, Zmp};
-    for (name, world, passive, balance) in [
-        ("default", World::default_for(&model), false, RootResidual),
-        ("band, tilt, weak", weak.clone(), false, RootResidual),
-        ("passive", weak.clone(), true, RootResidual),
-        ("paper's ZMP balance term", World::default_for(&model), false, Zmp),
-        ("ZMP, band, tilt, weak", weak, false, Zmp),
+    for (name, world, passive, balance, belt) in [
+        ("default", World::default_for(&model), false, RootResidual, 0.0),
+        // A treadmill belt: the slide term is relative to it (issue 13).
+        ("belt 0.3 m/s", World::default_for(&model), false, RootResidual, 0.3),
+        ("band, tilt, weak", weak.clone(), false, RootResidual, 0.0),
+        ("passive", weak.clone(), true, RootResidual, 0.0),
+        ("paper's ZMP balance term", World::default_for(&model), false, Zmp, 0.0),
+        ("ZMP, band, tilt, weak", weak, false, Zmp, 0.0),
     ] {
         let mut o = options(&model, 40.0);
+        o.thresholds.belt = [belt, 0.0, 0.0];
         o.so.passive_forces = passive;
         o.balance = balance;
         let problem = Problem::new(model.clone(), world, &motion, o).unwrap();
@@ -88,7 +91,7 @@ fn spacetime_gradient_matches_finite_differences() {
         // The balance term is active (the ZMP leaves the polygon in some frames).
         let terms = problem.evaluate(&x0, None).unwrap();
         println!("  {name}: J joints {:.3e}, balance {:.3e}", terms.j_joints, terms.j_balance);
-        assert!(terms.j_balance > 0.0 && terms.j_joints > 0.0);
+        assert!(terms.j_balance > 0.0 && terms.j_joints > 0.0 && terms.slide > 0.0);
         for x in [&x0, &x1] {
             let e = gradient_error(&problem, x, 7);
             println!("spacetime gradient ({name}): max relative error {e:.2e}");
@@ -210,35 +213,157 @@ fn spacetime_iteration_limit_returns_the_best_iterate() {
     assert!(!sol.reason.is_empty());
 }
 
+/// `motion` turned by `angle` \[rad\] about the ground's vertical: the pelvis orientation
+/// `R = Rz(tilt) Rx(list) Ry(rotation)` (gait2392's order) becomes `Ry(angle) R`, decomposed in
+/// the same order, and the pelvis path turns with it; sampled at 120 Hz and refitted.
+fn turned_about_vertical(model: &Model, motion: &Motion, angle: f64) -> Motion {
+    use nalgebra::{Rotation3, Vector3};
+    let id = |n: &str| model.coordinate_id(n).unwrap().index();
+    let (tilt, list, rot, tx, tz) =
+        (id("pelvis_tilt"), id("pelvis_list"), id("pelvis_rotation"), id("pelvis_tx"), id("pelvis_tz"));
+    let nq = model.nq();
+    let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+    let turn = Rotation3::from_axis_angle(&Vector3::y_axis(), angle);
+    let n = (motion.duration * 120.0).round() as usize;
+    let (mut times, mut samples) = (Vec::new(), Vec::new());
+    let mut last_rot: Option<f64> = None;
+    for k in 0..=n {
+        let t = motion.duration * k as f64 / n as f64;
+        motion.eval(t, &mut q, &mut v, &mut a);
+        let r = turn
+            * Rotation3::from_axis_angle(&Vector3::z_axis(), q[tilt])
+            * Rotation3::from_axis_angle(&Vector3::x_axis(), q[list])
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), q[rot]);
+        let m = r.matrix();
+        q[list] = m[(2, 1)].clamp(-1.0, 1.0).asin();
+        q[tilt] = (-m[(0, 1)]).atan2(m[(1, 1)]);
+        let mut c = (-m[(2, 0)]).atan2(m[(2, 2)]);
+        if let Some(prev) = last_rot {
+            c += (2.0 * std::f64::consts::PI) * ((prev - c) / (2.0 * std::f64::consts::PI)).round();
+        }
+        last_rot = Some(c);
+        q[rot] = c;
+        let (x, z) = (q[tx], q[tz]);
+        q[tx] = angle.cos() * x + angle.sin() * z;
+        q[tz] = -angle.sin() * x + angle.cos() * z;
+        times.push(t);
+        samples.push(q.clone());
+    }
+    let spacing = motion.duration / (motion.n_control() - 3) as f64;
+    sinew::solver::motion::fit(&times, &samples, &sinew::solver::motion::FitOptions { spacing, smoothing: 1e-9 })
+        .unwrap()
+        .0
+}
+
 /// Issue 13: a heading is not a joint. The walk turned by 143° (beyond gait2392's ±90° range of
-/// `pelvis_rotation`) keeps its heading through a base transform.
+/// `pelvis_rotation`) keeps its heading through a base transform: it comes out as the unturned
+/// walk's base transform turned by the same angle (up to the friction pyramids' orientation and
+/// gait2392's order of pelvis rotations, tilt and list before the heading).
 #[test]
 fn issue_13_a_heading_beyond_the_pelvis_range_is_kept() {
     let base = sinew::gait2392();
     let walk = sinew::input::open_motion("walk", &base, "gait2392", &Default::default()).unwrap();
-    let mut m = crop(&walk.motion, 0.2, 1.0).unwrap();
+    let m = crop(&walk.motion, 0.2, 1.0).unwrap();
     let model = walk.spec.compile().unwrap();
     let yaw = model.coordinate_id("pelvis_rotation").unwrap().index();
     let turn = 2.5; // rad
-    m.control.column_mut(yaw).add_scalar_mut(turn);
-    let options = sinew::transform::TransformOptions {
-        sample_rate: 30.0,
-        first_pass_iterations: 20,
-        iterations: 1,
-        ..Default::default()
+    let turned = turned_about_vertical(&model, &m, turn);
+    let options = sinew::transform::TransformOptions { sample_rate: 30.0, ..Default::default() };
+    let run = |motion: &Motion| {
+        sinew::transform::transform(&walk.spec, motion, &Default::default(), &options, &mut |_| Control::Continue)
+            .unwrap()
     };
-    let r =
-        sinew::transform::transform(&walk.spec, &m, &Default::default(), &options, &mut |_| Control::Continue).unwrap();
-    let (mut q, mut v, mut a) = (vec![0.0; 23], vec![0.0; 23], vec![0.0; 23]);
-    let (mut qr, mut vr, mut ar) = (vec![0.0; 23], vec![0.0; 23], vec![0.0; 23]);
-    let mut worst: f64 = 0.0;
+    let (a, b) = (run(&m), run(&turned));
+    assert_eq!(b.report.last().unwrap().status, Status::Converged);
+    let (mut q, mut v, mut acc) = (vec![0.0; 23], vec![0.0; 23], vec![0.0; 23]);
+    let mut qr = vec![0.0; 23];
+    let (mut worst, mut worst_ref): (f64, f64) = (0.0, 0.0);
     for k in 0..=20 {
         let s = f64::from(k) / 20.0;
-        r.first_pass.eval(s * r.first_pass.duration, &mut q, &mut v, &mut a);
-        m.eval(s * m.duration, &mut qr, &mut vr, &mut ar);
-        worst = worst.max((q[yaw] - qr[yaw]).abs());
+        b.motion.eval(s * b.motion.duration, &mut q, &mut v, &mut acc);
+        a.motion.eval(s * a.motion.duration, &mut qr, &mut v, &mut acc);
+        worst = worst.max((q[yaw] - qr[yaw] - turn).abs());
+        turned.eval(s * turned.duration, &mut qr, &mut v, &mut acc);
+        worst_ref = worst_ref.max((q[yaw] - qr[yaw]).abs());
     }
-    println!("heading turned by {turn} rad: largest change in the first pass {:.2}°", worst.to_degrees());
-    // Measured 2.4° (and 14.1° with the pelvis range still held after these 20 iterations).
-    assert!(worst.to_degrees() < 6.0, "{}", worst.to_degrees());
+    println!(
+        "heading turned by {turn} rad: the result differs from the unturned result turned by {:.2}°, from the capture by {:.2}°",
+        worst.to_degrees(),
+        worst_ref.to_degrees()
+    );
+    assert!(worst.to_degrees() < 3.0, "{}", worst.to_degrees());
+    assert!(worst_ref.to_degrees() < 15.0, "{}", worst_ref.to_degrees());
+}
+
+/// Issue 13: the Gauss–Newton normal equations have the objective's curvature. At a converged
+/// first pass, along random directions of the spline coefficients (and along the duration),
+/// `δᵀ H δ` agrees with the central difference of the exact gradient, `δᵀ (g(x + εδ) −
+/// g(x − εδ)) / 2ε`, to the terms Gauss–Newton leaves out (second derivatives of the inverse
+/// dynamics times a small residual, the capacities' pose dependence): within 5 % (measured
+/// 0.02 %). A wrong
+/// index in the band or the border would be off by orders of magnitude.
+#[test]
+fn issue_13_gauss_newton_curvature_matches_the_gradient_s_change() {
+    let (model, motion) = walk(0.6);
+    let o = options(&model, 40.0);
+    let problem = Problem::new(model.clone(), World::default_for(&model), &motion, o).unwrap();
+    let sol = optimize(&problem, problem.start(), &mut |_: &Iterate| Control::Continue).unwrap();
+    assert_eq!(sol.status, Status::Converged, "{}", sol.reason);
+    let x = sol.x.clone();
+    let n = x.len();
+    let mut normal = problem.normal_equations();
+    let mut g = DVector::zeros(n);
+    problem.evaluate_normal(&x, &mut g, &mut normal).unwrap();
+    let mut seed = 12345_u64;
+    let mut rand = || {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        #[allow(clippy::cast_precision_loss)]
+        let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+        u - 0.5
+    };
+    let mut directions: Vec<DVector<f64>> = (0..4).map(|_| DVector::from_fn(n, |_, _| rand())).collect();
+    let mut duration = DVector::zeros(n);
+    duration[n - 1] = 1.0;
+    directions.push(duration);
+    for (k, d) in directions.iter().enumerate() {
+        // Scale the direction by the inverse curvature's diagonal so every variable moves.
+        let diag = normal.diagonal();
+        let d = DVector::from_fn(n, |i, _| d[i] / diag[i].max(1e-12).sqrt());
+        let model_curvature = normal.quadratic_form(&d);
+        let eps = 1e-5 / d.amax().max(1e-12);
+        let (mut gp, mut gm) = (DVector::zeros(n), DVector::zeros(n));
+        problem.evaluate(&(&x + &d * eps), Some(&mut gp)).unwrap();
+        problem.evaluate(&(&x - &d * eps), Some(&mut gm)).unwrap();
+        let fd = (gp - gm).dot(&d) / (2.0 * eps);
+        let ratio = model_curvature / fd;
+        println!("direction {k}: dᵀHd {model_curvature:.4e}, finite difference {fd:.4e}, ratio {ratio:.3}");
+        assert!(fd > 0.0 && (ratio - 1.0).abs() < 0.05, "direction {k}: ratio {ratio}");
+    }
+}
+
+/// Issue 13: a base transform ends `converged` by the stated criterion (the Gauss–Newton
+/// decrement), feasible, in tens of iterations, and reports where its residual is.
+#[test]
+fn issue_13_a_base_transform_converges_and_says_it_is_feasible() {
+    let base = sinew::gait2392();
+    let walk = sinew::input::open_motion("walk", &base, "gait2392", &Default::default()).unwrap();
+    let m = crop(&walk.motion, 0.0, 1.0).unwrap();
+    let options = sinew::transform::TransformOptions { sample_rate: 40.0, ..Default::default() };
+    let r =
+        sinew::transform::transform(&walk.spec, &m, &Default::default(), &options, &mut |_| Control::Continue).unwrap();
+    // A base transform is one pass: the default body only makes the capture feasible.
+    assert_eq!(r.report.passes.len(), 1);
+    let p = r.report.last().unwrap();
+    println!(
+        "base transform: {:?} after {} iterations ({}), {}",
+        p.status,
+        p.iterations,
+        p.reason,
+        p.residual.describe()
+    );
+    assert_eq!(p.status, Status::Converged, "{}", p.reason);
+    assert!(p.reason.contains("decrement"), "{}", p.reason);
+    assert!(p.iterations < 150, "{} iterations", p.iterations);
+    assert!(p.residual.feasible && p.residual.rms <= sinew::transform::FEASIBLE_RESIDUAL_RMS, "{:?}", p.residual);
+    assert!((p.residual.rms - (p.after.j / m.duration).sqrt()).abs() < 1e-9 * (1.0 + p.residual.rms));
 }

@@ -65,7 +65,7 @@ fn subject01_walk_without_force_plates_chooses_ground_reactions_like_the_measure
     let mut options = FrameOptions::new(&model);
     // Treadmill walking: a planted foot moves backwards with the belt at ~1.1 m/s, and the IK
     // puts the feet 2–4 cm above the plate surface.
-    options.thresholds = sinew::dynamics::ContactThresholds { max_height: 0.06, max_speed: 1.6 };
+    options.thresholds = sinew::dynamics::ContactThresholds { max_height: 0.06, max_speed: 1.6, belt: [0.0; 3] };
     let run = static_optimization(&model, &states, None, options, None).unwrap();
     let mut report = Vec::new();
     for (foot, body) in [(0, "calcn_r"), (1, "calcn_l")] {

@@ -199,17 +199,17 @@ impl App {
             self.state.error(e);
             return;
         }
-        let motion = match self.settings.job.crop {
-            Some(t) if t < input.motion.duration => match sinew::input::crop(&input.motion, 0.0, t) {
-                Ok(m) => m,
-                Err(e) => {
-                    self.state.error(format!("cropping the motion: {e}"));
-                    return;
-                }
-            },
-            _ => (*input.motion).clone(),
+        // A crop is a window of the whole motion, optimized with padding after its end (its
+        // start is the motion's own) so that the end does not swing free.
+        let window = self.settings.job.crop.filter(|&t| t < input.motion.duration).map(|t| (0.0, t));
+        let job_input = JobInput {
+            base: input.base.clone(),
+            motion: (*input.motion).clone(),
+            window,
+            conditions,
+            options: self.settings.job.options(),
+            contact: self.settings.job.contact,
         };
-        let job_input = JobInput { base: input.base.clone(), motion, conditions, options: self.settings.job.options() };
         let repaint = self.state.repaint_callback();
         // Starting a new job drops (and cancels) the old one; the old result stays on screen.
         self.state.job = None;
@@ -262,11 +262,24 @@ impl App {
     }
 
     fn on_result(&mut self, ctx: Option<&egui::Context>, outcome: Outcome, cancelled: bool) {
-        let last = outcome.transformed.report.last().map(|p| p.after.j).unwrap_or(f64::NAN);
+        let report = &outcome.transformed.report;
+        // Converged or not, feasible or not: said plainly.
+        let verdict = report.last().map_or_else(String::new, |p| {
+            let converged = report.passes.iter().all(|q| q.status == sinew::spacetime::Status::Converged);
+            format!(
+                "{}; {}",
+                if converged { "converged" } else { "NOT converged (raise the iterations)" },
+                p.residual.describe()
+            )
+        });
         self.state.status = format!(
-            "{} in {:.1} s: J = {last:.4e}",
+            "{} in {:.1} s: {verdict}{}",
             if cancelled { "cancelled; best iterate shown" } else { "transformed" },
-            outcome.transformed.report.seconds
+            report.seconds,
+            match outcome.contact_warnings.len() {
+                0 => String::new(),
+                n => format!(" ({n} contact warning{})", if n == 1 { "" } else { "s" }),
+            }
         );
         self.state.heatmap = ctx.map(|c| heatmap_texture(c, &outcome.track));
         self.ghost_scene = self.state.input.as_ref().map(|i| SkeletonScene::new(i.model.clone()));

@@ -1,4 +1,5 @@
-//! The transformation job: a named worker thread running `sinew::transform::transform`,
+//! The transformation job: a named worker thread running `sinew::transform::transform` (or
+//! `transform_window` for a part of the motion),
 //! reporting over a bounded channel and waking the UI with `request_repaint`. Cancel is an
 //! atomic flag the optimizer's observer checks (the best iterate so far is returned).
 
@@ -7,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
+use sinew::contact_plan::{ContactSettings, Treadmill, plan_contacts, sample_times};
 use sinew::model::ModelSpec;
 use sinew::solver::motion::Motion;
 use sinew::spacetime::{Control, Terms};
@@ -40,6 +42,11 @@ pub struct Outcome {
     pub track: Track,
     /// The conditions it was computed under.
     pub conditions: Conditions,
+    /// The belt found or given (a treadmill setting only).
+    pub belt: Option<String>,
+    /// The contact plan's support check on the input (`sinew::contact_plan`): where the data
+    /// give no stance where the dynamics need one, with the likely fix.
+    pub contact_warnings: Vec<String>,
 }
 
 /// What the worker sends.
@@ -58,12 +65,17 @@ pub enum JobMsg {
 pub struct JobInput {
     /// The motion's own model.
     pub base: ModelSpec,
-    /// The motion to transform.
+    /// The motion to transform (the whole clip when `window` is given).
     pub motion: Motion,
+    /// Only this part `[t0, t1]` of the motion \[s\], optimized with
+    /// [`sinew::transform::WINDOW_PADDING`] of the motion around it (`None`: all of it).
+    pub window: Option<(f64, f64)>,
     /// The conditions.
     pub conditions: Conditions,
-    /// Optimizer settings.
+    /// Optimizer settings (their contact thresholds are replaced by `contact`'s, resolved).
     pub options: TransformOptions,
+    /// Which contact points may push (the treadmill resolved on `motion` when the job starts).
+    pub contact: ContactSettings,
 }
 
 /// A running job.
@@ -140,11 +152,35 @@ fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: 
             }
             if cancel.load(Ordering::Relaxed) { Control::Stop } else { Control::Continue }
         };
-        let transformed =
-            sinew::transform::transform(&input.base, &input.motion, &input.conditions, &input.options, &mut observer)
-                .map_err(|e| format!("the transformation failed: {e}"))?;
+        // The contact plan of the input, as `sinew transform` makes it: the belt resolved, and
+        // the support check's warnings.
+        let model = input.base.compile().map_err(|e| format!("the model does not compile: {e}"))?;
+        let mut options = input.options.clone();
+        let times = sample_times(input.motion.duration, options.sample_rate);
+        let plan = plan_contacts(&model, &input.motion, &times, &input.contact);
+        options.contact = plan.thresholds;
+        let belt = match input.contact.treadmill {
+            Treadmill::Off => None,
+            Treadmill::Auto => Some(plan.estimate.summary()),
+            Treadmill::Speed { .. } => Some(format!("treadmill belt {:.2} m/s", plan.belt[0].hypot(plan.belt[2]))),
+        };
+        let contact_warnings = plan.warnings.iter().map(ToString::to_string).collect();
+        let (base, motion, conditions, options) = (&input.base, &input.motion, &input.conditions, &options);
+        let transformed = match input.window {
+            Some(w) => sinew::transform::transform_window(
+                base,
+                motion,
+                w,
+                sinew::transform::WINDOW_PADDING,
+                conditions,
+                options,
+                &mut observer,
+            ),
+            None => sinew::transform::transform(base, motion, conditions, options, &mut observer),
+        }
+        .map_err(|e| format!("the transformation failed: {e}"))?;
         let track = result_track(&input.base, &input.conditions, &transformed).map_err(|e| format!("{e:#}"))?;
-        Ok::<_, String>(Outcome { transformed, track, conditions: input.conditions.clone() })
+        Ok::<_, String>(Outcome { transformed, track, conditions: input.conditions.clone(), belt, contact_warnings })
     }));
     let msg = match result {
         Ok(Ok(outcome)) => JobMsg::Done(Box::new(outcome)),

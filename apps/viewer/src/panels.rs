@@ -174,9 +174,15 @@ fn job_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, released: bool, out: &mut Vec<Co
     } else if let Some(r) = &ctx.state.result {
         for pass in &r.transformed.report.passes {
             ui.monospace(format!(
-                "{}: J {:.3e} -> {:.3e} ({} it)",
-                pass.name, pass.before.j, pass.after.j, pass.iterations
+                "{}: J {:.3e} -> {:.3e} ({} it, {:?}, residual RMS {:.2})",
+                pass.name, pass.before.j, pass.after.j, pass.iterations, pass.status, pass.residual.rms
             ));
+        }
+        if let Some(b) = &r.belt {
+            ui.label(b.as_str());
+        }
+        for w in &r.contact_warnings {
+            ui.colored_label(egui::Color32::from_rgb(230, 160, 40), format!("warning: {w}"));
         }
     }
 }
@@ -195,10 +201,40 @@ fn optimizer_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, out: &mut Vec<Command>) {
         j.crop = crop.then_some(secs);
         ui.checkbox(&mut j.auto_run, "re-run on slider release");
         ui.checkbox(&mut j.zmp_balance, "paper's ZMP balance term (no chosen ground reaction)");
+        contact_ui(ui, &mut j.contact);
         if j != ctx.settings.job {
             out.push(Command::SetJob(j));
         }
     });
+}
+
+/// Contact settings (as `sinew transform`'s flags): height and speed limits, the treadmill.
+fn contact_ui(ui: &mut egui::Ui, c: &mut sinew::contact_plan::ContactSettings) {
+    use sinew::contact_plan::Treadmill;
+    let t = &mut c.thresholds;
+    ui.add(egui::Slider::new(&mut t.max_height, 0.0..=0.2).suffix(" m").text("contact height"));
+    ui.add(egui::Slider::new(&mut t.max_speed, 0.0..=3.0).suffix(" m/s").text("contact speed"));
+    let mut kind = match c.treadmill {
+        Treadmill::Off => 0,
+        Treadmill::Auto => 1,
+        Treadmill::Speed { .. } => 2,
+    };
+    ui.horizontal(|ui| {
+        ui.label("treadmill");
+        ui.radio_value(&mut kind, 0, "off");
+        ui.radio_value(&mut kind, 1, "auto");
+        ui.radio_value(&mut kind, 2, "speed");
+    });
+    let (mut speed, direction) = match c.treadmill {
+        Treadmill::Speed { speed, direction } => (speed, direction),
+        _ => (1.2, None),
+    };
+    ui.add_enabled(kind == 2, egui::Slider::new(&mut speed, 0.0..=10.0).suffix(" m/s").text("belt speed"));
+    c.treadmill = match kind {
+        1 => Treadmill::Auto,
+        2 => Treadmill::Speed { speed, direction },
+        _ => Treadmill::Off,
+    };
 }
 
 /// Exports (`.glb`, `.bvh`, `.mot`, forces `.csv`) and session save/load.

@@ -2,6 +2,7 @@
 //! playback and view options. Runtime state (models, results, the job) lives in `App`.
 
 use serde::{Deserialize, Serialize};
+use sinew::contact_plan::ContactSettings;
 use sinew::dynamics::ElasticBand;
 use sinew::model::fatigue::FatigueModel;
 use sinew::spacetime::BalanceTerm;
@@ -138,28 +139,34 @@ impl ConditionsUi {
 pub struct JobSettings {
     /// Frames per second of the objective \[Hz\].
     pub sample_rate: f64,
-    /// L-BFGS iterations of the first pass.
+    /// Iteration limit of the first pass (Gauss–Newton steps).
     pub first_pass_iterations: usize,
-    /// L-BFGS iterations per second pass (per repetition).
+    /// Iteration limit per second pass (per repetition).
     pub iterations: usize,
-    /// Transform only the first `crop` seconds (`None`: the whole motion).
+    /// Transform only the first `crop` seconds (`None`: the whole motion), optimized with
+    /// [`sinew::transform::WINDOW_PADDING`] of the motion after them (see
+    /// [`sinew::transform::transform_window`]).
     pub crop: Option<f64>,
     /// Re-run the transformation when a slider is released.
     pub auto_run: bool,
     /// Use the paper's ZMP balance term (`τ₊`, no chosen ground reaction) instead of the root
     /// residual.
     pub zmp_balance: bool,
+    /// Which contact points may push: the facade's settings, as `sinew transform
+    /// --contact-height/--contact-speed/--treadmill` (resolved on the motion when a job starts).
+    pub contact: ContactSettings,
 }
 
 impl Default for JobSettings {
     fn default() -> Self {
         Self {
             sample_rate: 30.0,
-            first_pass_iterations: 40,
-            iterations: 40,
+            first_pass_iterations: 100,
+            iterations: 100,
             crop: None,
             auto_run: false,
             zmp_balance: false,
+            contact: ContactSettings::default(),
         }
     }
 }

@@ -12,25 +12,46 @@ use crate::spatial::Motion;
 
 /// Thresholds that decide whether a contact point touches the ground.
 ///
-/// A point touches when its height is at most `max_height` and its speed at most `max_speed`
-/// (both must hold): a foot resting on the floor is low and nearly still, a swinging foot
-/// passing close to the floor is fast. Defaults: 6 cm and 0.5 m/s. Speed is the sharper test:
-/// in the CMU walk mapped onto gait2392 the planted foot's points move at 0.02–0.25 m/s and the
-/// swing foot's at 1.5–4 m/s, while the planted points sit 0–5.7 cm above `y = 0` (the capture
-/// floor, marker placement and the foot model do not agree to the centimetre). Raise the speed
-/// for treadmill walking (the belt carries the planted foot at walking speed).
+/// A point touches when its height is at most `max_height` and its speed relative to the
+/// ground surface, `|v_point − belt|`, at most `max_speed` (both must hold): a foot resting on
+/// the floor is low and nearly still, a swinging foot passing close to the floor is fast.
+/// Defaults: 6 cm, 0.5 m/s and a still floor (`belt` zero). Speed is the sharper test: in the
+/// CMU walk mapped onto gait2392 the planted foot's points move at 0.02–0.25 m/s and the swing
+/// foot's at 1.5–4 m/s, while the planted points sit 0–5.7 cm above `y = 0` (the capture floor,
+/// marker placement and the foot model do not agree to the centimetre). On a treadmill the
+/// belt carries the planted foot backwards at the running speed: give the belt's velocity
+/// (`sinew::contact_plan` estimates it from the stance feet) rather than raising `max_speed`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactThresholds {
     /// Largest height above the ground \[m\].
     pub max_height: f64,
-    /// Largest speed \[m/s\].
+    /// Largest speed relative to the ground surface (the belt) \[m/s\].
     pub max_speed: f64,
+    /// Velocity of the ground surface in ground \[m/s\]: a treadmill belt's (horizontal,
+    /// `y = 0`), zero over ground. Optional in files (default zero).
+    #[serde(default)]
+    pub belt: [f64; 3],
 }
 
 impl Default for ContactThresholds {
     fn default() -> Self {
-        Self { max_height: 0.06, max_speed: 0.5 }
+        Self { max_height: 0.06, max_speed: 0.5, belt: [0.0; 3] }
+    }
+}
+
+impl ContactThresholds {
+    /// The belt velocity as a vector in ground \[m/s\].
+    #[must_use]
+    pub fn belt_velocity(&self) -> Vector3<f64> {
+        Vector3::from(self.belt)
+    }
+
+    /// Whether a point at `position` moving at `velocity` (ground \[m, m/s\]) touches: height
+    /// at most `max_height`, speed relative to the belt at most `max_speed`.
+    #[must_use]
+    pub fn touches(&self, position: &Vector3<f64>, velocity: &Vector3<f64>) -> bool {
+        position.y <= self.max_height && (velocity - self.belt_velocity()).norm() <= self.max_speed
     }
 }
 
@@ -59,7 +80,7 @@ pub fn contact_states(
         let pose = &kin.world_from_body[cp.body.index()];
         let p = pose.rotation * cp.location + pose.translation.vector;
         let vel = point_velocity(model, kin, cp.body, &p, v);
-        let touching = p.y <= thresholds.max_height && vel.norm() <= thresholds.max_speed;
+        let touching = thresholds.touches(&p, &vel);
         out.push(ContactPointState { position: p, velocity: vel, touching });
     }
 }
@@ -237,5 +258,31 @@ mod tests {
             let tangential = (e.x * e.x + e.z * e.z).sqrt();
             assert!((tangential / e.y - 0.7).abs() < 1e-14);
         }
+    }
+
+    #[test]
+    fn the_speed_test_is_relative_to_the_belt() {
+        let still = ContactThresholds::default();
+        let belt = ContactThresholds { belt: [-3.0, 0.0, 0.0], ..still };
+        let low = Vector3::new(0.1, 0.02, 0.0);
+        let carried = Vector3::new(-3.1, 0.05, 0.0);
+        // A foot carried backwards by a 3 m/s belt is planted on the belt, not on a floor.
+        assert!(!still.touches(&low, &carried));
+        assert!(belt.touches(&low, &carried));
+        // A foot still in the room slides on the belt.
+        assert!(still.touches(&low, &Vector3::zeros()));
+        assert!(!belt.touches(&low, &Vector3::zeros()));
+        // Height still decides.
+        assert!(!belt.touches(&Vector3::new(0.0, 0.07, 0.0), &carried));
+    }
+
+    #[test]
+    fn files_without_a_belt_still_read_and_unknown_fields_do_not() {
+        let t: ContactThresholds = serde_json::from_str(r#"{"max_height":0.05,"max_speed":0.4}"#).unwrap();
+        assert_eq!(t, ContactThresholds { max_height: 0.05, max_speed: 0.4, belt: [0.0; 3] });
+        let t: ContactThresholds =
+            serde_json::from_str(r#"{"max_height":0.05,"max_speed":0.4,"belt":[-2.5,0,0]}"#).unwrap();
+        assert_eq!(t.belt, [-2.5, 0.0, 0.0]);
+        assert!(serde_json::from_str::<ContactThresholds>(r#"{"max_height":0.05,"max_speed":0.4,"x":1}"#).is_err());
     }
 }

@@ -19,5 +19,6 @@
 //! assert!((sol.residual[0] - 20.0).abs() < 1e-9);
 //! ```
 
+pub mod band;
 pub mod motion;
 pub mod qp;

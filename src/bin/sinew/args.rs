@@ -28,6 +28,70 @@ pub struct MotionArgs {
     pub gravity: Option<[f64; 3]>,
 }
 
+/// The contact settings shared by `so` and `transform` (`sinew::contact_plan`).
+#[derive(clap::Args, Clone)]
+pub struct ContactArgs {
+    /// Contact: largest height of a touching point above the floor [m], within [0, 1000].
+    #[arg(long = "contact-height", default_value_t = 0.06, value_parser = parse_nonneg, allow_hyphen_values = true)]
+    pub contact_height: f64,
+    /// Contact: largest speed of a touching point relative to the floor or the treadmill belt
+    /// [m/s], within [0, 1000].
+    #[arg(long = "contact-speed", default_value_t = 0.5, value_parser = parse_nonneg, allow_hyphen_values = true)]
+    pub contact_speed: f64,
+    /// Treadmill belt: `auto` (estimated from the stance feet; over ground it comes out 0),
+    /// `SPEED` [m/s] (the belt runs backwards, against the way the motion faces),
+    /// `SPEED,X:Y:Z` (the subject runs along the ground direction X:Y:Z, the belt the other
+    /// way), or `off` (a still floor; the default).
+    #[arg(long, default_value = "off", value_parser = parse_treadmill, allow_hyphen_values = true)]
+    pub treadmill: sinew::contact_plan::Treadmill,
+}
+
+impl ContactArgs {
+    /// The settings (the model's gravity unless `gravity` is given), checked.
+    pub fn settings(&self, gravity: Option<[f64; 3]>) -> Result<sinew::contact_plan::ContactSettings> {
+        let mut s = sinew::contact_plan::ContactSettings::new(sinew::dynamics::ContactThresholds {
+            max_height: self.contact_height,
+            max_speed: self.contact_speed,
+            belt: [0.0; 3],
+        });
+        s.treadmill = self.treadmill;
+        s.gravity = gravity;
+        s.validate().context("--contact-height, --contact-speed or --treadmill")?;
+        Ok(s)
+    }
+}
+
+/// Prints what the contact plan found: the belt when a treadmill was asked for, and every
+/// warning of the support check (on stderr, prefixed by `what`, e.g. the motion's path; its
+/// times shifted by `offset` [s], the plan's start in the clip).
+pub fn report_contacts(
+    plan: &sinew::contact_plan::ContactPlan,
+    treadmill: sinew::contact_plan::Treadmill,
+    what: &str,
+    offset: f64,
+) {
+    use sinew::contact_plan::Treadmill;
+    match treadmill {
+        Treadmill::Off => {}
+        Treadmill::Auto => eprintln!("{what}: {}", plan.estimate.summary()),
+        Treadmill::Speed { .. } => {
+            let b = plan.belt;
+            eprintln!("{what}: treadmill belt {:.2} m/s ({:.2}, 0, {:.2}) as given", b[0].hypot(b[2]), b[0], b[2]);
+        }
+    }
+    for w in &plan.warnings {
+        let mut w = w.clone();
+        w.t0 += offset;
+        w.t1 += offset;
+        eprintln!("warning: {what}: {w}");
+    }
+}
+
+/// clap value parser: `auto`, `off`, `SPEED` or `SPEED,X:Y:Z`.
+pub fn parse_treadmill(s: &str) -> Result<sinew::contact_plan::Treadmill, String> {
+    s.parse()
+}
+
 /// clap value parser.
 pub fn parse_strength(s: &str) -> Result<(String, f64), String> {
     let (name, factor) = s.split_once('=').ok_or_else(|| format!("expected GROUP=FACTOR, got `{s}`"))?;

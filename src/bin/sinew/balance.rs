@@ -29,7 +29,8 @@ pub fn run(args: BalanceArgs) -> Result<()> {
     let storage = sinew::io::read_storage(&motion.motion)?;
     let st =
         sinew::states::motion_states(&model, &storage, &motion.motion, motion.lowpass_hz, motion.start, motion.end)?;
-    let thresholds = sinew::dynamics::ContactThresholds { max_height: contact_height, max_speed: contact_speed };
+    let thresholds =
+        sinew::dynamics::ContactThresholds { max_height: contact_height, max_speed: contact_speed, belt: [0.0; 3] };
     anyhow::ensure!(!model.contact_points().is_empty(), "model `{}` has no contact points", model.name());
     let frames = sinew::states::balance_over_motion(&model, &st, &g, &thresholds);
     write_atomic(&out, sinew::output::tables::balance_csv(&model, &frames).as_bytes())?;

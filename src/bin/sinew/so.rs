@@ -15,12 +15,9 @@ pub struct SoArgs {
     /// Strength multiplier on the active part of a group or muscle, `GROUP=FACTOR` (repeatable).
     #[arg(long = "strength", value_parser = parse_strength)]
     pub strength: Vec<(String, f64)>,
-    /// Contact: largest height of a touching point [m].
-    #[arg(long = "contact-height", default_value_t = 0.06, value_parser = parse_nonneg, allow_hyphen_values = true)]
-    pub contact_height: f64,
-    /// Contact: largest speed of a touching point [m/s] (raise it for treadmill walking).
-    #[arg(long = "contact-speed", default_value_t = 0.5, value_parser = parse_nonneg, allow_hyphen_values = true)]
-    pub contact_speed: f64,
+    /// Which contact points may push when the problem chooses the ground reactions.
+    #[command(flatten)]
+    pub contact: ContactArgs,
     /// Effort weight on Σ (f/F0)².
     #[arg(long = "effort-weight", default_value_t = 1.0, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub effort_weight: f64,
@@ -50,8 +47,7 @@ pub fn run(args: SoArgs) -> Result<()> {
         motion,
         external_loads,
         strength,
-        contact_height,
-        contact_speed,
+        contact,
         effort_weight,
         step_interval,
         passive_forces,
@@ -71,6 +67,7 @@ pub fn run(args: SoArgs) -> Result<()> {
         outputs.push(("--out-grf", p, TABLE));
     }
     check_outputs(&inputs, &outputs)?;
+    let settings = contact.settings(motion.gravity)?;
     let model = load(&motion.model)?;
     let storage = sinew::io::read_storage(&motion.motion)?;
     let st =
@@ -83,7 +80,13 @@ pub fn run(args: SoArgs) -> Result<()> {
     }
     let mut options = sinew::frame::FrameOptions::new(&model);
     options.gravity = motion.gravity.map_or(model.gravity, nalgebra::Vector3::from);
-    options.thresholds = sinew::dynamics::ContactThresholds { max_height: contact_height, max_speed: contact_speed };
+    if loads.is_none() {
+        // The problem chooses the ground reactions: plan the contacts (the belt resolved),
+        // and say where the data give no stance where the dynamics need one.
+        let plan = sinew::contact_plan::plan_contacts_states(&model, &st, &settings);
+        report_contacts(&plan, settings.treadmill, &motion.motion.display().to_string(), 0.0);
+        options.thresholds = plan.thresholds;
+    }
     options.effort_weight = effort_weight;
     options.passive_forces = passive_forces;
     let run = sinew::static_opt::static_optimization(&model, &st, loads.as_ref(), options, Some(factors.factors()))?;

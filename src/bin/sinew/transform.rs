@@ -48,13 +48,19 @@ pub struct TransformArgs {
     /// Fatigability factor (1 = calibrated endurance parameters).
     #[arg(long, default_value_t = 1.0, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub fatigability: f64,
-    /// Only the part `T0,T1` of the motion [s].
+    /// Only the part `T0,T1` of the motion [s]: the output is exactly this window. It is
+    /// optimized with --window-padding of the motion around it, so that its ends move as the
+    /// motion around them does (not as free ends).
     #[arg(long, value_parser = parse_window)]
     pub window: Option<(f64, f64)>,
+    /// Motion optimized on each side of --window and left out of the output [s] (less where the
+    /// motion ends; 0: the window alone, its ends free).
+    #[arg(long = "window-padding", default_value_t = sinew::transform::WINDOW_PADDING, value_parser = parse_nonneg, allow_hyphen_values = true)]
+    pub window_padding: f64,
     /// Objective sample rate [Hz], within (0, 1000].
     #[arg(long, default_value_t = 60.0, value_parser = parse_rate, allow_hyphen_values = true)]
     pub rate: f64,
-    /// L-BFGS iterations per pass, at most 100000.
+    /// Iteration limit per pass (accepted Gauss–Newton steps), at most 100000.
     #[arg(long, default_value_t = 400, value_parser = parse_iterations, allow_hyphen_values = true)]
     pub iterations: usize,
     /// Weight of the tracking term [N²·m² per rad²] (lower: the motion may change more).
@@ -64,6 +70,9 @@ pub struct TransformArgs {
     /// `zmp` (the paper's τ₊ of the ZMP against the support polygon, no chosen ground reaction).
     #[arg(long, default_value = "root", value_parser = ["root", "zmp"])]
     pub balance: String,
+    /// Which contact points may push (the contact plan of each pass).
+    #[command(flatten)]
+    pub contact: ContactArgs,
     /// Output `.mot`, `.glb`, `.json` (Sinew motion) or `.bvh` (needs --bvh).
     #[arg(long)]
     pub out: PathBuf,
@@ -79,6 +88,10 @@ pub struct TransformArgs {
     /// non-zero all the same.
     #[arg(long = "keep-best")]
     pub keep_best: bool,
+    /// A result that is not feasible (residual RMS above 2 N·m) or a pass that has not
+    /// converged is a failure: exit non-zero and write nothing (unless --keep-best).
+    #[arg(long = "require-feasible")]
+    pub require_feasible: bool,
 }
 
 /// Runs `sinew transform`.
@@ -96,12 +109,22 @@ pub fn run(args: TransformArgs) -> Result<()> {
         outputs.push(("--write-joint-map", p, JOINT_MAP));
     }
     check_outputs(&inputs, &outputs)?;
+    let contact = args.contact.settings(None)?;
     let base = load_spec(&args.model)?;
     let source = sinew::input::read_source(&args.motion)?;
     // The window is cut as the motion is opened: a long clip costs what the window costs.
     let mut open = sinew::input::OpenOptions { window: args.window, ..Default::default() };
     if let sinew::input::Source::Bvh(clip, _) = &source {
         open.bvh = args.clip.options(clip)?;
+    }
+    // It is opened with its padding (a window outside the motion is opened as given, for the
+    // opener to say so).
+    let span = args.window.and_then(|w| {
+        let duration = source_duration(&source, &open.bvh);
+        sinew::transform::padded_span(duration, w, args.window_padding, args.rate).ok()
+    });
+    if span.is_some() {
+        open.window = span;
     }
     let opened = sinew::input::map_source(&source, &base, &args.model, &open)
         .with_context(|| format!("opening `{}`", args.motion))?;
@@ -110,7 +133,15 @@ pub fn run(args: TransformArgs) -> Result<()> {
     }
     let motion = opened.motion.clone();
     let cond = conditions(&args)?;
-    let options = options(&args);
+    let mut options = options(&args);
+    // The contact plan of the input at the objective's rate: the belt resolved, and a warning
+    // where the data give no stance where the dynamics need one.
+    let model0 = opened.spec.compile().with_context(|| format!("compiling the model of `{}`", args.motion))?;
+    let times = sinew::contact_plan::sample_times(motion.duration, args.rate);
+    let plan = sinew::contact_plan::plan_contacts(&model0, &motion, &times, &contact);
+    // Times in the clip's (the motion opened starts at its window's or padding's start).
+    report_contacts(&plan, contact.treadmill, &args.motion, open.window.map_or(0.0, |w| w.0));
+    options.contact = plan.thresholds;
     let bar = progress_bar(1 + cond.repetitions.as_ref().map_or(1, |r| r.count));
     let mut obs = |p: &sinew::transform::Progress| {
         bar.set_position(p.pass as u64);
@@ -120,7 +151,27 @@ pub fn run(args: TransformArgs) -> Result<()> {
         ));
         sinew::spacetime::Control::Continue
     };
-    let result = sinew::transform::transform(&opened.spec, &motion, &cond, &options, &mut obs)?;
+    let result = match (args.window, span) {
+        (Some((t0, t1)), Some((a, _))) => {
+            let inner = (t0 - a, (t1 - a).min(motion.duration));
+            let mut result = sinew::transform::transform_window(
+                &opened.spec,
+                &motion,
+                inner,
+                args.window_padding,
+                &cond,
+                &options,
+                &mut obs,
+            )?;
+            // The report's window in the clip's time.
+            if let Some(w) = &mut result.report.window {
+                w.window = [t0, t1];
+                w.padded = [w.padded[0] + a, w.padded[1] + a];
+            }
+            result
+        }
+        _ => sinew::transform::transform(&opened.spec, &motion, &cond, &options, &mut obs)?,
+    };
     bar.finish_and_clear();
     let r = &result.report;
     for p in &r.passes {
@@ -129,7 +180,28 @@ pub fn run(args: TransformArgs) -> Result<()> {
             p.name, p.before.j, p.after.j, p.before.total, p.after.total, p.iterations, p.seconds, p.status
         );
     }
-    let failures = pass_failures(&r.passes);
+    if let Some(last) = r.last() {
+        // Feasibility is said plainly, converged or not.
+        if last.residual.feasible {
+            eprintln!("{:>14}: {}", "result", last.residual.describe());
+        } else {
+            eprintln!("warning: {}: {}", last.name, last.residual.describe());
+        }
+    }
+    let mut failures = pass_failures(&r.passes);
+    if args.require_feasible {
+        for p in &r.passes {
+            if matches!(p.status, sinew::spacetime::Status::MaxIterations | sinew::spacetime::Status::Stalled) {
+                failures.push(format!("{}: not converged (--require-feasible)", p.name));
+            }
+        }
+        if let Some(last) = r.last().filter(|p| !p.residual.feasible) {
+            failures.push(format!(
+                "{}: residual RMS {:.3} N·m, not feasible (--require-feasible)",
+                last.name, last.residual.rms
+            ));
+        }
+    }
     if !failures.is_empty() && !args.keep_best {
         anyhow::bail!(
             "the transformation failed, nothing written ({}); --keep-best writes the best iterate anyway",
@@ -166,14 +238,37 @@ pub fn pass_failures(passes: &[sinew::transform::PassReport]) -> Vec<String> {
             _ if !finite => {
                 failures.push(format!("{}: non-finite terms (J {}, total {})", p.name, p.after.j, p.after.total));
             }
+            Status::Stalled => eprintln!(
+                "warning: {}: not converged after {} iterations, J {:.4e}: {} (the result is the best iterate)",
+                p.name, p.iterations, p.after.j, p.reason
+            ),
             Status::MaxIterations => eprintln!(
-                "warning: {}: {:?} after {} iterations, J {:.4e}: not converged (raise --iterations)",
-                p.name, p.status, p.iterations, p.after.j
+                "warning: {}: not converged after {} iterations, J {:.4e} ({}): the result is the best iterate so far (raise --iterations)",
+                p.name, p.iterations, p.after.j, p.reason
             ),
             Status::Converged => {}
         }
     }
     failures
+}
+
+/// The duration of `source`'s motion as the opener sees it [s]: a BVH clip from its first
+/// motion frame (frame 1 when not given, as after a T-pose: at most one frame short), a
+/// `.mot` from its first row.
+fn source_duration(source: &sinew::input::Source, bvh: &sinew::input::bvh::BvhImportOptions) -> f64 {
+    match source {
+        sinew::input::Source::Sinew(file, _) => file.duration,
+        sinew::input::Source::Bvh(clip, _) => {
+            let first = bvh.overrides.first_frame.unwrap_or(1).min(clip.frames.len());
+            #[allow(clippy::cast_precision_loss)]
+            let frames = clip.frames.len().saturating_sub(first + 1) as f64;
+            frames * clip.frame_time
+        }
+        sinew::input::Source::Mot(storage, _) => {
+            let time = storage.time();
+            time.last().copied().unwrap_or(0.0) - time.first().copied().unwrap_or(0.0)
+        }
+    }
 }
 
 /// The conditions: a conditions file, then the flags added to it.

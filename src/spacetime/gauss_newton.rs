@@ -1,0 +1,197 @@
+//! Levenberg–Marquardt on the Gauss–Newton normal equations of the spline coefficients (see
+//! [`super::normal`]): the default optimizer.
+//!
+//! Each iteration solves `(H + μ D) δ = −g` (banded, bordered by the duration; `D` the running
+//! maximum of `diag H`, Moré's scaling), and takes the step when the objective falls by a
+//! fraction `ρ > 10⁻⁴` of the decrease the model predicts; `μ` follows Nielsen's update (shrink by
+//! up to 3 on good steps, double and keep doubling on refused ones). Every step is a decrease,
+//! so the last iterate is the best.
+//!
+//! **Convergence** is stated, not guessed: the pass is `converged` when the Gauss–Newton
+//! decrement — the decrease the local model promises for the step `(H + 10⁻³ D) δ = −g`,
+//! `½ (−gᵀδ + 10⁻³ δᵀDδ)` — is at most
+//! [`SpacetimeOptions::decrement_tolerance`](super::SpacetimeOptions::decrement_tolerance) times
+//! the objective. Whether the converged motion is *feasible* (how much residual is left) is a
+//! separate figure of the report.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::DVector;
+
+use super::SpacetimeError;
+use super::objective::Terms;
+use super::optimizer::{Control, Iterate, Observer, Solution, Status};
+use super::problem::Problem;
+
+/// Largest damping before the run is declared stalled (no step lowers the objective).
+const MAX_DAMPING: f64 = 1e12;
+/// The damping of the convergence test (relative to the curvature's diagonal): the decrement is
+/// that of the step `(H + 10⁻³ D) δ = −g`, so that directions the Gauss–Newton matrix barely
+/// sees (nearly singular) do not promise decreases no step can realize.
+const CONVERGENCE_DAMPING: f64 = 1e-3;
+/// Smallest accepted ratio of actual to predicted decrease.
+const ACCEPT: f64 = 1e-4;
+
+/// Minimizes the problem's total from `x0` by Levenberg–Marquardt; every accepted iterate goes
+/// to `observer`. Never fails after the start: a run that cannot go on returns its best
+/// iterate with the reason.
+///
+/// # Errors
+/// [`SpacetimeError`] only if the start itself cannot be evaluated.
+pub(super) fn optimize(
+    problem: &Problem,
+    x0: &DVector<f64>,
+    observer: &mut dyn Observer,
+) -> Result<Solution, SpacetimeError> {
+    let start = Instant::now();
+    let o = &problem.options;
+    let n = x0.len();
+    let (mut normal, mut trial_normal) = (problem.normal_equations(), problem.normal_equations());
+    let mut g = DVector::zeros(n);
+    let mut g_trial = DVector::zeros(n);
+    let before = problem.evaluate_normal(x0, &mut g, &mut normal)?;
+    let mut x = x0.clone();
+    let mut terms = before;
+    let mut history = vec![before];
+    let mut evaluations = 1;
+    let mut iterations = 0_u64;
+    let first = Iterate { iteration: 0, terms, gradient_norm: g.norm(), motion: Arc::new(problem.motion(&x)?) };
+    let finish =
+        |x: DVector<f64>, after: Terms, it, ev, status, reason: String, history| -> Result<_, SpacetimeError> {
+            Ok(Solution {
+                motion: problem.motion(&x)?,
+                x,
+                before,
+                after,
+                iterations: it,
+                evaluations: ev,
+                status,
+                reason,
+                seconds: start.elapsed().as_secs_f64(),
+                history,
+            })
+        };
+    if observer.observe(&first) == Control::Stop {
+        let reason = "stopped by the observer before the first iteration".to_string();
+        return finish(x, terms, 0, 1, Status::Cancelled, reason, history);
+    }
+    let mut scale = floored(&normal.diagonal());
+    let (mut mu, mut nu) = (1e-3, 2.0);
+    let tol = o.decrement_tolerance;
+    loop {
+        let Some(delta) = normal.solve(&g, mu, &scale) else {
+            mu *= nu;
+            nu *= 2.0;
+            if mu > MAX_DAMPING {
+                let reason = "the damped normal equations are not positive definite".to_string();
+                return finish(x, terms, iterations, evaluations, Status::Failed, reason, history);
+            }
+            continue;
+        };
+        let gd = g.dot(&delta);
+        let d_norm: f64 = delta.iter().zip(scale.iter()).map(|(a, s)| s * a * a).sum();
+        let predicted = 0.5 * (-gd + mu * d_norm);
+        let target = tol * terms.total.abs() + f64::MIN_POSITIVE;
+        // The damped step's predicted decrease never exceeds the decrement: test the
+        // decrement only when the damped step promises little.
+        if predicted <= target {
+            let decrement = match normal.solve(&g, CONVERGENCE_DAMPING, &scale) {
+                Some(d0) => {
+                    let dn: f64 = d0.iter().zip(scale.iter()).map(|(a, s)| s * a * a).sum();
+                    0.5 * (-g.dot(&d0) + CONVERGENCE_DAMPING * dn)
+                }
+                None => predicted,
+            };
+            if decrement <= target {
+                let reason =
+                    format!("Gauss–Newton decrement {:.3e} ≤ {tol:.0e} × objective {:.4e}", decrement, terms.total);
+                return finish(x, terms, iterations, evaluations, Status::Converged, reason, history);
+            }
+        }
+        if iterations >= o.max_iterations as u64 {
+            let reason = format!(
+                "{} iterations; the model still promises {:.3e} ({:.1e} of the objective)",
+                iterations,
+                predicted,
+                predicted / terms.total.abs().max(f64::MIN_POSITIVE)
+            );
+            return finish(x, terms, iterations, evaluations, Status::MaxIterations, reason, history);
+        }
+        let x_trial = &x + &delta;
+        let trial = problem.evaluate_normal(&x_trial, &mut g_trial, &mut trial_normal);
+        evaluations += 1;
+        let rho = match &trial {
+            Ok(t) if t.total.is_finite() && g_trial.iter().all(|v| v.is_finite()) => {
+                (terms.total - t.total) / predicted
+            }
+            _ => f64::NEG_INFINITY,
+        };
+        if rho > ACCEPT {
+            let Ok(t) = trial else { unreachable!("an accepted trial evaluated") };
+            x = x_trial;
+            terms = t;
+            std::mem::swap(&mut g, &mut g_trial);
+            std::mem::swap(&mut normal, &mut trial_normal);
+            let d = normal.diagonal();
+            for (s, di) in scale.iter_mut().zip(d.iter()) {
+                *s = s.max(*di);
+            }
+            mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+            nu = 2.0;
+            iterations += 1;
+            history.push(terms);
+            let it = Iterate {
+                iteration: iterations,
+                terms,
+                gradient_norm: g.norm(),
+                motion: Arc::new(problem.motion(&x)?),
+            };
+            if observer.observe(&it) == Control::Stop {
+                return finish(
+                    x,
+                    terms,
+                    iterations,
+                    evaluations,
+                    Status::Cancelled,
+                    "stopped by the observer".into(),
+                    history,
+                );
+            }
+        } else {
+            mu *= nu;
+            nu *= 2.0;
+            if mu > MAX_DAMPING {
+                let (status, why) = match trial {
+                    Err(e) => (Status::Failed, format!("the last trial step failed: {e}")),
+                    Ok(t) if !t.total.is_finite() => {
+                        (Status::Failed, "the last trial step gave a non-finite objective".to_string())
+                    }
+                    Ok(_) => {
+                        let decrement = normal.solve(&g, CONVERGENCE_DAMPING, &scale).map_or(f64::NAN, |d0| {
+                            let dn: f64 = d0.iter().zip(scale.iter()).map(|(a, s)| s * a * a).sum();
+                            0.5 * (-g.dot(&d0) + CONVERGENCE_DAMPING * dn)
+                        });
+                        (
+                            Status::Stalled,
+                            format!(
+                                "stalled: no step lowers the objective though the Gauss–Newton decrement is {:.3e} ({:.1e} of the objective): it is not smooth here (a force–velocity curve at zero speed, a bound switching)",
+                                decrement,
+                                decrement / terms.total.abs().max(f64::MIN_POSITIVE)
+                            ),
+                        )
+                    }
+                };
+                return finish(x, terms, iterations, evaluations, status, why, history);
+            }
+        }
+    }
+}
+
+/// Marquardt's scaling with a floor, so that a variable the objective does not see keeps a
+/// positive diagonal.
+fn floored(d: &DVector<f64>) -> DVector<f64> {
+    let top = d.iter().copied().fold(0.0, f64::max);
+    let floor = (top * 1e-12).max(1e-300);
+    d.map(|v| if v.is_finite() { v.max(floor) } else { floor })
+}

@@ -1,0 +1,446 @@
+//! The Gauss–Newton normal equations of the spacetime objective in the spline coefficients.
+//!
+//! Every term of the total is a sum of squares (the per-frame problem's optimal value is one:
+//! weighted residuals and effort), so its Gauss–Newton curvature is `Σ 2 JᵣᵀJᵣ`. Per frame, the
+//! curvature in the state `s = (q, q̇, q̈)` is the per-frame problem's
+//! ([`crate::frame::FrameProblem::gauss_newton`]) plus the tracking, joint-range, planted-height
+//! and ground terms; the B-spline weights map it to the four control points of every coordinate
+//! that the frame touches. With the unknowns ordered control point by control point
+//! (`k · nq + c`), the matrix is banded: a frame couples four consecutive control points, so
+//! the half-bandwidth is `4 nq − 1`. The slide term couples two consecutive frames, which may
+//! reach five control points when they straddle a knot; its coupling between the first and
+//! the fifth (weights `(1 − u)³/6 · u′³/6`, below 1e-4 of the others) is left out of the
+//! matrix (the gradient keeps it exactly). The duration
+//! is one more unknown coupled to all: it borders the band (a dense last row and column), which
+//! [`Normal::solve`] eliminates.
+
+use nalgebra::{DMatrix, DVector};
+use sinew_solver::band::SymmetricBanded;
+use sinew_solver::motion::{Motion, SampleWeights};
+
+use super::problem::{DURATION_RANGE, FrameSlot, Problem};
+
+/// Control points a frame touches.
+const SPAN: usize = 4;
+
+/// One frame's part of the normal equations (kept in its slot so frames run in parallel).
+#[derive(Debug, Clone)]
+pub(super) struct SlotNormal {
+    /// `H B` (`3nq × 4nq`).
+    hb: DMatrix<f64>,
+    /// `hᵢ Bᵀ H B` (`4nq × 4nq`, local order `j · nq + c`).
+    block: DMatrix<f64>,
+    /// `hᵢ Bᵀ H e` (`4nq`) and `hᵢ eᵀ H e`: the duration's coupling.
+    border: DVector<f64>,
+    corner: f64,
+    /// First control point the frame touches.
+    first: usize,
+}
+
+impl SlotNormal {
+    pub(super) fn new(nq: usize) -> Self {
+        Self {
+            hb: DMatrix::zeros(3 * nq, SPAN * nq),
+            block: DMatrix::zeros(SPAN * nq, SPAN * nq),
+            border: DVector::zeros(SPAN * nq),
+            corner: 0.0,
+            first: 0,
+        }
+    }
+}
+
+/// The normal equations at one point: the banded Gauss–Newton matrix over the control points,
+/// its border for the duration and the gradient (both in the problem's variable order).
+#[derive(Debug, Clone)]
+pub struct Normal {
+    nq: usize,
+    n_control: usize,
+    with_duration: bool,
+    band: SymmetricBanded,
+    border: DVector<f64>,
+    corner: f64,
+    /// The factor of `band + μ D` (scratch of [`Normal::solve`]).
+    work: SymmetricBanded,
+}
+
+impl Normal {
+    /// Zero equations for `n_control × nq` control points (and the duration).
+    #[must_use]
+    pub(super) fn new(nq: usize, n_control: usize, with_duration: bool) -> Self {
+        let n = nq * n_control;
+        let kd = (SPAN * nq - 1).min(n.saturating_sub(1));
+        Self {
+            nq,
+            n_control,
+            with_duration,
+            band: SymmetricBanded::zeros(n, kd),
+            border: DVector::zeros(n),
+            corner: 0.0,
+            work: SymmetricBanded::zeros(n, kd),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.band.clear();
+        self.border.fill(0.0);
+        self.corner = 0.0;
+    }
+
+    /// Band index of variable `i` (`x` holds control points coordinate by coordinate).
+    #[inline]
+    fn band_index(&self, i: usize) -> usize {
+        let (c, k) = (i / self.n_control, i % self.n_control);
+        k * self.nq + c
+    }
+
+    /// Marquardt's scaling `D`: the diagonal of the matrix (floored), variable order.
+    #[must_use]
+    pub fn diagonal(&self) -> DVector<f64> {
+        let n = self.band.n();
+        let mut d = DVector::zeros(n + usize::from(self.with_duration));
+        for i in 0..n {
+            d[i] = self.band.diagonal(self.band_index(i));
+        }
+        if self.with_duration {
+            d[n] = self.corner;
+        }
+        d
+    }
+
+    /// `δᵀ H δ` (variable order).
+    #[must_use]
+    pub fn quadratic_form(&self, delta: &DVector<f64>) -> f64 {
+        let n = self.band.n();
+        let mut p = vec![0.0; n];
+        for i in 0..n {
+            p[self.band_index(i)] = delta[i];
+        }
+        let mut hp = vec![0.0; n];
+        self.band.mul(&p, &mut hp);
+        let mut q: f64 = p.iter().zip(&hp).map(|(a, b)| a * b).sum();
+        if self.with_duration {
+            let dt = delta[n];
+            q += 2.0 * dt * p.iter().zip(self.border.iter()).map(|(a, b)| a * b).sum::<f64>() + self.corner * dt * dt;
+        }
+        q
+    }
+
+    /// Solves `(H + μ diag(d)) δ = −g` (variable order); `None` if the damped matrix is not
+    /// positive definite.
+    pub fn solve(&mut self, g: &DVector<f64>, mu: f64, d: &DVector<f64>) -> Option<DVector<f64>> {
+        let n = self.band.n();
+        self.work.copy_from(&self.band);
+        for i in 0..n {
+            let b = self.band_index(i);
+            self.work.add(b, b, mu * d[i]);
+        }
+        if !self.work.factor() {
+            return None;
+        }
+        let mut z = vec![0.0; n];
+        for i in 0..n {
+            z[self.band_index(i)] = -g[i];
+        }
+        self.work.solve_in_place(&mut z);
+        let mut delta_t = 0.0;
+        if self.with_duration {
+            // [A b; bᵀ c] [δ; δ_T] = −[g; g_T]: δ = z − y δ_T with A z = −g, A y = b.
+            let mut y = self.border.as_slice().to_vec();
+            self.work.solve_in_place(&mut y);
+            let by: f64 = self.border.iter().zip(&y).map(|(a, b)| a * b).sum();
+            let bz: f64 = self.border.iter().zip(&z).map(|(a, b)| a * b).sum();
+            let schur = self.corner + mu * d[n] - by;
+            if !(schur > 0.0 && schur.is_finite()) {
+                return None;
+            }
+            delta_t = (-g[n] - bz) / schur;
+            for (zi, yi) in z.iter_mut().zip(&y) {
+                *zi -= yi * delta_t;
+            }
+        }
+        let mut delta = DVector::zeros(n + usize::from(self.with_duration));
+        for i in 0..n {
+            delta[i] = z[self.band_index(i)];
+        }
+        if self.with_duration {
+            delta[n] = delta_t;
+        }
+        delta.iter().all(|v| v.is_finite()).then_some(delta)
+    }
+}
+
+impl Problem {
+    /// Zero normal equations of this problem's shape.
+    #[must_use]
+    pub fn normal_equations(&self) -> Normal {
+        Normal::new(self.model.nq(), self.n_control, self.options.optimize_duration)
+    }
+
+    /// Frame `i`'s block of the normal equations, after its solve with the gradient and its
+    /// local terms: the per-frame problem's curvature plus tracking, joint ranges, planted
+    /// height and ground, mapped to its four control points per coordinate.
+    pub(super) fn frame_normal(&self, i: usize, slot: &mut FrameSlot, motion: &Motion, x_t: f64) {
+        let model = &*self.model;
+        let nq = model.nq();
+        let w = self.options.weights;
+        let hi = self.quadrature(i);
+        let sw = motion.weights(self.phases[i]);
+        let plan = &self.plan[i];
+        let q = &slot.q;
+        let problem = &mut slot.problem;
+        let mut h = std::mem::replace(problem.gauss_newton(model, q), DMatrix::zeros(0, 0));
+        for c in 0..nq {
+            let [lo, hi_lim] = self.limits[c];
+            let out = q[c] < lo || q[c] > hi_lim;
+            h[(c, c)] += 2.0 * (w.tracking + if out { w.limits } else { 0.0 });
+        }
+        let sol = problem.solution();
+        let jac = problem.point_jacobians();
+        for k in 0..model.contact_points().len() {
+            let mut wk = 0.0;
+            if plan[k] {
+                wk += w.plant;
+            }
+            if sol.contact_points[k].y < 0.0 {
+                wk += w.ground;
+            }
+            if wk > 0.0 {
+                let row = jac.row(3 * k + 1);
+                for a in 0..nq {
+                    let ja = row[a];
+                    if ja == 0.0 {
+                        continue;
+                    }
+                    for b in 0..nq {
+                        h[(a, b)] += 2.0 * wk * ja * row[b];
+                    }
+                }
+            }
+        }
+        // The slide term's parts within this frame (each pair of planted frames it is in):
+        // 2 w_s h Jᵀ J / Δt² on the horizontal rows, divided by hᵢ, which the chain multiplies.
+        let nf = self.phases.len();
+        #[allow(clippy::cast_precision_loss)]
+        let dt = motion.duration / (nf - 1) as f64;
+        let slide_coef = 2.0 * w.slide * self.duration0 / (nf - 1) as f64 / (dt * dt) / hi;
+        for k in 0..model.contact_points().len() {
+            let pairs = usize::from(i > 0 && plan[k] && self.plan[i - 1][k])
+                + usize::from(i + 1 < nf && plan[k] && self.plan[i + 1][k]);
+            if pairs == 0 {
+                continue;
+            }
+            #[allow(clippy::cast_precision_loss)]
+            let wk = slide_coef * pairs as f64;
+            for axis in [0, 2] {
+                let row = jac.row(3 * k + axis);
+                for a in 0..nq {
+                    let ja = row[a];
+                    if ja == 0.0 {
+                        continue;
+                    }
+                    for b in 0..nq {
+                        h[(a, b)] += wk * ja * row[b];
+                    }
+                }
+            }
+        }
+        let th = x_t.tanh();
+        let dtdx = DURATION_RANGE * (1.0 - th * th);
+        let sn = slot.normal.get_or_insert_with(|| Box::new(SlotNormal::new(nq)));
+        chain_block(&h, &sw, nq, hi, &slot.v, &slot.a, dtdx, sn);
+        *slot.problem.gauss_newton_storage() = h;
+    }
+
+    /// Assembles the normal equations from the frames' blocks, the slide term (two frames) and
+    /// the tempo term (`frames` after an evaluation with the normal equations).
+    pub(super) fn assemble_normal(&self, frames: &[FrameSlot], motion: &Motion, x_t: f64, normal: &mut Normal) {
+        let nq = self.model.nq();
+        normal.clear();
+        for slot in frames {
+            let Some(sn) = slot.normal.as_deref() else { continue };
+            let base = sn.first * nq;
+            normal.band.add_symmetric_block(base, sn.block.as_slice(), SPAN * nq);
+            for a in 0..SPAN * nq {
+                normal.border[base + a] += sn.border[a];
+            }
+            normal.corner += sn.corner;
+        }
+        let th = x_t.tanh();
+        let dtdx = DURATION_RANGE * (1.0 - th * th);
+        self.slide_normal(frames, motion, dtdx, normal);
+        if self.options.optimize_duration {
+            let w_tempo = self.options.weights.tempo;
+            normal.corner += 2.0 * w_tempo * dtdx * dtdx;
+        }
+    }
+
+    /// The slide term's Gauss–Newton parts between two frames (each frame's own part is in its
+    /// block): per pair of planted frames and horizontal axis, the residual
+    /// `r = √(w_s h) Δp / Δt = c (p_{i+1} − p_i)` gives the cross term `−2c² Bᵢᵀ Jᵢᵀ J_{i+1} B_{i+1}`
+    /// and, through `T` (`∂r/∂x_T = −r ρ (1 − tanh² x_T)`), the duration's border and corner.
+    fn slide_normal(&self, frames: &[FrameSlot], motion: &Motion, dtdx: f64, normal: &mut Normal) {
+        let nf = self.phases.len();
+        let nq = self.model.nq();
+        let kd = normal.band.bandwidth();
+        let w = self.options.weights;
+        #[allow(clippy::cast_precision_loss)]
+        let dt = motion.duration / (nf - 1) as f64;
+        #[allow(clippy::cast_precision_loss)]
+        let dq = self.duration0 / (nf - 1) as f64;
+        let c2 = w.slide * dq / (dt * dt);
+        let coef = c2.sqrt();
+        let mut cross = vec![0.0; nq * nq];
+        let (mut u0, mut u1) = (vec![0.0; nq], vec![0.0; nq]);
+        for i in 0..nf - 1 {
+            let (p0, p1) = (&frames[i].problem, &frames[i + 1].problem);
+            let (j0, j1) = (p0.point_jacobians(), p1.point_jacobians());
+            cross.fill(0.0);
+            u0.fill(0.0);
+            u1.fill(0.0);
+            let mut any = false;
+            for k in 0..self.model.contact_points().len() {
+                if !(self.plan[i][k] && self.plan[i + 1][k]) {
+                    continue;
+                }
+                any = true;
+                let d = p1.solution().contact_points[k] - p0.solution().contact_points[k];
+                for (axis, comp) in [(0, d.x), (2, d.z)] {
+                    let r = 3 * k + axis;
+                    for a in 0..nq {
+                        let ja = j0[(r, a)];
+                        if ja != 0.0 {
+                            for b in 0..nq {
+                                cross[b * nq + a] += ja * j1[(r, b)];
+                            }
+                        }
+                    }
+                    let rt = -coef * comp * dtdx;
+                    normal.corner += 2.0 * rt * rt;
+                    for a in 0..nq {
+                        u0[a] -= 2.0 * rt * coef * j0[(r, a)];
+                        u1[a] += 2.0 * rt * coef * j1[(r, a)];
+                    }
+                }
+            }
+            if !any {
+                continue;
+            }
+            let (s0, s1) = (motion.weights(self.phases[i]), motion.weights(self.phases[i + 1]));
+            for j in 0..SPAN {
+                for kk in 0..SPAN {
+                    let wjk = -2.0 * c2 * s0.value[j] * s1.value[kk];
+                    if wjk == 0.0 {
+                        continue;
+                    }
+                    for b in 0..nq {
+                        let col = (s1.first + kk) * nq + b;
+                        for a in 0..nq {
+                            let v = cross[b * nq + a];
+                            if v == 0.0 {
+                                continue;
+                            }
+                            let row = (s0.first + j) * nq + a;
+                            if row.abs_diff(col) > kd {
+                                continue;
+                            }
+                            // Both (row, col) and (col, row) of r′r′ᵀ: twice on the diagonal.
+                            normal.band.add(row, col, if row == col { 2.0 * wjk * v } else { wjk * v });
+                        }
+                    }
+                }
+            }
+            if self.options.optimize_duration {
+                for j in 0..SPAN {
+                    for a in 0..nq {
+                        normal.border[(s0.first + j) * nq + a] += s0.value[j] * u0[a];
+                        normal.border[(s1.first + j) * nq + a] += s1.value[j] * u1[a];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `hᵢ Bᵀ H B`, `hᵢ Bᵀ H e` and `hᵢ eᵀ H e` for one frame: `B` maps the four control points of
+/// every coordinate to the state (`∂q/∂P = w`, `∂q̇/∂P = w′`, `∂q̈/∂P = w″`), `e` is the
+/// state's derivative in the duration variable at fixed phase (`(0, −q̇, −2q̈) ρ (1 − tanh²)`).
+#[allow(clippy::too_many_arguments)]
+fn chain_block(
+    h: &DMatrix<f64>,
+    sw: &SampleWeights,
+    nq: usize,
+    hi: f64,
+    v: &[f64],
+    a: &[f64],
+    dtdx: f64,
+    sn: &mut SlotNormal,
+) {
+    let wts = [sw.value, sw.velocity, sw.acceleration];
+    sn.first = sw.first;
+    let (m, span) = (3 * nq, SPAN * nq);
+    let hs = h.as_slice();
+    // H B: column (j, d) of B has w^β_j at rows (β, d) (column-major slices).
+    let hb = sn.hb.as_mut_slice();
+    for j in 0..SPAN {
+        for d in 0..nq {
+            let out = &mut hb[(j * nq + d) * m..(j * nq + d + 1) * m];
+            let (w0, w1, w2) = (wts[0][j], wts[1][j], wts[2][j]);
+            let (c0, c1, c2) = (
+                &hs[d * m..(d + 1) * m],
+                &hs[(nq + d) * m..(nq + d + 1) * m],
+                &hs[(2 * nq + d) * m..(2 * nq + d + 1) * m],
+            );
+            for r in 0..m {
+                out[r] = w0 * c0[r] + w1 * c1[r] + w2 * c2[r];
+            }
+        }
+    }
+    // hᵢ Bᵀ (H B): row (j, c) of Bᵀ has w^α_j at columns (α, c).
+    let block = sn.block.as_mut_slice();
+    for col in 0..span {
+        let src = &hb[col * m..(col + 1) * m];
+        let out = &mut block[col * span..(col + 1) * span];
+        for j in 0..SPAN {
+            let (w0, w1, w2) = (hi * wts[0][j], hi * wts[1][j], hi * wts[2][j]);
+            for c in 0..nq {
+                out[j * nq + c] = w0 * src[c] + w1 * src[nq + c] + w2 * src[2 * nq + c];
+            }
+        }
+    }
+    // The duration: e = (0, −v, −2a) dT/dx / T · T = (0, −v, −2a) ρ (1 − tanh²).
+    let e = |r: usize| -> f64 {
+        if r < nq {
+            0.0
+        } else if r < 2 * nq {
+            -v[r - nq] * dtdx
+        } else {
+            -2.0 * a[r - 2 * nq] * dtdx
+        }
+    };
+    let mut corner = 0.0;
+    sn.border.fill(0.0);
+    for r in 0..3 * nq {
+        let er = e(r);
+        if er == 0.0 {
+            continue;
+        }
+        for s in 0..3 * nq {
+            corner += er * h[(r, s)] * e(s);
+        }
+    }
+    for j in 0..SPAN {
+        for c in 0..nq {
+            let mut s = 0.0;
+            for (alpha, wa) in wts.iter().enumerate() {
+                let r = alpha * nq + c;
+                let mut he = 0.0;
+                for t in nq..3 * nq {
+                    he += h[(r, t)] * e(t);
+                }
+                s += wa[j] * he;
+            }
+            sn.border[j * nq + c] = hi * s;
+        }
+    }
+    sn.corner = hi * corner;
+}
