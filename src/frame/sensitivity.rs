@@ -152,18 +152,44 @@ impl FrameProblem {
         let gn = &mut self.gn;
         // M = W⁻¹ + C_F E_F⁻¹ C_Fᵀ = W⁻¹ + SᵀS with the rows of S the free columns of C scaled
         // by 1/√e.
+        // S is stored transposed (`nv × ncol`, column k = the k-th free column of C scaled), so
+        // M's entries are dot products of contiguous rows of C restricted to the free columns.
         let ncol = self.qp.c.ncols();
+        let mut nf = 0;
         for j in 0..ncol {
-            let scale = if self.bounds[j] == BoundState::Free {
-                1.0 / self.qp.regularization[j].max(1e-12).sqrt()
-            } else {
-                0.0
-            };
-            for r in 0..nv {
-                gn.scaled[(j, r)] = scale * self.qp.c[(r, j)];
+            if self.bounds[j] != BoundState::Free {
+                continue;
+            }
+            let scale = 1.0 / self.qp.regularization[j].max(1e-12).sqrt();
+            let src = self.qp.c.column(j);
+            let dst = &mut gn.scaled.as_mut_slice()[nf * nv..(nf + 1) * nv];
+            for (d, c) in dst.iter_mut().zip(src.iter()) {
+                *d = scale * c;
+            }
+            nf += 1;
+        }
+        // M = Σₖ sₖ sₖᵀ as rank-one updates of its lower triangle (rows contiguous).
+        let rows = &mut gn.lower;
+        rows.fill(0.0);
+        for k in 0..nf {
+            let col = &gn.scaled.as_slice()[k * nv..(k + 1) * nv];
+            for a in 0..nv {
+                let ca = col[a];
+                if ca == 0.0 {
+                    continue;
+                }
+                for (r, cb) in rows[a * nv..a * nv + a + 1].iter_mut().zip(&col[..=a]) {
+                    *r += ca * cb;
+                }
             }
         }
-        gn.m.gemm_tr(1.0, &gn.scaled, &gn.scaled, 0.0);
+        for a in 0..nv {
+            for b in 0..=a {
+                let v = rows[a * nv + b];
+                gn.m[(a, b)] = v;
+                gn.m[(b, a)] = v;
+            }
+        }
         for i in 0..nv {
             gn.m[(i, i)] += 1.0 / self.qp.weight[i];
         }
@@ -227,7 +253,7 @@ impl FrameProblem {
         gn.x.copy_from(&gn.d);
         // H = 2 D̃ᵀ M⁻¹ D̃ = 2 (L⁻¹ D̃)ᵀ (L⁻¹ D̃) with M = L Lᵀ.
         if cholesky_in_place(&mut gn.m) && gn.m.solve_lower_triangular_mut(&mut gn.x) {
-            gn.hessian.gemm_tr(2.0, &gn.x, &gn.x, 0.0);
+            symmetric_gram(&gn.x, 2.0, &mut gn.hessian);
         } else {
             gn.hessian.fill(0.0);
         }
@@ -311,8 +337,10 @@ impl FrameProblem {
 pub(super) struct GaussNewton {
     /// `W⁻¹ + C_F E_F⁻¹ C_Fᵀ`, then its Cholesky factor (`nv × nv`).
     m: DMatrix<f64>,
-    /// The free columns of `C` scaled by `1/√e`, as rows (`ncol × nv`; zero rows elsewhere).
+    /// The free columns of `C` scaled by `1/√e`, packed (`nv × ncol`, the first ones used).
     scaled: DMatrix<f64>,
+    /// `M`'s lower triangle row by row while it is summed (`nv²`).
+    lower: Vec<f64>,
     /// `D̃` (`nv × 3nv`).
     d: DMatrix<f64>,
     /// `M⁻¹ D̃`.
@@ -331,7 +359,8 @@ impl GaussNewton {
     pub(super) fn new(nv: usize, ncol: usize) -> Self {
         Self {
             m: DMatrix::zeros(nv, nv),
-            scaled: DMatrix::zeros(ncol, nv),
+            scaled: DMatrix::zeros(nv, ncol),
+            lower: vec![0.0; nv * nv],
             d: DMatrix::zeros(nv, 3 * nv),
             x: DMatrix::zeros(nv, 3 * nv),
             hessian: DMatrix::zeros(3 * nv, 3 * nv),
@@ -366,4 +395,20 @@ fn cholesky_in_place(m: &mut DMatrix<f64>) -> bool {
         }
     }
     true
+}
+
+/// `out = α XᵀX` for a column-major `x` (`m × n`, columns contiguous), using the symmetry:
+/// `n (n + 1) / 2` dot products of length `m`. No allocation.
+fn symmetric_gram(x: &DMatrix<f64>, alpha: f64, out: &mut DMatrix<f64>) {
+    let (m, n) = x.shape();
+    let xs = x.as_slice();
+    for i in 0..n {
+        let ci = &xs[i * m..(i + 1) * m];
+        for j in 0..=i {
+            let cj = &xs[j * m..(j + 1) * m];
+            let v = alpha * sinew_solver::band::dot(ci, cj);
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
 }

@@ -35,6 +35,8 @@ pub(super) struct SlotNormal {
     corner: f64,
     /// First control point the frame touches.
     first: usize,
+    /// Scratch: one contact Jacobian row (`nq`).
+    row: Vec<f64>,
 }
 
 impl SlotNormal {
@@ -45,6 +47,7 @@ impl SlotNormal {
             border: DVector::zeros(SPAN * nq),
             corner: 0.0,
             first: 0,
+            row: vec![0.0; nq],
         }
     }
 }
@@ -196,6 +199,8 @@ impl Problem {
         }
         let sol = problem.solution();
         let jac = problem.point_jacobians();
+        let sn = slot.normal.get_or_insert_with(|| Box::new(SlotNormal::new(nq)));
+        let mut row = std::mem::take(&mut sn.row);
         for k in 0..model.contact_points().len() {
             let mut wk = 0.0;
             if plan[k] {
@@ -205,16 +210,7 @@ impl Problem {
                 wk += w.ground;
             }
             if wk > 0.0 {
-                let row = jac.row(3 * k + 1);
-                for a in 0..nq {
-                    let ja = row[a];
-                    if ja == 0.0 {
-                        continue;
-                    }
-                    for b in 0..nq {
-                        h[(a, b)] += 2.0 * wk * ja * row[b];
-                    }
-                }
+                add_outer(&mut h, jac, 3 * k + 1, 2.0 * wk, nq, &mut row);
             }
         }
         // The slide term's parts within this frame (each pair of planted frames it is in):
@@ -232,21 +228,13 @@ impl Problem {
             #[allow(clippy::cast_precision_loss)]
             let wk = slide_coef * pairs as f64;
             for axis in [0, 2] {
-                let row = jac.row(3 * k + axis);
-                for a in 0..nq {
-                    let ja = row[a];
-                    if ja == 0.0 {
-                        continue;
-                    }
-                    for b in 0..nq {
-                        h[(a, b)] += wk * ja * row[b];
-                    }
-                }
+                add_outer(&mut h, jac, 3 * k + axis, wk, nq, &mut row);
             }
         }
         let th = x_t.tanh();
         let dtdx = DURATION_RANGE * (1.0 - th * th);
         let sn = slot.normal.get_or_insert_with(|| Box::new(SlotNormal::new(nq)));
+        sn.row = row;
         chain_block(&h, &sw, nq, hi, &slot.v, &slot.a, dtdx, sn);
         *slot.problem.gauss_newton_storage() = h;
     }
@@ -357,6 +345,25 @@ impl Problem {
                     }
                 }
             }
+        }
+    }
+}
+
+/// `h[0..nq, 0..nq] += w rᵀ r` for row `r` of `jac` (copied into `row` first: a matrix row is
+/// strided), column by column.
+fn add_outer(h: &mut DMatrix<f64>, jac: &DMatrix<f64>, r: usize, w: f64, nq: usize, row: &mut [f64]) {
+    for (c, x) in row.iter_mut().enumerate().take(nq) {
+        *x = jac[(r, c)];
+    }
+    let m = h.nrows();
+    let hs = h.as_mut_slice();
+    for b in 0..nq {
+        let rb = w * row[b];
+        if rb == 0.0 {
+            continue;
+        }
+        for (x, ra) in hs[b * m..b * m + nq].iter_mut().zip(&row[..nq]) {
+            *x += rb * ra;
         }
     }
 }

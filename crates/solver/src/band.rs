@@ -122,8 +122,7 @@ impl SymmetricBanded {
                 // row j at offset t, t = 1 ..= j − k0 (both contiguous).
                 let len = j - k0;
                 let (a, b) = (&l[ri + d + 1..ri + d + 1 + len], &l[rj + 1..rj + 1 + len]);
-                let dot: f64 = a.iter().zip(b).map(|(x, y)| x * y).sum();
-                let sum = l[ri + d] - dot;
+                let sum = l[ri + d] - dot(a, b);
                 if d == 0 {
                     if !(sum > 0.0 && sum.is_finite()) {
                         return false;
@@ -162,6 +161,29 @@ impl SymmetricBanded {
             b[i] = s / l[i * w];
         }
     }
+}
+
+/// `Σ aᵢ bᵢ` over the shorter slice, with four partial sums (so that it vectorizes; the
+/// rounding differs from a left-to-right sum in the last bits).
+#[must_use]
+#[inline]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 #[cfg(test)]
