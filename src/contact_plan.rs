@@ -474,7 +474,7 @@ fn median(values: &mut [f64]) -> f64 {
 /// [`estimate_belt_states`].
 #[must_use]
 pub fn estimate_belt(model: &Model, motion: &Motion, times: &[f64], thresholds: &ContactThresholds) -> BeltEstimate {
-    estimate_belt_states(model, &sample(motion, times), thresholds)
+    estimate_belt_states(model, &crate::states::states_at(motion, times), thresholds)
 }
 
 /// The belt velocity from the stance feet of `states`.
@@ -554,26 +554,6 @@ fn estimate_from(kin: &Kinematics, time: &[f64], max_height: f64) -> BeltEstimat
     }
 }
 
-/// States of `motion` at `times` \[s\] (clamped to the motion).
-fn sample(motion: &Motion, times: &[f64]) -> MotionStates {
-    let nq = motion.n_coordinates();
-    let mut st = MotionStates {
-        time: Vec::with_capacity(times.len()),
-        q: Vec::with_capacity(times.len()),
-        v: Vec::with_capacity(times.len()),
-        a: Vec::with_capacity(times.len()),
-    };
-    for &t in times {
-        let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
-        motion.eval(t.clamp(0.0, motion.duration), &mut q, &mut v, &mut a);
-        st.time.push(t);
-        st.q.push(q);
-        st.v.push(v);
-        st.a.push(a);
-    }
-    st
-}
-
 /// Frame times from 0 to `duration` \[s\] at about `rate` \[Hz\], both ends included, as the
 /// spacetime problem samples its frames (`round(duration · rate) + 1` frames, at least 2).
 #[must_use]
@@ -589,7 +569,7 @@ pub fn sample_times(duration: f64, rate: f64) -> Vec<f64> {
 /// problem plans its frames with it.
 #[must_use]
 pub fn plan_contacts(model: &Model, motion: &Motion, times: &[f64], settings: &ContactSettings) -> ContactPlan {
-    plan_contacts_states(model, &sample(motion, times), settings)
+    plan_contacts_states(model, &crate::states::states_at(motion, times), settings)
 }
 
 /// The contact plan of `states` under `settings` (see the module's steps): the belt, which

@@ -130,21 +130,27 @@ pub fn motion_states(
 /// evaluated analytically (no filtering: a spline is already smooth).
 #[must_use]
 pub fn states_of_motion(motion: &Motion, t0: f64, t1: f64, rate: f64) -> MotionStates {
-    let nq = motion.n_coordinates();
     let (t0, t1) = (t0.clamp(0.0, motion.duration), t1.clamp(0.0, motion.duration));
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = ((t1 - t0) * rate).round().max(1.0) as usize;
+    #[allow(clippy::cast_precision_loss)]
+    let times: Vec<f64> = (0..=n).map(|k| t0 + (t1 - t0) * k as f64 / n as f64).collect();
+    states_at(motion, &times)
+}
+
+/// States of a spline motion at the times `times` \[s\] (each clamped to the motion).
+#[must_use]
+pub fn states_at(motion: &Motion, times: &[f64]) -> MotionStates {
+    let nq = motion.n_coordinates();
     let mut st = MotionStates {
-        time: Vec::with_capacity(n + 1),
-        q: Vec::with_capacity(n + 1),
-        v: Vec::with_capacity(n + 1),
-        a: Vec::with_capacity(n + 1),
+        time: Vec::with_capacity(times.len()),
+        q: Vec::with_capacity(times.len()),
+        v: Vec::with_capacity(times.len()),
+        a: Vec::with_capacity(times.len()),
     };
-    for k in 0..=n {
-        #[allow(clippy::cast_precision_loss)]
-        let t = t0 + (t1 - t0) * k as f64 / n as f64;
+    for &t in times {
         let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
-        motion.eval(t, &mut q, &mut v, &mut a);
+        motion.eval(t.clamp(0.0, motion.duration), &mut q, &mut v, &mut a);
         st.time.push(t);
         st.q.push(q);
         st.v.push(v);

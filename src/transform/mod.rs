@@ -177,39 +177,30 @@ pub fn transform(
     let resolved = conditions.resolve(base)?;
     let mut passes = Vec::new();
     let first = first_pass(&model0, motion, options, n_passes, &mut passes, observer)?;
-    if base_only {
-        return Ok(Transformed {
-            report: TransformReport {
-                conditions: conditions.clone(),
-                input,
-                passes,
-                seconds: start.elapsed().as_secs_f64(),
-                window: None,
-            },
+    let second = if base_only {
+        SecondPasses {
             model: model0.clone(),
-            first_pass: first.motion.clone(),
-            reference_model: model0,
-            motion: first.motion,
+            motion: first.motion.clone(),
             frames: first.frames.clone(),
-            first_frames: first.frames,
             fatigue: vec![
                 FatigueState::fresh(FatigueModel::ThreeCompartment, &PhParams::default());
                 base.muscles.len()
             ],
-        });
-    }
-    let second = second_passes(
-        resolved,
-        &model0,
-        &first.motion,
-        &first.plan,
-        conditions,
-        options,
-        n_passes,
-        &mut passes,
-        first.stopped,
-        observer,
-    )?;
+        }
+    } else {
+        second_passes(
+            resolved,
+            &model0,
+            &first.motion,
+            &first.plan,
+            conditions,
+            options,
+            n_passes,
+            &mut passes,
+            first.stopped,
+            observer,
+        )?
+    };
     Ok(Transformed {
         report: TransformReport {
             conditions: conditions.clone(),

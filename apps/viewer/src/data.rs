@@ -251,21 +251,6 @@ pub fn input_track(input: &Input) -> Track {
     }
 }
 
-/// States of `motion` at the times `time` \[s\] (clamped to the motion).
-fn states_at(motion: &Motion, time: &[f64]) -> MotionStates {
-    let nq = motion.n_coordinates();
-    let mut st = MotionStates { time: Vec::new(), q: Vec::new(), v: Vec::new(), a: Vec::new() };
-    for &t in time {
-        let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
-        motion.eval(t.clamp(0.0, motion.duration), &mut q, &mut v, &mut a);
-        st.time.push(t);
-        st.q.push(q);
-        st.v.push(v);
-        st.a.push(a);
-    }
-    st
-}
-
 /// The track of a transformation's result: its frames (activations, ground reactions) and the
 /// balance overlay under the conditions' gravity and bands.
 ///
@@ -275,7 +260,7 @@ pub fn result_track(base: &ModelSpec, conditions: &Conditions, result: &Transfor
     let resolved = conditions.resolve(base)?;
     let motion = Arc::new(result.motion.clone());
     let frames = &result.frames;
-    let st = states_at(&motion, &frames.time);
+    let st = sinew::states::states_at(&motion, &frames.time);
     let overlay = overlays(&result.model, &st, &resolved.gravity, &resolved.bands, Some(frames.grf.as_slice()));
     Ok(Track {
         model: result.model.clone(),
