@@ -22,6 +22,7 @@
 //! smoothing is set by the control-point spacing (`spacing` seconds between knots) and `λ`
 //! (scaled by the number of samples per span, so the same λ smooths alike at any sampling rate).
 
+use crate::band::SymmetricBanded;
 use nalgebra::{DMatrix, DVector};
 
 /// Why a spline could not be built.
@@ -321,12 +322,17 @@ pub fn fit(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> Result<(Motio
     #[allow(clippy::cast_precision_loss)]
     let lambda = options.smoothing * ns as f64 / spans as f64;
     let (normal, rhs, rows) = normal_equations(times, y, n, duration, lambda);
-    let chol = normal.cholesky().ok_or(SplineError::Invalid {
-        what: "fit",
-        value: f64::NAN,
-        expected: "a solvable fit (too few samples per span?)",
-    })?;
-    let control = chol.solve(rhs);
+    let (mut chol, mut control) = (normal, rhs);
+    if !chol.factor() {
+        return Err(SplineError::Invalid {
+            what: "fit",
+            value: f64::NAN,
+            expected: "a solvable fit (too few samples per span?)",
+        });
+    }
+    for col in control.as_mut_slice().chunks_mut(n) {
+        chol.solve_in_place(col);
+    }
     // Fit error.
     let mut rms = vec![0.0; nc];
     let mut max = vec![0.0_f64; nc];
@@ -346,92 +352,6 @@ pub fn fit(times: &[f64], y: &[Vec<f64>], options: &FitOptions) -> Result<(Motio
 /// Half-bandwidth of the fit's normal equations: a sample couples four consecutive control
 /// points (`|i − j| ≤ 3`) and the second-difference penalty three (`|i − j| ≤ 2`).
 const BANDWIDTH: usize = 3;
-/// Stored entries per row of a band matrix (the diagonal and `BANDWIDTH` below it).
-const BAND_ROW: usize = BANDWIDTH + 1;
-
-/// A symmetric matrix with half-bandwidth [`BANDWIDTH`], its lower band stored row by row:
-/// `band[i · BAND_ROW + d] = A[i][i − d]` for `d = 0 ..= BANDWIDTH` (slots with `d > i` stay
-/// zero). `n · (BANDWIDTH + 1)` numbers, whatever `n`.
-#[derive(Debug, Clone, PartialEq)]
-struct SymmetricBand {
-    n: usize,
-    band: Vec<f64>,
-}
-
-impl SymmetricBand {
-    fn zeros(n: usize) -> Self {
-        Self { n, band: vec![0.0; n * BAND_ROW] }
-    }
-
-    /// `A[i][j] += v` (and so `A[j][i]`), for `j ≤ i ≤ j + BANDWIDTH`.
-    #[inline]
-    fn add_lower(&mut self, i: usize, j: usize, v: f64) {
-        debug_assert!(j <= i && i - j <= BANDWIDTH);
-        self.band[i * BAND_ROW + (i - j)] += v;
-    }
-
-    /// The Cholesky factor `L` (`A = L Lᵀ`, `L` lower triangular with the same band), computed
-    /// in place in `O(n · BANDWIDTH²)`; `None` if the matrix is not positive definite (a
-    /// pivot that is not > 0, or not finite).
-    fn cholesky(mut self) -> Option<BandCholesky> {
-        let (n, l) = (self.n, &mut self.band);
-        for i in 0..n {
-            let k0 = i.saturating_sub(BANDWIDTH);
-            // Columns j = i − d from the leftmost in the band to the diagonal: L[i][k] for k < j
-            // (larger offsets) are final when L[i][j] is computed.
-            for d in (0..=i.min(BANDWIDTH)).rev() {
-                let j = i - d;
-                let mut sum = l[i * BAND_ROW + d];
-                for k in k0..j {
-                    sum -= l[i * BAND_ROW + (i - k)] * l[j * BAND_ROW + (j - k)];
-                }
-                if d == 0 {
-                    if !(sum > 0.0 && sum.is_finite()) {
-                        return None;
-                    }
-                    l[i * BAND_ROW] = sum.sqrt();
-                } else {
-                    l[i * BAND_ROW + d] = sum / l[j * BAND_ROW];
-                }
-            }
-        }
-        Some(BandCholesky { n, l: self.band })
-    }
-}
-
-/// The Cholesky factor of a [`SymmetricBand`], in the same layout.
-#[derive(Debug, Clone, PartialEq)]
-struct BandCholesky {
-    n: usize,
-    l: Vec<f64>,
-}
-
-impl BandCholesky {
-    /// Solves `L Lᵀ X = B` for every column of `b` (`n` rows), in place: `O(n · BANDWIDTH)`
-    /// per column, no allocation.
-    fn solve(&self, mut b: DMatrix<f64>) -> DMatrix<f64> {
-        let (n, l) = (self.n, &self.l);
-        debug_assert_eq!(b.nrows(), n);
-        for mut col in b.column_iter_mut() {
-            let x = col.as_mut_slice();
-            for i in 0..n {
-                let mut s = x[i];
-                for k in i.saturating_sub(BANDWIDTH)..i {
-                    s -= l[i * BAND_ROW + (i - k)] * x[k];
-                }
-                x[i] = s / l[i * BAND_ROW];
-            }
-            for i in (0..n).rev() {
-                let mut s = x[i];
-                for k in i + 1..n.min(i + BANDWIDTH + 1) {
-                    s -= l[k * BAND_ROW + (k - i)] * x[k];
-                }
-                x[i] = s / l[i * BAND_ROW];
-            }
-        }
-        b
-    }
-}
 
 /// One sample's span: its first control point and the four basis weights.
 type SampleRow = (usize, [f64; 4]);
@@ -445,9 +365,9 @@ fn normal_equations(
     n: usize,
     duration: f64,
     lambda: f64,
-) -> (SymmetricBand, DMatrix<f64>, Vec<SampleRow>) {
+) -> (SymmetricBanded, DMatrix<f64>, Vec<SampleRow>) {
     let nc = y.first().map_or(0, Vec::len);
-    let mut normal = SymmetricBand::zeros(n);
+    let mut normal = SymmetricBanded::zeros(n, BANDWIDTH.min(n.saturating_sub(1)));
     let mut rhs = DMatrix::zeros(n, nc);
     let mut rows = Vec::with_capacity(times.len());
     for (&t, yk) in times.iter().zip(y) {
@@ -455,7 +375,7 @@ fn normal_equations(
         let b = basis(s).value;
         for i in 0..4 {
             for j in 0..=i {
-                normal.add_lower(first + i, first + j, b[i] * b[j]);
+                normal.add(first + i, first + j, b[i] * b[j]);
             }
             for (c, &v) in yk.iter().enumerate() {
                 rhs[(first + i, c)] += b[i] * v;
@@ -467,7 +387,7 @@ fn normal_equations(
     for j in 0..n - 2 {
         for a in 0..3 {
             for b in 0..=a {
-                normal.add_lower(j + a, j + b, lambda * d[a] * d[b]);
+                normal.add(j + a, j + b, lambda * d[a] * d[b]);
             }
         }
     }
@@ -641,19 +561,18 @@ mod tests {
         let times: Vec<f64> = (0..ns).map(|k| f64::from(k) / 60.0).collect();
         let y: Vec<Vec<f64>> = times.iter().map(|t| vec![t.sin(); 3]).collect();
         let n = 2085;
-        let (normal, rhs, rows) = normal_equations(&times, &y, n, times[ns as usize - 1], 0.1);
-        assert_eq!(normal.band.len(), n * (BANDWIDTH + 1));
+        let (mut normal, rhs, rows) = normal_equations(&times, &y, n, times[ns as usize - 1], 0.1);
+        assert_eq!((normal.n(), normal.bandwidth()), (n, BANDWIDTH));
         assert_eq!(rhs.shape(), (n, 3));
         assert_eq!(rows.len(), ns as usize);
-        let chol = normal.cholesky().unwrap();
-        assert_eq!(chol.l.len(), n * (BANDWIDTH + 1));
+        assert!(normal.factor());
         // Not positive definite: a zero matrix, and a negative pivot.
-        assert!(SymmetricBand::zeros(5).cholesky().is_none());
-        let mut a = SymmetricBand::zeros(2);
-        a.add_lower(0, 0, 1.0);
-        a.add_lower(1, 0, 2.0);
-        a.add_lower(1, 1, 1.0);
-        assert!(a.cholesky().is_none());
+        assert!(!SymmetricBanded::zeros(5, BANDWIDTH).factor());
+        let mut a = SymmetricBanded::zeros(2, 1);
+        a.add(0, 0, 1.0);
+        a.add(1, 0, 2.0);
+        a.add(1, 1, 1.0);
+        assert!(!a.factor());
     }
 
     #[test]
