@@ -172,6 +172,11 @@ pub struct BalanceFigures {
 pub struct FrameSolution {
     /// Muscle forces \[N\] (the active part unless passive forces are included), `nm`.
     pub forces: Vec<f64>,
+    /// Generalized force of each of the model's actuators ([`Model::actuators`]) \[N·m or N\].
+    pub actuators: Vec<f64>,
+    /// Generalized force each locked coordinate's lock supplies, one per coordinate (zero on
+    /// unlocked ones) \[N·m or N\].
+    pub locks: Vec<f64>,
     /// Activations `(f − f_min)/(f_max − f_min)` (0 where the two are equal), `nm`.
     pub activations: Vec<f64>,
     /// Residuals per coordinate, `nv`: `r_root` on the root coordinates, `τ_ext` elsewhere
@@ -208,6 +213,8 @@ impl FrameSolution {
         let ncp = model.contact_points().len();
         Self {
             forces: vec![0.0; model.nmuscles()],
+            actuators: vec![0.0; model.actuators().len()],
+            locks: vec![0.0; model.nv()],
             activations: vec![0.0; model.nmuscles()],
             residuals: vec![0.0; model.nv()],
             value: 0.0,
@@ -320,10 +327,19 @@ impl FrameProblem {
     pub fn new(model: &Model, options: FrameOptions) -> Self {
         let (nv, nm) = (model.nv(), model.nmuscles());
         let ncp = model.contact_points().len();
-        let ncol = nm + ncp * options.cone.edges.len();
+        let base = nm + ncp * options.cone.edges.len();
+        let ncol = base + actuator_columns(model).count();
         let mut qp = QpProblemData::zeros(nv, ncol);
         for (c, w) in qp.weight.iter_mut().enumerate() {
             *w = if model.is_root_coordinate(c) { options.root_weight } else { 1.0 };
+        }
+        // Actuator and lock columns do not depend on the state: written once.
+        for (k, column) in actuator_columns(model).enumerate() {
+            let j = base + k;
+            qp.c[(column.coordinate, j)] = 1.0;
+            qp.lower[j] = column.lower;
+            qp.upper[j] = column.upper;
+            qp.regularization[j] = column.cost * options.effort_weight;
         }
         let foot_of_point = model.contact_points().iter().map(|p| foot_of(&p.name)).collect();
         Self {
@@ -506,6 +522,15 @@ impl FrameProblem {
         for i in 0..model.nv() {
             self.g[i] = sol.dvalue_dtarget(i);
         }
+        // Actuator and lock forces.
+        let base = nm + model.contact_points().len() * ne;
+        out.locks.fill(0.0);
+        for (k, column) in actuator_columns(model).enumerate() {
+            match column.actuator {
+                Some(a) => out.actuators[a] = self.x[base + k],
+                None => out.locks[column.coordinate] = self.x[base + k],
+            }
+        }
         // Muscle forces, activations, and the bound sensitivities per muscle.
         for m in 0..nm {
             let f = self.x[m];
@@ -586,6 +611,49 @@ impl FrameProblem {
     pub fn snapshot(&self) -> QpProblemData {
         self.qp.clone()
     }
+}
+
+/// One unit column of the per-frame problem beside the muscles and contacts: an actuator's, or
+/// a locked coordinate's lock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorColumn {
+    /// The coordinate it acts on.
+    pub coordinate: usize,
+    /// The actuator (`None`: a lock).
+    pub actuator: Option<usize>,
+    /// Bounds on its generalized force \[N·m or N\].
+    pub lower: f64,
+    /// Upper bound \[N·m or N\].
+    pub upper: f64,
+    /// Its effort per unit of [`FrameOptions::effort_weight`] and squared force: `1/F0²` for
+    /// an actuator (its control squared, as a muscle's activation), 0 for a lock.
+    pub cost: f64,
+}
+
+/// The columns the per-frame problem adds for the model's actuators (each drives its
+/// coordinate with `u·F0`, `u` within its control bounds, at the effort `ε u²`) and for its
+/// locked coordinates (OpenSim's `locked`: the lock supplies whatever generalized force the
+/// coordinate needs, free of cost, so a locked coordinate never leaves a residual), in that
+/// order.
+pub fn actuator_columns(model: &Model) -> impl Iterator<Item = ActuatorColumn> + '_ {
+    let actuators = model.actuators().iter().enumerate().map(|(a, act)| ActuatorColumn {
+        coordinate: act.coordinate.0,
+        actuator: Some(a),
+        lower: act.control[0] * act.optimal_force,
+        upper: act.control[1] * act.optimal_force,
+        cost: 1.0 / (act.optimal_force * act.optimal_force),
+    });
+    let locks =
+        model.coordinates().iter().enumerate().filter(|(c, co)| co.locked && !model.is_root_coordinate(*c)).map(
+            |(c, _)| ActuatorColumn {
+                coordinate: c,
+                actuator: None,
+                lower: f64::NEG_INFINITY,
+                upper: f64::INFINITY,
+                cost: 0.0,
+            },
+        );
+    actuators.chain(locks)
 }
 
 /// Which foot a contact point belongs to by its name (`*_r` right = 0, `*_l` left = 1).

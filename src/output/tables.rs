@@ -28,18 +28,31 @@ pub fn model_info(model: &Model) -> String {
         };
         let _ = writeln!(
             s,
-            "  {:<18} joint {:<13} range [{:.4}, {:.4}] {unit}  default {:.4} {unit}",
+            "  {:<18} joint {:<13} range [{:.4}, {:.4}] {unit}  default {:.4} {unit}{}",
             c.name,
             model.joints()[c.joint.index()].name,
             c.range[0] * f,
             c.range[1] * f,
-            c.default_value * f
+            c.default_value * f,
+            if c.locked { "  locked" } else { "" }
         );
     }
     let _ = writeln!(s, "muscles: {}", model.nmuscles());
     let names: Vec<&str> = model.muscles().iter().map(|m| m.name.as_str()).collect();
     for chunk in names.chunks(8) {
         let _ = writeln!(s, "  {}", chunk.join(" "));
+    }
+    if !model.actuators().is_empty() {
+        let _ = writeln!(s, "actuators: {}", model.actuators().len());
+        for a in model.actuators() {
+            let c = &model.coordinates()[a.coordinate.index()];
+            let unit = if c.motion_type == MotionType::Rotational { "N·m" } else { "N" };
+            let _ = writeln!(
+                s,
+                "  {:<18} on {:<18} optimal force {} {unit}, control [{}, {}]",
+                a.name, c.name, a.optimal_force, a.control[0], a.control[1]
+            );
+        }
     }
     let _ = writeln!(s, "groups: {}", model.groups().len());
     for grp in model.groups() {
@@ -240,9 +253,9 @@ pub fn balance_csv(model: &Model, frames: &[crate::states::FrameBalance]) -> Str
 /// The storages `sinew so` writes.
 #[derive(Debug, Clone)]
 pub struct SoStorages {
-    /// Muscle forces \[N\].
+    /// Muscle forces \[N\], then actuator generalized forces \[N·m or N\].
     pub forces: sinew_io::Storage,
-    /// Activations.
+    /// Muscle activations, then actuator controls (`τ / optimal force`).
     pub activations: sinew_io::Storage,
     /// Residuals per coordinate (named like the coordinates) \[N·m or N\].
     pub residuals: sinew_io::Storage,
@@ -253,22 +266,34 @@ pub struct SoStorages {
 /// Builds the output storages of a static-optimization run.
 #[must_use]
 pub fn so_storages(model: &Model, run: &crate::static_opt::SoRun) -> SoStorages {
-    let muscles: Vec<String> = model.muscles().iter().map(|m| m.name.clone()).collect();
-    let per_muscle = |get: &dyn Fn(&crate::frame::FrameSolution, usize) -> f64| {
-        (0..model.nmuscles()).map(|m| run.frames.iter().map(|f| get(f, m)).collect()).collect::<Vec<Vec<f64>>>()
+    // Muscles, then actuators (their generalized force \[N·m or N\] and control `u = τ/F0`), as
+    // OpenSim's Static Optimization writes them.
+    let mut names: Vec<String> = model.muscles().iter().map(|m| m.name.clone()).collect();
+    names.extend(model.actuators().iter().map(|a| a.name.clone()));
+    let column = |m: usize, activation: bool| -> Vec<f64> {
+        run.frames
+            .iter()
+            .map(|f| match m.checked_sub(model.nmuscles()) {
+                None if activation => f.activations[m],
+                None => f.forces[m],
+                Some(a) if activation => f.actuators[a] / model.actuators()[a].optimal_force,
+                Some(a) => f.actuators[a],
+            })
+            .collect()
     };
+    let n = names.len();
     let forces = sinew_io::Storage::new(
         "Static Optimization forces",
-        muscles.clone(),
+        names.clone(),
         run.time.clone(),
-        per_muscle(&|f, m| f.forces[m]),
+        (0..n).map(|m| column(m, false)).collect(),
         false,
     );
     let activations = sinew_io::Storage::new(
         "Static Optimization activations",
-        muscles,
+        names,
         run.time.clone(),
-        per_muscle(&|f, m| f.activations[m]),
+        (0..n).map(|m| column(m, true)).collect(),
         false,
     );
     let coords: Vec<String> = model.coordinates().iter().map(|c| c.name.clone()).collect();

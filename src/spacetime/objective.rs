@@ -52,6 +52,10 @@ pub struct FrameResults {
     pub activations: Vec<Vec<f64>>,
     /// Muscle forces per frame \[N\].
     pub forces: Vec<Vec<f64>>,
+    /// Generalized force of each actuator ([`sinew_model::Model::actuators`]) per frame
+    /// \[N·m or N\].
+    #[serde(default)]
+    pub actuators: Vec<Vec<f64>>,
     /// Residuals per frame (`r_root` on the root, `τ_ext` elsewhere) \[N·m or N\].
     pub residuals: Vec<Vec<f64>>,
     /// `‖τ_ext‖²` per frame \[N²·m²\].
@@ -337,6 +341,7 @@ impl Problem {
             q: Vec::with_capacity(n),
             activations: Vec::with_capacity(n),
             forces: Vec::with_capacity(n),
+            actuators: Vec::with_capacity(n),
             residuals: Vec::with_capacity(n),
             tau_ext_sq: Vec::with_capacity(n),
             balance_sq: Vec::with_capacity(n),
@@ -352,6 +357,7 @@ impl Problem {
             out.q.push(slot.q.clone());
             out.activations.push(sol.activations.clone());
             out.forces.push(sol.forces.clone());
+            out.actuators.push(sol.actuators.clone());
             out.residuals.push(sol.residuals.clone());
             let (mut t2, mut b2) = (0.0, 0.0);
             for (c, r) in sol.residuals.iter().enumerate() {

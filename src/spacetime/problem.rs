@@ -424,7 +424,8 @@ pub const UNCLAMPED_TRANSLATION_MARGIN: f64 = 0.1;
 /// a tilt of the whole body or its place in the room is no joint (gait2392's ±90° on
 /// `pelvis_rotation` would turn a turning walk back). A clamped coordinate keeps its model range
 /// (as OpenSim does); an unclamped one the range widened by [`UNCLAMPED_RANGE_MARGIN`] as an
-/// anatomical soft limit.
+/// anatomical soft limit. A locked coordinate is held at its default value (the range shrinks
+/// to that point; its lock supplies its generalized force in the per-frame problem).
 fn limits(model: &Model) -> Vec<[f64; 2]> {
     model
         .coordinates()
@@ -433,7 +434,9 @@ fn limits(model: &Model) -> Vec<[f64; 2]> {
         .map(|(i, c)| {
             let rotational = c.motion_type == MotionType::Rotational;
             let free = model.is_root_coordinate(i) || (!rotational && c.range[1] - c.range[0] >= 5.0);
-            if free {
+            if c.locked && !model.is_root_coordinate(i) {
+                [c.default_value, c.default_value]
+            } else if free {
                 [-1e9, 1e9]
             } else if c.clamped {
                 c.range

@@ -429,3 +429,61 @@ fn issue_13_transform_takes_the_contact_settings() {
     assert!(given.contains("treadmill belt 4.00 m/s (-4.00") && !given.contains("missing_stance"), "{given}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Issues 13 and 16: Hamner's running model has no arm muscles; its arms are driven by ideal
+/// torque actuators, as in Hamner 2010 (the import adds one per unmuscled coordinate and says
+/// so), and its locked coordinates (subtalar, MTP, wrists) by their locks. Through a stride of
+/// the run, neither leaves a residual.
+#[test]
+fn issue_13_hamner_s_arms_and_locked_joints_leave_no_residual() {
+    use sinew::dynamics::Environment;
+    use sinew::frame::{BalanceMode, Contacts, FrameInput, FrameOptions, FrameProblem, Request};
+    let Some(dir) = shared("opensim/hamner_subject02_run", "Hamner arms and locks") else { return };
+    let import = sinew::io::read_osim(&dir.join("subject02_RRA_Adjusted.osim")).unwrap();
+    let arms = ["arm_flex", "arm_add", "arm_rot", "elbow_flex", "pro_sup"];
+    let mut expected: Vec<String> = arms.iter().flat_map(|a| [format!("{a}_r"), format!("{a}_l")]).collect();
+    expected.sort();
+    let mut driven: Vec<String> = import.spec.actuators.iter().map(|a| a.coordinate.clone()).collect();
+    driven.sort();
+    assert_eq!(driven, expected, "the torque-driven coordinates");
+    assert!(
+        import.notes.iter().any(|n| n.contains("no muscle spans") && n.contains("elbow_flex_r")),
+        "{:?}",
+        import.notes
+    );
+    let (model, motion) = open(dir.join("subject02_running_ik.mot").to_str().unwrap(), &import.spec, Some((2.0, 2.8)));
+    let free: Vec<usize> = (0..model.nq())
+        .filter(|&c| model.coordinates()[c].locked || model.actuators().iter().any(|a| a.coordinate.0 == c))
+        .collect();
+    assert_eq!(free.len(), 18, "10 actuated and 8 locked coordinates");
+    let mut options = FrameOptions::new(&model);
+    options.thresholds.belt = [-4.0, 0.0, 0.0];
+    let mut problem = FrameProblem::new(&model, options);
+    let n = model.nq();
+    let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let strength = vec![1.0; model.nmuscles()];
+    let mut worst: f64 = 0.0;
+    let mut most_torque: f64 = 0.0;
+    for k in 0..48 {
+        motion.eval(f64::from(k) / 60.0, &mut q, &mut v, &mut a);
+        let input = FrameInput {
+            q: &q,
+            v: &v,
+            a: &a,
+            env: Environment { gravity: model.gravity, loads: &[], bands: &[] },
+            strength: &strength,
+            contacts: Contacts::Detect,
+        };
+        problem.solve(&model, &input, Request { gradient: false, balance: BalanceMode::Off }).unwrap();
+        let sol = problem.solution();
+        for &c in &free {
+            worst = worst.max(sol.residuals[c].abs());
+        }
+        most_torque = most_torque.max(sol.actuators.iter().fold(0.0_f64, |m, u| m.max(u.abs())));
+    }
+    println!("Hamner run 2.0–2.8 s: largest arm or lock residual {worst:.2e}, largest arm torque {most_torque:.1} N·m");
+    assert!(most_torque > 1.0, "the arms need torque: {most_torque} N·m");
+    // The QP splits an arm's torque τ between the residual (weight 1) and the actuator (effort
+    // (τ/300 N·m)²): τ/(1 + 300²) is left, 2e-4 N·m at 18 N·m (without the actuator: all 18).
+    assert!(worst < 1e-3, "residual {worst} on an actuated or locked coordinate");
+}

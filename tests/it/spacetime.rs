@@ -367,3 +367,59 @@ fn issue_13_a_base_transform_converges_and_says_it_is_feasible() {
     assert!(p.residual.feasible && p.residual.rms <= sinew::transform::FEASIBLE_RESIDUAL_RMS, "{:?}", p.residual);
     assert!((p.residual.rms - (p.after.j / m.duration).sqrt()).abs() < 1e-9 * (1.0 + p.residual.rms));
 }
+
+/// Actuators and locks (issues 13 and 16): a coordinate driven by a `CoordinateActuator`
+/// takes its torque from it within the control bounds, a locked coordinate never leaves a
+/// residual (its lock supplies the torque), and the gradient stays exact with both, the
+/// actuator saturated in some frames.
+#[test]
+fn actuators_and_locks_take_their_torque_and_keep_the_gradient_exact() {
+    let mf = sinew::input::motion_file::embedded("walk").unwrap();
+    let mut spec = mf.scaled_model(&sinew::gait2392()).unwrap();
+    for c in spec.joints.iter_mut().flat_map(|j| j.coordinates.iter_mut()) {
+        if c.name == "mtp_angle_r" {
+            c.locked = true;
+        }
+    }
+    // A cheap actuator (300 N·m per unit control) bounded to ±6 N·m on the lumbar extension:
+    // the walk's lumbar torque exceeds that in some frames.
+    spec.actuators.push(sinew::model::spec::ActuatorSpec {
+        name: "lumbar_motor".into(),
+        coordinate: "lumbar_extension".into(),
+        optimal_force: 300.0,
+        min_control: -0.02,
+        max_control: 0.02,
+    });
+    let model = Arc::new(spec.compile().unwrap());
+    let plain = Arc::new(mf.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap());
+    let motion = crop(&mf.motion_for(&plain, Path::new("walk")).unwrap(), 0.2, 0.7).unwrap();
+    let (mtp, lumbar) =
+        (model.coordinate_id("mtp_angle_r").unwrap().0, model.coordinate_id("lumbar_extension").unwrap().0);
+    let problem = Problem::new(model.clone(), World::default_for(&model), &motion, options(&model, 40.0)).unwrap();
+    let x0 = problem.start().clone();
+    let (_, frames) = problem.frame_results(&x0).unwrap();
+    let mut saturated = 0;
+    for ((q, r), u) in frames.q.iter().zip(&frames.residuals).zip(&frames.actuators) {
+        assert!(r[mtp].abs() < 1e-9, "a locked coordinate left a residual {} at q = {}", r[mtp], q[mtp]);
+        assert!(u[0].abs() <= 6.0 + 1e-9, "actuator beyond its bound: {} N·m", u[0]);
+        if u[0].abs() > 6.0 - 1e-9 {
+            saturated += 1;
+            assert!(r[lumbar].abs() > 0.0, "saturated, yet no residual left on the lumbar");
+        }
+    }
+    assert!(
+        saturated > 0 && saturated < frames.q.len(),
+        "the 6 N·m actuator saturates in {saturated} of {} frames",
+        frames.q.len()
+    );
+    let x1 = x0.map_with_location(|i, _, v| v + 0.01 * ((i as f64) * 0.37).sin());
+    let mut worst: f64 = 0.0;
+    for x in [&x0, &x1] {
+        worst = worst.max(gradient_error(&problem, x, 7));
+    }
+    println!(
+        "actuator and lock: {saturated} of {} frames saturate the actuator; gradient error {worst:.2e}",
+        frames.q.len()
+    );
+    assert!(worst < 3e-9, "gradient error {worst:.3e}");
+}

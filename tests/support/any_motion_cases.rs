@@ -218,6 +218,10 @@ pub struct PassFigures {
     pub residual_rms_before: f64,
     /// `sqrt(J/T)` after the pass \[N·m and N\], `T` the duration of the pass's result.
     pub residual_rms: f64,
+    /// The coordinates carrying most of the residual, with their RMS \[N·m or N\].
+    pub worst: Vec<(String, f64)>,
+    /// Where in time the residual is large: `(start, end, peak)` \[s, s, N·m or N\].
+    pub spans: Vec<(f64, f64, f64)>,
 }
 
 /// A case's result: the passes, the last pass's status and residual, and the fidelity.
@@ -254,6 +258,8 @@ pub fn run(p: &Prepared) -> Result<Outcome, String> {
             seconds: pass.seconds,
             residual_rms_before: (pass.before.j / pass.signature.duration).sqrt(),
             residual_rms: (pass.after.j / pass.signature.duration).sqrt(),
+            worst: pass.residual.worst_coordinates.clone(),
+            spans: pass.residual.spans.clone(),
         })
         .collect();
     Ok(Outcome { case: p.case, window: p.window, passes, fidelity, seconds: result.report.seconds })
@@ -412,6 +418,14 @@ impl std::fmt::Display for Outcome {
                 p.residual_rms_before,
                 p.iterations,
                 p.seconds
+            )?;
+            let worst: Vec<String> = p.worst.iter().map(|(n, r)| format!("{n} {r:.2}")).collect();
+            let spans: Vec<String> = p.spans.iter().map(|(a, b, m)| format!("{a:.2}–{b:.2} s (peak {m:.1})")).collect();
+            writeln!(
+                out,
+                "    residual on {}; large at {}",
+                worst.join(", "),
+                if spans.is_empty() { "no time".to_string() } else { spans.join(", ") }
             )?;
         }
         writeln!(

@@ -3,7 +3,9 @@
 //! Supported: bodies (mass, mass centre, inertia), `CustomJoint`s with their offset frames and
 //! six transform axes (`Constant`, `LinearFunction`, `SimmSpline`, `MultiplierFunction`),
 //! coordinates, `Thelen2003Muscle`s with `PathPoint`, `ConditionalPathPoint` and
-//! `MovingPathPoint`, and the force set's muscle groups. Visual geometry, markers and empty
+//! `MovingPathPoint`, `CoordinateActuator`s, and the force set's muscle groups. A coordinate
+//! that no muscle spans and no actuator drives gets an ideal torque actuator
+//! ([`ModelSpec::drive_unmuscled_coordinates`], said in the notes). Visual geometry, markers and empty
 //! sets are ignored (listed in [`OsimImport::notes`]). Anything else that would change the
 //! physics — other joint or muscle types, wrap objects, constraints, other functions — is an
 //! [`ImportError::Unsupported`] naming the element, its name and line.
@@ -12,8 +14,8 @@ use std::path::{Path, PathBuf};
 
 use roxmltree::{Document, Node};
 use sinew_model::spec::{
-    BodySpec, CoordinateSpec, GROUND, JointSpec, ModelSpec, MotionType, MovingComponent, MuscleGroupSpec, MuscleSpec,
-    OffsetFrameSpec, PathPointKind, PathPointSpec, ThelenParams, TransformAxisSpec,
+    ActuatorSpec, BodySpec, CoordinateSpec, GROUND, JointSpec, ModelSpec, MotionType, MovingComponent, MuscleGroupSpec,
+    MuscleSpec, OffsetFrameSpec, PathPointKind, PathPointSpec, ThelenParams, TransformAxisSpec,
 };
 use sinew_model::{CurveFamily, FunctionSpec};
 
@@ -128,6 +130,16 @@ impl<'a, 'input> Cx<'a, 'input> {
         if child(owner, tag).is_some() { self.scalar(owner, tag) } else { Ok(default) }
     }
 
+    /// A control bound: a number, or ±infinity (OpenSim writes `Inf`, `-Inf`, `infinity`).
+    fn bound_or(&self, owner: Node, tag: &str, default: f64) -> Result<f64, ImportError> {
+        let Some(field) = child(owner, tag) else { return Ok(default) };
+        let tok = text_of(field).trim();
+        match tok.parse::<f64>() {
+            Ok(v) if !v.is_nan() => Ok(v),
+            _ => Err(self.invalid(owner, field, tok, "not a number or ±infinity")),
+        }
+    }
+
     fn boolean(&self, owner: Node, tag: &str, default: bool) -> Result<bool, ImportError> {
         match child(owner, tag) {
             None => Ok(default),
@@ -210,7 +222,7 @@ impl<'a, 'input> Cx<'a, 'input> {
 
         let bodies = self.bodies(model)?;
         let joints = self.joints(model, &bodies)?;
-        let (muscles, groups) = self.forces(model, &bodies, &joints, &mut notes)?;
+        let (muscles, groups, actuators) = self.forces(model, &bodies, &joints, &mut notes)?;
         let mut spec = ModelSpec {
             name: root.children().find(|n| n.has_tag_name("Model")).map(name_of).unwrap_or_default(),
             credits,
@@ -224,8 +236,18 @@ impl<'a, 'input> Cx<'a, 'input> {
             muscles,
             groups,
             contact_points: Vec::new(),
+            actuators,
         };
         spec.add_standard_groups();
+        let driven = spec.drive_unmuscled_coordinates();
+        if !driven.is_empty() {
+            notes.push(format!(
+                "no muscle spans {}: each is driven by an ideal torque actuator (optimal force {} N·m, \
+                 controls ±1, as Hamner 2010 drives its running model's arms)",
+                driven.join(", "),
+                sinew_model::spec::UNMUSCLED_ACTUATOR_OPTIMAL_FORCE
+            ));
+        }
         if spec.add_gait2392_foot_contacts() {
             notes.push(
                 "added Sinew's foot contact points (heel, metatarsal heads, toe tip) for the gait2392 feet".to_owned(),
@@ -475,15 +497,24 @@ impl<'a, 'input> Cx<'a, 'input> {
         bodies: &[BodySpec],
         joints: &[JointSpec],
         notes: &mut Vec<String>,
-    ) -> Result<(Vec<MuscleSpec>, Vec<MuscleGroupSpec>), ImportError> {
-        let Some(set) = child(model, "ForceSet") else { return Ok((Vec::new(), Vec::new())) };
+    ) -> Result<(Vec<MuscleSpec>, Vec<MuscleGroupSpec>, Vec<ActuatorSpec>), ImportError> {
+        let Some(set) = child(model, "ForceSet") else { return Ok((Vec::new(), Vec::new(), Vec::new())) };
         let coord_exists = |name: &str| joints.iter().any(|j| j.coordinates.iter().any(|c| c.name == name));
         let mut muscles = Vec::new();
+        let mut actuators = Vec::new();
         let mut skipped = Vec::new();
         if let Some(objects) = child(set, "objects") {
             for m in children(objects) {
+                if m.has_tag_name("CoordinateActuator") {
+                    if self.boolean(m, "appliesForce", true)? {
+                        actuators.push(self.coordinate_actuator(m, &coord_exists)?);
+                    } else {
+                        skipped.push(name_of(m));
+                    }
+                    continue;
+                }
                 if !m.has_tag_name("Thelen2003Muscle") {
-                    return Err(self.unsupported(m, "Sinew imports Thelen2003Muscle (gait2392's muscle type); other forces and actuators are not supported"));
+                    return Err(self.unsupported(m, "Sinew imports Thelen2003Muscle (gait2392's muscle type) and CoordinateActuator; other forces and actuators are not supported"));
                 }
                 if !self.boolean(m, "appliesForce", true)? {
                     skipped.push(name_of(m));
@@ -493,7 +524,11 @@ impl<'a, 'input> Cx<'a, 'input> {
             }
         }
         if !skipped.is_empty() {
-            notes.push(format!("skipped {} muscle(s) with appliesForce=false: {}", skipped.len(), skipped.join(", ")));
+            notes.push(format!(
+                "skipped {} muscle(s) or actuator(s) with appliesForce=false: {}",
+                skipped.len(),
+                skipped.join(", ")
+            ));
         }
         let mut groups = Vec::new();
         if let Some(gs) = child(set, "groups") {
@@ -525,7 +560,25 @@ impl<'a, 'input> Cx<'a, 'input> {
                 groups.push(MuscleGroupSpec { name: name_of(g), muscles: members });
             }
         }
-        Ok((muscles, groups))
+        Ok((muscles, groups, actuators))
+    }
+
+    /// A `CoordinateActuator`: its coordinate, optimal force and control bounds (OpenSim's
+    /// defaults: optimal force 1, controls unbounded).
+    fn coordinate_actuator(&self, a: Node, exists: &dyn Fn(&str) -> bool) -> Result<ActuatorSpec, ImportError> {
+        let coordinate = self.coordinate_ref(a, "coordinate", exists)?;
+        let optimal_force = self.scalar_or(a, "optimal_force", 1.0)?;
+        if optimal_force <= 0.0 {
+            let field = child(a, "optimal_force").unwrap_or(a);
+            return Err(self.invalid(a, field, text_of(field), "optimal_force must be > 0"));
+        }
+        let min_control = self.bound_or(a, "min_control", f64::NEG_INFINITY)?;
+        let max_control = self.bound_or(a, "max_control", f64::INFINITY)?;
+        if min_control > max_control {
+            let field = child(a, "min_control").unwrap_or(a);
+            return Err(self.invalid(a, field, text_of(field), "min_control is above max_control"));
+        }
+        Ok(ActuatorSpec { name: name_of(a), coordinate, optimal_force, min_control, max_control })
     }
 
     fn coordinate_ref(&self, owner: Node, socket: &str, exists: &dyn Fn(&str) -> bool) -> Result<String, ImportError> {

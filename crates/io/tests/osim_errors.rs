@@ -200,3 +200,37 @@ fn the_json_format_round_trips_and_reports_positions() {
         e => panic!("{e}"),
     }
 }
+
+/// `CoordinateActuator`s are read with OpenSim's spellings of infinity and defaults; a bad one
+/// names its field and line.
+#[test]
+fn coordinate_actuators_are_read_and_checked() {
+    let actuator = |body: &str| {
+        GOOD.replace(
+            "</Thelen2003Muscle>",
+            &format!("</Thelen2003Muscle><CoordinateActuator name=\"motor\"><coordinate>theta</coordinate>{body}</CoordinateActuator>"),
+        )
+    };
+    let text = actuator("<optimal_force>50</optimal_force><min_control>-Inf</min_control><max_control>2</max_control>");
+    let spec = import(&text).unwrap().spec;
+    assert_eq!(spec.actuators.len(), 1);
+    let a = &spec.actuators[0];
+    assert_eq!((a.name.as_str(), a.coordinate.as_str(), a.optimal_force), ("motor", "theta", 50.0));
+    assert_eq!((a.min_control, a.max_control), (f64::NEG_INFINITY, 2.0));
+    let model = spec.compile().unwrap();
+    assert_eq!(model.actuators()[0].control, [f64::NEG_INFINITY, 2.0]);
+    // OpenSim's defaults: optimal force 1, controls unbounded.
+    let a = &import(&actuator("")).unwrap().spec.actuators[0];
+    assert_eq!((a.optimal_force, a.min_control, a.max_control), (1.0, f64::NEG_INFINITY, f64::INFINITY));
+    for (body, needle) in [
+        ("<optimal_force>0</optimal_force>", "<optimal_force>0"),
+        ("<min_control>nan</min_control>", "<min_control>nan"),
+        ("<min_control>3</min_control><max_control>1</max_control>", "<min_control>3"),
+    ] {
+        let bad = actuator(body);
+        let msg = import(&bad).unwrap_err().to_string();
+        assert!(msg.contains("tiny.osim") && msg.contains(&line_of(&bad, needle).to_string()), "{body}: {msg}");
+    }
+    let bad = actuator("").replace("<coordinate>theta</coordinate>", "<coordinate>phi</coordinate>");
+    assert!(matches!(import(&bad).unwrap_err(), ImportError::UnknownReference { target, .. } if target == "phi"));
+}

@@ -177,6 +177,19 @@ pub struct ContactPoint {
     pub location: Vector3<f64>,
 }
 
+/// A compiled actuator on one coordinate (see [`crate::spec::ActuatorSpec`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actuator {
+    /// Name.
+    pub name: String,
+    /// The coordinate it drives.
+    pub coordinate: CoordinateId,
+    /// Generalized force per unit control \[N·m or N\].
+    pub optimal_force: f64,
+    /// Control bounds `[min, max]` (possibly infinite).
+    pub control: [f64; 2],
+}
+
 /// A compiled muscle group.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MuscleGroup {
@@ -202,6 +215,7 @@ pub struct Model {
     pub(crate) path_points: Vec<PathPoint>,
     pub(crate) groups: Vec<MuscleGroup>,
     pub(crate) contact_points: Vec<ContactPoint>,
+    pub(crate) actuators: Vec<Actuator>,
     /// For bodies `(a, b)`: the joints in `ancestors(b) \ ancestors(a)`, flattened.
     pub(crate) between_start: Vec<usize>,
     pub(crate) between_joints: Vec<JointId>,
@@ -261,6 +275,11 @@ impl Model {
     #[must_use]
     pub fn contact_points(&self) -> &[ContactPoint] {
         &self.contact_points
+    }
+    /// Actuators on single coordinates (OpenSim's `CoordinateActuator`s).
+    #[must_use]
+    pub fn actuators(&self) -> &[Actuator] {
+        &self.actuators
     }
     /// Number of generalized coordinates (dimension of `q`).
     #[must_use]
@@ -414,6 +433,7 @@ impl ModelSpec {
         let (muscles, path_points) = self.compile_muscles(&bodies, &coordinates)?;
         let groups = self.compile_groups(&muscles)?;
         let contact_points = self.compile_contact_points(&bodies)?;
+        let actuators = self.compile_actuators(&coordinates)?;
         let pairs = BodyPairTables::new(&bodies, &joints);
         let points = PointTables::new(&muscles, &path_points);
         Ok(Model {
@@ -426,6 +446,7 @@ impl ModelSpec {
             path_points,
             groups,
             contact_points,
+            actuators,
             between_start: pairs.between_start,
             between_joints: pairs.between_joints,
             between_coords_start: pairs.between_coords_start,
@@ -444,6 +465,7 @@ impl ModelSpec {
         check_unique("coordinate", self.coordinate_names().into_iter())?;
         check_unique("muscle", self.muscles.iter().map(|m| m.name.as_str()))?;
         check_unique("group", self.groups.iter().map(|g| g.name.as_str()))?;
+        check_unique("actuator", self.actuators.iter().map(|a| a.name.as_str()))?;
         if self.bodies.iter().any(|b| b.name == GROUND) {
             return Err(ModelError::DuplicateName { kind: "body", name: GROUND.to_owned() });
         }
@@ -648,6 +670,54 @@ impl ModelSpec {
             });
         }
         Ok(contact_points)
+    }
+
+    /// The actuators on their coordinates.
+    fn compile_actuators(&self, coordinates: &[Coordinate]) -> Result<Vec<Actuator>, ModelError> {
+        let mut out = Vec::with_capacity(self.actuators.len());
+        for a in &self.actuators {
+            let element = format!("actuator `{}`", a.name);
+            let Some(c) = coordinates.iter().position(|c| c.name == a.coordinate) else {
+                return Err(ModelError::UnknownReference {
+                    referrer: element,
+                    kind: "coordinate",
+                    name: a.coordinate.clone(),
+                });
+            };
+            if !(a.optimal_force.is_finite() && a.optimal_force > 0.0) {
+                return Err(ModelError::InvalidValue {
+                    element,
+                    field: "optimal_force",
+                    value: a.optimal_force,
+                    expected: "finite and > 0 (N·m or N per unit control)",
+                });
+            }
+            for (field, v) in [("min_control", a.min_control), ("max_control", a.max_control)] {
+                if v.is_nan() {
+                    return Err(ModelError::InvalidValue {
+                        element,
+                        field,
+                        value: v,
+                        expected: "a number (±inf allowed)",
+                    });
+                }
+            }
+            if a.min_control > a.max_control {
+                return Err(ModelError::InvalidValue {
+                    element,
+                    field: "min_control",
+                    value: a.min_control,
+                    expected: "at most max_control",
+                });
+            }
+            out.push(Actuator {
+                name: a.name.clone(),
+                coordinate: CoordinateId(c),
+                optimal_force: a.optimal_force,
+                control: [a.min_control, a.max_control],
+            });
+        }
+        Ok(out)
     }
 }
 

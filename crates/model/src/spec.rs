@@ -40,6 +40,10 @@ pub struct ModelSpec {
     /// Foot contact points (used by the balance term).
     #[serde(default)]
     pub contact_points: Vec<ContactPointSpec>,
+    /// Torque (or force) actuators on single coordinates: OpenSim's `CoordinateActuator`s,
+    /// e.g. the torque-driven arms of Hamner 2010 and Rajagopal 2016.
+    #[serde(default)]
+    pub actuators: Vec<ActuatorSpec>,
 }
 
 /// A rigid body.
@@ -224,7 +228,73 @@ pub struct ContactPointSpec {
     pub location: [f64; 3],
 }
 
+/// An ideal actuator on one coordinate (OpenSim's `CoordinateActuator`): generalized force
+/// `u · optimal_force` with the control `u` within `[min_control, max_control]`. In the
+/// per-frame problem it is a bounded column beside the muscles, with the effort `ε u²` a muscle
+/// pays for its activation squared.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActuatorSpec {
+    /// Unique name among the actuators.
+    pub name: String,
+    /// The coordinate it drives.
+    pub coordinate: String,
+    /// Generalized force per unit control \[N·m for a rotational coordinate, N for a
+    /// translational one\], finite and > 0.
+    pub optimal_force: f64,
+    /// Smallest control (may be −∞).
+    pub min_control: f64,
+    /// Largest control (may be +∞), ≥ `min_control`.
+    pub max_control: f64,
+}
+
+/// Optimal force of the actuators [`ModelSpec::drive_unmuscled_coordinates`] adds \[N·m\]:
+/// OpenSim's default `CoordinateActuator` in Hamner 2010's and Rajagopal 2016's model files.
+pub const UNMUSCLED_ACTUATOR_OPTIMAL_FORCE: f64 = 300.0;
+
 impl ModelSpec {
+    /// Adds an ideal torque actuator (optimal force [`UNMUSCLED_ACTUATOR_OPTIMAL_FORCE`],
+    /// controls within ±1) on every coordinate that no muscle spans and no actuator drives,
+    /// except the root joint's (a floating base has no actuator: its residual is the balance
+    /// term) and locked coordinates. This is how Hamner 2010 drives the arms of its running
+    /// model, which has no arm muscles. Returns the names of the coordinates it drove.
+    ///
+    /// A muscle spans a coordinate as [`crate::Model::crossed_coordinates`] says. A spec that
+    /// does not compile is left alone (its errors come from [`ModelSpec::compile`]).
+    pub fn drive_unmuscled_coordinates(&mut self) -> Vec<String> {
+        let Ok(model) = self.compile() else { return Vec::new() };
+        let mut spanned: Vec<bool> =
+            (0..model.nq()).map(|c| model.is_root_coordinate(c) || model.coordinates()[c].locked).collect();
+        for a in &self.actuators {
+            if let Some(id) = model.coordinate_id(&a.coordinate) {
+                spanned[id.0] = true;
+            }
+        }
+        for m in 0..model.nmuscles() {
+            for c in model.crossed_coordinates(crate::MuscleId(m)) {
+                spanned[c.0] = true;
+            }
+        }
+        let mut driven = Vec::new();
+        for (c, coordinate) in model.coordinates().iter().enumerate() {
+            if spanned[c] {
+                continue;
+            }
+            let mut name = format!("{}_torque", coordinate.name);
+            while self.actuators.iter().any(|a| a.name == name) {
+                name.push('_');
+            }
+            self.actuators.push(ActuatorSpec {
+                name,
+                coordinate: coordinate.name.clone(),
+                optimal_force: UNMUSCLED_ACTUATOR_OPTIMAL_FORCE,
+                min_control: -1.0,
+                max_control: 1.0,
+            });
+            driven.push(coordinate.name.clone());
+        }
+        driven
+    }
+
     /// Sets the capacity curve family of every muscle.
     pub fn set_curve_family(&mut self, family: CurveFamily) {
         for m in &mut self.muscles {

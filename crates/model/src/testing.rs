@@ -84,6 +84,7 @@ pub fn pendulum() -> ModelSpec {
         muscles: vec![],
         groups: vec![],
         contact_points: vec![],
+        actuators: vec![],
     }
 }
 
@@ -147,5 +148,6 @@ pub fn two_link_arm() -> ModelSpec {
             muscles: vec!["biceps".to_owned(), "biarticular".to_owned()],
         }],
         contact_points: vec![],
+        actuators: vec![],
     }
 }
