@@ -10,7 +10,7 @@
 //! integrand is dominated by static loads, e.g. tilted gravity). The objective is
 //!
 //! ```text
-//! total = J + effort + tracking + plant + slide + ground + limits + tempo
+//! total = J + effort + tracking + plant + slide + ground + limits + tempo + boundary
 //! J + effort = Σᵢ hᵢ V(qᵢ, q̇ᵢ, q̈ᵢ)         per-frame problem: ‖τ_ext‖² + ‖r_root‖² (= J)
 //!                                        + ε Σ (f/F0)² + ε_c ‖λ‖² (= effort)
 //! tracking   = w_t Σᵢ hᵢ ‖qᵢ − q_ref(σᵢ)‖²                      keep the motion's identity
@@ -20,6 +20,8 @@
 //! ground     = w_g Σᵢ hᵢ Σ_k min(0, y_k)²                         nothing below the ground
 //! limits     = w_l Σᵢ hᵢ Σ_c dist(q_c, range_c)²                   joint ranges
 //! tempo      = w_T ln²(T/T₀)                                       the duration
+//! boundary   = w_b Σ_{i ∈ {0, N−1}} Σ_c (q̇_c,i − q̇_c,ref(σᵢ))²      end speeds (not the root's
+//!                                                          translations): no momentum from outside
 //! ```
 //!
 //! `J` is the paper's `∫ ‖τ_ext‖² + ‖s‖² dt` with `s = r_root`, the wrench the ground cannot

@@ -197,6 +197,13 @@ impl Problem {
             let out = q[c] < lo || q[c] > hi_lim;
             h[(c, c)] += 2.0 * (w.tracking + if out { w.limits } else { 0.0 });
         }
+        // The boundary speeds at the first and last frame (divided by hᵢ, which the chain
+        // multiplies back).
+        if w.boundary > 0.0 && (i == 0 || i + 1 == self.phases.len()) {
+            for c in (0..nq).filter(|&c| self.boundary_held[c]) {
+                h[(nq + c, nq + c)] += 2.0 * w.boundary / hi;
+            }
+        }
         let sol = problem.solution();
         let jac = problem.point_jacobians();
         let sn = slot.normal.get_or_insert_with(|| Box::new(SlotNormal::new(nq)));

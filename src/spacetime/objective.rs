@@ -37,6 +37,9 @@ pub struct Terms {
     pub limits: f64,
     /// Tempo (duration change).
     pub tempo: f64,
+    /// Boundary speeds (the first and last frame's speeds against the reference's).
+    #[serde(default)]
+    pub boundary: f64,
     /// The sum.
     pub total: f64,
 }
@@ -91,6 +94,8 @@ struct FrameTerms {
     limits: f64,
     plant: f64,
     ground: f64,
+    /// The boundary term divided by the frame's quadrature weight (which the sum multiplies).
+    boundary: f64,
 }
 
 impl Problem {
@@ -143,7 +148,8 @@ impl Problem {
             + terms.plant
             + terms.ground
             + terms.slide
-            + terms.tempo;
+            + terms.tempo
+            + terms.boundary;
         if let Some(g) = grad {
             self.chain_to_variables(x, &motion, &frames, slide_t, log_ratio, g);
         }
@@ -241,6 +247,23 @@ impl Problem {
                 grad.dq[c] += 2.0 * (w.tracking * d + w.limits * out);
             }
         }
+        // Boundary speeds (first and last frame), divided by the quadrature weight, which the
+        // sum and the chain multiply back.
+        let nf = self.phases.len();
+        if w.boundary > 0.0 && (i == 0 || i + 1 == nf) {
+            let end = usize::from(i != 0);
+            let coef = w.boundary / self.quadrature(i);
+            for c in 0..nq {
+                if !self.boundary_held[c] {
+                    continue;
+                }
+                let d = slot.v[c] - self.boundary_speed[end][c];
+                terms.boundary += coef * d * d;
+                if want_grad {
+                    grad.dv[c] += 2.0 * coef * d;
+                }
+            }
+        }
         // Planted height and ground.
         for k in 0..self.model.contact_points().len() {
             let y = sol.contact_points[k].y;
@@ -278,6 +301,7 @@ impl Problem {
             terms.limits += hi * p.limits;
             terms.plant += hi * p.plant;
             terms.ground += hi * p.ground;
+            terms.boundary += hi * p.boundary;
         }
         terms.j = terms.j_joints + terms.j_balance;
         Ok(terms)

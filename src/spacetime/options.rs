@@ -36,11 +36,37 @@ pub struct Weights {
     pub limits: f64,
     /// Tempo `w_T` \[N²·m²·s\]: `w_T ln²(T/T_ref)` keeps the duration near the reference's.
     pub tempo: f64,
+    /// Boundary speeds `w_b` \[N²·m²·s per (rad/s)²\]: at the first and the last frame the
+    /// coordinates' speeds (all but the root's translations) stay near the reference's. A
+    /// window is a piece of a longer motion: with free end speeds the optimizer starts and ends
+    /// it with momentum nothing in the window explains (uphill, the trunk swung from leaning
+    /// back at the ends to forward in the middle instead of leaning forward throughout).
+    #[serde(default = "default_boundary_weight")]
+    pub boundary: f64,
+}
+
+/// [`Weights::boundary`]'s default \[N²·m²·s per (rad/s)²\]: an end speed off by 1 rad/s costs
+/// about what tracking charges for one coordinate drifting 0.2 rad over a 1.6 s window
+/// (`w_t` 2e3 × 0.04 × 1.6 ≈ 130). Ten times more held the uphill trunk a little better (27°
+/// instead of 36° of extra swing) but turned the heading by 14° and left more residual on
+/// every case (`docs/validation.md`).
+pub const DEFAULT_BOUNDARY_WEIGHT: f64 = 1.0e2;
+
+fn default_boundary_weight() -> f64 {
+    DEFAULT_BOUNDARY_WEIGHT
 }
 
 impl Default for Weights {
     fn default() -> Self {
-        Self { tracking: 2.0e3, plant: 1.0e6, slide: 1.0e4, ground: 1.0e6, limits: 1.0e5, tempo: 1.0e4 }
+        Self {
+            tracking: 2.0e3,
+            plant: 1.0e6,
+            slide: 1.0e4,
+            ground: 1.0e6,
+            limits: 1.0e5,
+            tempo: 1.0e4,
+            boundary: DEFAULT_BOUNDARY_WEIGHT,
+        }
     }
 }
 

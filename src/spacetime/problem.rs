@@ -47,6 +47,11 @@ pub struct Problem {
     /// Range of each coordinate the limits term holds.
     pub(super) limits: Vec<[f64; 2]>,
     pub(super) is_root: Vec<bool>,
+    /// The speeds the boundary term holds at the first and the last frame (the starting
+    /// motion's) \[rad/s, m/s\], and which coordinates it holds (all but the root's
+    /// translations: the body may speed up or slow down).
+    pub(super) boundary_speed: [Vec<f64>; 2],
+    pub(super) boundary_held: Vec<bool>,
     pub(super) frames: Mutex<Vec<FrameSlot>>,
     pub(super) pool: Option<rayon::ThreadPool>,
     x0: DVector<f64>,
@@ -141,7 +146,17 @@ impl Problem {
         let mut x0 = DVector::zeros(n_control * nq + usize::from(options.optimize_duration));
         x0.rows_mut(0, n_control * nq).copy_from_slice(start.control.as_slice());
         let scaling = diagonal_scaling(&model, &world, &start, &samples.phases, &options);
+        let boundary_speed = [0.0, start.duration].map(|t| {
+            let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+            start.eval(t, &mut q, &mut v, &mut a);
+            v
+        });
+        let boundary_held = (0..nq)
+            .map(|c| !(model.is_root_coordinate(c) && model.coordinates()[c].motion_type == MotionType::Translational))
+            .collect();
         Ok(Self {
+            boundary_speed,
+            boundary_held,
             limits: limits(&model),
             is_root: (0..nq).map(|c| model.is_root_coordinate(c)).collect(),
             model,
@@ -289,6 +304,7 @@ fn validate(
         ("weights.ground", w.ground),
         ("weights.limits", w.limits),
         ("weights.tempo", w.tempo),
+        ("weights.boundary", w.boundary),
         ("so.effort_weight", options.so.effort_weight),
         ("so.contact_weight", options.so.contact_weight),
         ("so.root_weight", options.so.root_weight),

@@ -8,13 +8,21 @@ use sinew_solver::motion::Motion;
 use crate::frame::foot_of;
 use crate::spacetime::{SpacetimeError, SpacetimeOptions};
 
+/// Reads a pair of numbers where JSON's `null` (how `serde_json` writes NaN) stands for NaN.
+fn nan_from_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let pair = <[Option<f64>; 2]>::deserialize(d)?;
+    Ok(pair.map(|v| v.unwrap_or(f64::NAN)))
+}
+
 /// Figures a result is judged by (all from the motion alone; ground `y = 0`, walking along +x).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Signature {
     /// Peak height of the ankle joint centre (talus origin) per foot \[m\] (index 0 right, 1 left).
     pub ankle_peak: [f64; 2],
     /// Lowest height of the raised foot's ankle while the other stands, per foot \[m\]: for a kick,
-    /// how near the ground the kicking foot passes is `ankle_min_swing`.
+    /// how near the ground the kicking foot passes is `ankle_min_swing`. NaN for a foot that
+    /// never swings while the other stands (written `null` in JSON, and read back as NaN).
+    #[serde(deserialize_with = "nan_from_null")]
     pub ankle_min_swing: [f64; 2],
     /// The trunk's angular excursion: the largest rotation of the torso away from its
     /// orientation at the start of the motion \[rad\].

@@ -39,7 +39,7 @@ fn check(case: Case) {
 }
 
 #[test]
-#[ignore = "issue 13 open: residual RMS 6.0 > 2 (docs/validation.md)"]
+#[ignore = "issue 13 open: residual RMS 6.1 > 2 (docs/validation.md)"]
 fn any_motion_jump() {
     check(Case::Jump);
 }
@@ -50,31 +50,30 @@ fn any_motion_turn_in_place() {
 }
 
 #[test]
-#[ignore = "issue 13 open: not converged in 400 iterations (docs/validation.md)"]
 fn any_motion_turning_walk() {
     check(Case::TurningWalk);
 }
 
 #[test]
-#[ignore = "issue 13 open: residual RMS 6.8 > 2 (docs/validation.md)"]
+#[ignore = "issue 13 open: residual RMS 7.4 > 2 (docs/validation.md)"]
 fn any_motion_over_ground_run() {
     check(Case::Run);
 }
 
 #[test]
-#[ignore = "issue 13 open: residual RMS 11 > 2 (docs/validation.md)"]
+#[ignore = "issue 13 open: residual RMS 2.8 > 2 (docs/validation.md)"]
 fn any_motion_treadmill_run() {
     check(Case::TreadmillRun);
 }
 
 #[test]
-#[ignore = "issue 13 open: stalled, residual RMS 2.4 > 2 (docs/validation.md)"]
+#[ignore = "issue 13 open: residual RMS 2.75 > 2 (docs/validation.md)"]
 fn any_motion_front_kick() {
     check(Case::FrontKick);
 }
 
 #[test]
-#[ignore = "issue 13 open: residual RMS 3.0 > 2 and the trunk swings 48° more (docs/validation.md)"]
+#[ignore = "issue 13 open: residual RMS 4.3 > 2 and the trunk swings 36° more (docs/validation.md)"]
 fn any_motion_uphill() {
     check(Case::Uphill);
 }

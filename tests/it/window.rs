@@ -185,19 +185,30 @@ fn issue_13_a_window_at_the_start_is_padded_on_one_side() {
     assert!(r.frames.time[0].abs() < 1e-9 && (r.frames.time.last().unwrap() - r.motion.duration).abs() < 1e-9);
 }
 
-/// Uphill (gravity tilted 30°): the window optimized alone swings its trunk from leaning back at
-/// its ends to forward in its middle; with padding the swing is left outside the window.
+/// Uphill (gravity tilted 30°): the window optimized alone with free end speeds swings its
+/// trunk from leaning back at its ends to forward in its middle. Either remedy keeps most of the
+/// swing out: padding (the swing is left outside the window) or holding the window's end speeds
+/// (the boundary term, on by default).
 #[test]
 fn issue_13_uphill_the_padded_window_keeps_the_trunk_from_swinging() {
     let walk = walk();
     let uphill = Conditions { gravity: Gravity::Tilt { degrees: 30.0 }, ..Default::default() };
     let (padded, bare) = padded_and_bare(&walk, &uphill);
+    let window = crop(&walk.motion, WINDOW.0, WINDOW.1).unwrap();
+    let mut free_ends = options();
+    free_ends.weights.boundary = 0.0;
+    let free = transform(&walk.spec, &window, &uphill, &free_ends, &mut |_| Control::Continue).unwrap();
     let model = &padded.model;
     let capture = crop(&walk.motion, WINDOW.0, WINDOW.1).unwrap();
     let model0 = walk.spec.compile().unwrap();
     let n = 80;
     let incl = |m: &Model, motion: &Motion| trunk_inclination(m, motion, n);
-    let (ic, ip, ib) = (incl(&model0, &capture), incl(model, &padded.motion), incl(&bare.model, &bare.motion));
+    let (ic, ip, ib, iff) = (
+        incl(&model0, &capture),
+        incl(model, &padded.motion),
+        incl(&bare.model, &bare.motion),
+        incl(&free.model, &free.motion),
+    );
     let (pt, le) = (coord(model, "pelvis_tilt"), coord(model, "lumbar_extension"));
     let sagittal = |motion: &Motion| -> Vec<f64> {
         (0..=n)
@@ -211,41 +222,52 @@ fn issue_13_uphill_the_padded_window_keeps_the_trunk_from_swinging() {
     let deg = |v: &[f64]| range(v).to_degrees();
     let ends = |v: &[f64]| format!("{:+.1}° … {:+.1}°", v[0].to_degrees(), v[n].to_degrees());
     println!(
-        "trunk inclination range (FK): capture {:.1}°, padded {:.1}° (ends {}), alone {:.1}° (ends {})",
+        "trunk inclination range (FK): capture {:.1}°, padded {:.1}° (ends {}), alone {:.1}° (ends {}), alone with free end speeds {:.1}° (ends {})",
         deg(&ic),
         deg(&ip),
         ends(&ip),
         deg(&ib),
-        ends(&ib)
+        ends(&ib),
+        deg(&iff),
+        ends(&iff)
     );
-    let (sc, sp, sb) = (sagittal(&capture), sagittal(&padded.motion), sagittal(&bare.motion));
+    let (sc, sp, sb, sf) =
+        (sagittal(&capture), sagittal(&padded.motion), sagittal(&bare.motion), sagittal(&free.motion));
     println!(
-        "pelvis_tilt + lumbar_extension range: capture {:.1}°, padded {:.1}°, alone {:.1}°",
+        "pelvis_tilt + lumbar_extension range: capture {:.1}°, padded {:.1}°, alone {:.1}°, free ends {:.1}°",
         deg(&sc),
         deg(&sp),
-        deg(&sb)
+        deg(&sb),
+        deg(&sf)
     );
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     println!(
-        "mean inclination: capture {:+.1}°, padded {:+.1}°, alone {:+.1}°; residual: padded {}, alone {}",
+        "mean inclination: capture {:+.1}°, padded {:+.1}°, alone {:+.1}°, free ends {:+.1}°; residual: padded {}, alone {}, free ends {}",
         mean(&ic).to_degrees(),
         mean(&ip).to_degrees(),
         mean(&ib).to_degrees(),
+        mean(&iff).to_degrees(),
         padded.report.last().unwrap().residual.describe(),
-        bare.report.last().unwrap().residual.describe()
+        bare.report.last().unwrap().residual.describe(),
+        free.report.last().unwrap().residual.describe()
     );
     assert!((padded.motion.duration - 1.0).abs() < 0.1, "{}", padded.motion.duration);
-    assert!(deg(&ip) < deg(&ib), "padded {:.1}° vs alone {:.1}°", deg(&ip), deg(&ib));
-    assert!(deg(&sp) < deg(&sb), "padded {:.1}° vs alone {:.1}°", deg(&sp), deg(&sb));
-    // Alone, the ends lean back (against the slope); padded, they lean less back than that.
+    for (name, i, sag) in [("padded", &ip, &sp), ("alone, ends held", &ib, &sb)] {
+        assert!(deg(i) < deg(&iff), "{name} {:.1}° vs free ends {:.1}°", deg(i), deg(&iff));
+        assert!(deg(sag) < deg(&sf), "{name} {:.1}° vs free ends {:.1}°", deg(sag), deg(&sf));
+    }
+    // With free ends, the ends lean back (against the slope); padded or held, less so.
     let back = |v: &[f64]| v[0].min(v[n]).to_degrees();
     println!(
-        "capture ends {}; the end leaning least forward: {:+.1}° padded, {:+.1}° alone",
+        "capture ends {}; the end leaning least forward: {:+.1}° padded, {:+.1}° alone, {:+.1}° free ends",
         ends(&ic),
         back(&ip),
-        back(&ib)
+        back(&ib),
+        back(&iff)
     );
-    assert!(back(&ip) > back(&ib) + 5.0, "ends: padded {}, alone {}", ends(&ip), ends(&ib));
+    for (name, i) in [("padded", &ip), ("alone, ends held", &ib)] {
+        assert!(back(i) > back(&iff) + 5.0, "ends: {name} {}, free ends {}", ends(i), ends(&iff));
+    }
 }
 
 /// `sinew transform --window` writes exactly the window and records it, with the padding, in

@@ -156,7 +156,7 @@ fn job_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, released: bool, out: &mut Vec<Co
             )));
             ui.monospace(format!("iteration {}  J = {:.4e}", p.iteration, p.terms.j));
             ui.monospace(format!(
-                "J_joints {:.3e}  J_balance {:.3e}\neffort {:.3e}  tracking {:.3e}\nplant {:.3e}  slide {:.3e}\nground {:.3e}  limits {:.3e}\ntotal {:.4e}  |grad| {:.2e}",
+                "J_joints {:.3e}  J_balance {:.3e}\neffort {:.3e}  tracking {:.3e}\nplant {:.3e}  slide {:.3e}\nground {:.3e}  limits {:.3e}\ntempo {:.3e}  boundary {:.3e}\ntotal {:.4e}  |grad| {:.2e}",
                 p.terms.j_joints,
                 p.terms.j_balance,
                 p.terms.effort,
@@ -165,6 +165,8 @@ fn job_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, released: bool, out: &mut Vec<Co
                 p.terms.slide,
                 p.terms.ground,
                 p.terms.limits,
+                p.terms.tempo,
+                p.terms.boundary,
                 p.terms.total,
                 p.gradient_norm
             ));

@@ -66,6 +66,10 @@ pub struct TransformArgs {
     /// Weight of the tracking term [N²·m² per rad²] (lower: the motion may change more).
     #[arg(long = "tracking-weight", value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub tracking_weight: Option<f64>,
+    /// Weight of the boundary term [N²·m²·s per (rad/s)²]: the speeds at the window's two ends
+    /// held near the capture's (0: free ends; default 100).
+    #[arg(long = "boundary-weight", value_parser = parse_nonneg, allow_hyphen_values = true)]
+    pub boundary_weight: Option<f64>,
     /// Balance term of J: `root` (the wrench the chosen ground reaction cannot supply) or
     /// `zmp` (the paper's τ₊ of the ZMP against the support polygon, no chosen ground reaction).
     #[arg(long, default_value = "root", value_parser = ["root", "zmp"])]
@@ -319,6 +323,9 @@ fn options(args: &TransformArgs) -> sinew::transform::TransformOptions {
         iterations: args.iterations,
         ..Default::default()
     };
+    if let Some(w) = args.boundary_weight {
+        options.weights.boundary = w;
+    }
     if let Some(w) = args.tracking_weight {
         options.weights.tracking = w;
     }
