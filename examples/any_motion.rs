@@ -4,7 +4,9 @@
 //! change of the centre of mass's height excursion \[m\] and of the trunk's swing \[deg\],
 //! iterations and time per pass.
 //!
-//!     cargo run --release --example any_motion [-- CASE ...]     # CASE: jump, turn, walk, run, treadmill, kick, uphill
+//!     cargo run --release --example any_motion [-- [--contact-edge=S] CASE ...]     # CASE: jump, turn, walk, run, treadmill, kick, uphill
+//!
+//! `--contact-edge=S` sets the stance edges' half-width \[s\] (`TransformOptions::contact_edge`).
 //!
 //! Reads `../shared/data` (the uphill walk is embedded); the cases, windows and targets are in
 //! `tests/support/any_motion_cases.rs`, shared with `tests/it/any_motion.rs`. Prints every
@@ -16,7 +18,10 @@ mod cases;
 use cases::Case;
 
 fn main() {
-    let wanted: Vec<String> = std::env::args().skip(1).collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let edge: Option<f64> =
+        args.iter().find_map(|a| a.strip_prefix("--contact-edge=")).map(|v| v.parse().expect("--contact-edge=SECONDS"));
+    let wanted: Vec<String> = args.into_iter().filter(|a| !a.starts_with("--")).collect();
     let pick = |c: Case| wanted.is_empty() || wanted.iter().any(|w| w == c.key());
     let data = cases::data_dir();
     let mut rows = Vec::new();
@@ -27,7 +32,12 @@ fn main() {
             continue;
         }
         eprintln!("{} …", case.name());
-        let outcome = cases::prepare(case, &data).and_then(|p| cases::run(&p));
+        let outcome = cases::prepare_with(case, &data, |o| {
+            if let Some(e) = edge {
+                o.contact_edge = e;
+            }
+        })
+        .and_then(|p| cases::run(&p));
         match outcome {
             Ok(o) => {
                 rows.push(o.row());

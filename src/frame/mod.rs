@@ -97,8 +97,51 @@ pub enum Contacts<'a> {
     Detect,
     /// Given, one flag per contact point of the model (the spacetime problem's contact plan).
     Plan(&'a [bool]),
+    /// Given per contact point as an [`Availability`]: on, off, or as available as the point
+    /// is low (the spacetime problem's plan near its stance edges, so that heel strike and
+    /// toe-off can move with the motion).
+    Available(&'a [Availability]),
     /// None: measured loads supply the ground reaction.
     None,
+}
+
+/// Whether one contact point may push at a frame ([`Contacts::Available`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Availability {
+    /// It may not push.
+    Off,
+    /// It may push any force in its friction cone.
+    On,
+    /// It may push as much as its height allows: each cone edge's weight is bounded by
+    /// `α(y) ·` [`AVAILABLE_EDGE_FORCE`] body weights, with `α` a C¹ step from 1 at or below a
+    /// third of [`FrameOptions::thresholds`]' `max_height` to 0 at or above it. The bound moves
+    /// with the pose, and the value's gradient and Gauss–Newton curvature follow it.
+    Height,
+}
+
+/// The bound on one cone edge's weight of a fully available point under
+/// [`Availability::Height`], in body weights (never reached in stance: a foot's points have
+/// 16 edges).
+pub const AVAILABLE_EDGE_FORCE: f64 = 2.0;
+
+/// `α(y)` of [`Availability::Height`] and its derivative `dα/dy` \[1/m\], for the height `y`
+/// \[m\] and the contact threshold `max_height` \[m\] (a cubic smoothstep from 1 at
+/// `max_height/3` to 0 at `max_height`).
+#[must_use]
+pub fn availability(y: f64, max_height: f64) -> (f64, f64) {
+    let (y0, y1) = (max_height / 3.0, max_height);
+    if y <= y0 {
+        return (1.0, 0.0);
+    }
+    if y1.is_nan() || y1 <= y0 {
+        // A zero (or invalid) threshold: a step at it.
+        return (f64::from(u8::from(y <= y1)), 0.0);
+    }
+    if y >= y1 {
+        return (0.0, 0.0);
+    }
+    let t = (y - y0) / (y1 - y0);
+    (1.0 - t * t * (3.0 - 2.0 * t), -6.0 * t * (1.0 - t) / (y1 - y0))
 }
 
 /// How the paper's balance term takes part.
@@ -202,6 +245,9 @@ pub struct FrameSolution {
     pub contact_points: Vec<Vector3<f64>>,
     /// Which contact points could push.
     pub touching: Vec<bool>,
+    /// How available each contact point was: 1 where it could push freely, 0 where not, `α(y)`
+    /// under [`Availability::Height`].
+    pub availability: Vec<f64>,
     /// Balance figures (zero with [`BalanceMode::Off`]).
     pub balance: BalanceFigures,
 }
@@ -227,6 +273,7 @@ impl FrameSolution {
             grf_moment: Vector3::zeros(),
             contact_points: vec![Vector3::zeros(); ncp],
             touching: vec![false; ncp],
+            availability: vec![0.0; ncp],
             balance: BalanceFigures::default(),
         }
     }
@@ -317,6 +364,13 @@ pub struct FrameProblem {
     gradient: FrameGradient,
     /// The QP's active set at the last solve.
     bounds: Vec<sinew_solver::qp::BoundState>,
+    /// Per contact point under [`Availability::Height`]: `α`, `dα/dy` \[1/m\] and `∂V/∂α`
+    /// (zero elsewhere).
+    alpha: Vec<f64>,
+    dalpha: Vec<f64>,
+    dv_dalpha: Vec<f64>,
+    /// The bound of one cone edge at `α = 1` \[N\] ([`AVAILABLE_EDGE_FORCE`] body weights).
+    edge_force: f64,
     /// Gauss–Newton scratch and result (see [`FrameProblem::gauss_newton`]).
     gn: sensitivity::GaussNewton,
 }
@@ -362,6 +416,10 @@ impl FrameProblem {
             solution: FrameSolution::new(model),
             gradient: FrameGradient { dq: DVector::zeros(nv), dv: DVector::zeros(nv), da: DVector::zeros(nv) },
             bounds: vec![sinew_solver::qp::BoundState::Free; ncol],
+            alpha: vec![0.0; ncp],
+            dalpha: vec![0.0; ncp],
+            dv_dalpha: vec![0.0; ncp],
+            edge_force: AVAILABLE_EDGE_FORCE * model.total_mass() * options.gravity.norm(),
             gn: sensitivity::GaussNewton::new(nv, ncol),
             options,
         }
@@ -449,6 +507,13 @@ impl FrameProblem {
                     sol.touching[k] = plan[k];
                 }
             }
+            Contacts::Available(av) => {
+                assert_eq!(av.len(), ncp, "contact availability has the wrong length");
+                for (k, cp) in model.contact_points().iter().enumerate() {
+                    sol.contact_points[k] = body_point_in_world(kin, cp.body, &cp.location);
+                    sol.touching[k] = av[k] != Availability::Off;
+                }
+            }
             Contacts::None => {
                 for (k, cp) in model.contact_points().iter().enumerate() {
                     sol.contact_points[k] = body_point_in_world(kin, cp.body, &cp.location);
@@ -475,6 +540,27 @@ impl FrameProblem {
                 reg: &mut qp.regularization,
             };
             fill_contact_columns(cols, &self.point_jac, 3 * k, nm + k * ne, &self.options, touching && push);
+            // A point as available as it is low: its edges' bound follows its height.
+            let (alpha, dalpha) = match input.contacts {
+                Contacts::Available(av) if push && av[k] == Availability::Height => {
+                    availability(sol.contact_points[k].y, self.options.thresholds.max_height)
+                }
+                _ => (0.0, 0.0),
+            };
+            self.alpha[k] = alpha;
+            self.dalpha[k] = dalpha;
+            sol.availability[k] = match input.contacts {
+                Contacts::Available(av) if push && av[k] == Availability::Height => alpha,
+                _ => f64::from(u8::from(sol.touching[k] && push)),
+            };
+            if let Contacts::Available(av) = input.contacts
+                && push
+                && av[k] == Availability::Height
+            {
+                for e in 0..ne {
+                    self.qp.upper[nm + k * ne + e] = alpha * self.edge_force;
+                }
+            }
         }
     }
 
@@ -546,6 +632,22 @@ impl FrameProblem {
             self.dl.as_mut_slice(),
             self.ds.as_mut_slice(),
         );
+        // ∂V/∂α of the points whose availability follows their height: each edge's bound is
+        // α·F, and only raising a bound lowers V (a point at α = 0 has both bounds 0).
+        for k in 0..model.contact_points().len() {
+            self.dv_dalpha[k] = 0.0;
+            if self.dalpha[k] == 0.0 {
+                continue;
+            }
+            for e in 0..ne {
+                let j = nm + k * ne + e;
+                self.dv_dalpha[k] += match sol.bounds[j] {
+                    sinew_solver::qp::BoundState::Upper => sol.gradient[j],
+                    sinew_solver::qp::BoundState::Fixed => sol.gradient[j].min(0.0),
+                    _ => 0.0,
+                } * self.edge_force;
+            }
+        }
         // Ground reaction chosen: in total over the points that may push, and per foot with
         // its centre of pressure.
         out.grf = Vector3::zeros();
@@ -665,5 +767,32 @@ pub fn foot_of(name: &str) -> Option<usize> {
         Some(1)
     } else {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::availability;
+
+    /// `α` is 1 below a third of the threshold, 0 above it, C¹ between, and its derivative is
+    /// the central difference of its value.
+    #[test]
+    fn availability_is_a_c1_step() {
+        let h = 0.06;
+        assert_eq!(availability(0.0, h), (1.0, 0.0));
+        assert_eq!(availability(0.02, h), (1.0, 0.0));
+        assert_eq!(availability(0.07, h), (0.0, 0.0));
+        assert_eq!(availability(0.01, 0.0).0, 0.0);
+        assert_eq!(availability(0.0, 0.0).0, 1.0);
+        for k in 1..40 {
+            let y = 0.02 + 0.04 * f64::from(k) / 40.0;
+            let (a, da) = availability(y, h);
+            assert!((0.0..=1.0).contains(&a));
+            let e = 1e-7;
+            let fd = (availability(y + e, h).0 - availability(y - e, h).0) / (2.0 * e);
+            assert!((fd - da).abs() < 1e-5 * (1.0 + da.abs()), "y {y}: {da} vs {fd}");
+        }
+        // Continuous slope at both ends.
+        assert!(availability(0.020_001, h).1.abs() < 1e-2 && availability(0.059_999, h).1.abs() < 1e-2);
     }
 }

@@ -14,7 +14,8 @@
 //! ```
 //!
 //! Which contact points may push is fixed by the caller (the contact plan), so the problem's
-//! structure does not jump between evaluations. Under the paper's ZMP balance term the smooth
+//! structure does not jump between evaluations; a point under `Availability::Height` has its
+//! edges' upper bound `α(y) F` move with its height, which adds `Σⱼ βⱼ F α′ ∂y/∂q`. Under the paper's ZMP balance term the smooth
 //! cost `s²(W, polygon)` adds its own chain (see [`FrameProblem::add_balance_gradient`]).
 
 use nalgebra::{DMatrix, DVector, Matrix6, Vector2, Vector3, Vector6};
@@ -112,6 +113,15 @@ impl FrameProblem {
         if any {
             self.tmp.gemv_tr(1.0, &self.contact_d, &self.g, 0.0);
             grad.dq -= &self.tmp;
+        }
+        // Points as available as they are low: ∂V/∂α · dα/dy · ∂y/∂q.
+        for k in 0..model.contact_points().len() {
+            let c = self.dv_dalpha[k] * self.dalpha[k];
+            if c != 0.0 {
+                for j in 0..model.nv() {
+                    grad.dq[j] += c * self.point_jac[(3 * k + 1, j)];
+                }
+            }
         }
         self.gn.balance_cost = 0.0;
         let cost = self.solution.balance.cost;
@@ -247,6 +257,30 @@ impl FrameProblem {
                 for r in 0..nv {
                     gn.d[(r, c)] += b_l * a[r] * ac;
                     gn.d[(r, nv + c)] += b_s * a[r] * ac;
+                }
+            }
+        }
+        // Cone edges held at a bound that follows the point's height (α(y)·F): r = τ − cⱼ α F − …,
+        // so ∂r/∂q = −cⱼ F α′ ∂y/∂q.
+        let ne = self.options.cone.edges.len();
+        for k in 0..model.contact_points().len() {
+            if self.dalpha[k] == 0.0 {
+                continue;
+            }
+            let scale = self.edge_force * self.dalpha[k];
+            for e in 0..ne {
+                let j = nm + k * ne + e;
+                if self.bounds[j] != BoundState::Upper {
+                    continue;
+                }
+                for c in 0..nv {
+                    let jy = self.point_jac[(3 * k + 1, c)];
+                    if jy == 0.0 {
+                        continue;
+                    }
+                    for r in 0..nv {
+                        gn.d[(r, c)] -= self.qp.c[(r, j)] * scale * jy;
+                    }
                 }
             }
         }

@@ -188,7 +188,7 @@ impl Problem {
         let w = self.options.weights;
         let hi = self.quadrature(i);
         let sw = motion.weights(self.phases[i]);
-        let plan = &self.plan[i];
+        let plan = &self.planted[i];
         let q = &slot.q;
         let problem = &mut slot.problem;
         let mut h = std::mem::replace(problem.gauss_newton(model, q), DMatrix::zeros(0, 0));
@@ -227,8 +227,8 @@ impl Problem {
         let dt = motion.duration / (nf - 1) as f64;
         let slide_coef = 2.0 * w.slide * self.duration0 / (nf - 1) as f64 / (dt * dt) / hi;
         for k in 0..model.contact_points().len() {
-            let pairs = usize::from(i > 0 && plan[k] && self.plan[i - 1][k])
-                + usize::from(i + 1 < nf && plan[k] && self.plan[i + 1][k]);
+            let pairs = usize::from(i > 0 && plan[k] && self.planted[i - 1][k])
+                + usize::from(i + 1 < nf && plan[k] && self.planted[i + 1][k]);
             if pairs == 0 {
                 continue;
             }
@@ -294,7 +294,7 @@ impl Problem {
             u1.fill(0.0);
             let mut any = false;
             for k in 0..self.model.contact_points().len() {
-                if !(self.plan[i][k] && self.plan[i + 1][k]) {
+                if !(self.planted[i][k] && self.planted[i + 1][k]) {
                     continue;
                 }
                 any = true;

@@ -79,6 +79,10 @@ pub struct FrameResults {
     pub com: Vec<[f64; 3]>,
     /// The contact plan: which points may push, per frame.
     pub plan: Vec<Vec<bool>>,
+    /// How available each point was per frame (1 on, 0 off, `α(y)` at a stance edge: see
+    /// [`crate::frame::Availability`]).
+    #[serde(default)]
+    pub availability: Vec<Vec<f64>>,
 }
 
 /// The frame-local terms of one frame (before the quadrature weight) \[N²·m² etc.\].
@@ -189,7 +193,7 @@ impl Problem {
                 a: &slot.a,
                 env: Environment { gravity: self.world.gravity, loads: &[], bands: &self.world.bands },
                 strength: &self.world.strength,
-                contacts: Contacts::Plan(&self.plan[i]),
+                contacts: Contacts::Available(&self.availability[i]),
             };
             slot.problem
                 .solve(model, &input, request)
@@ -268,7 +272,7 @@ impl Problem {
         for k in 0..self.model.contact_points().len() {
             let y = sol.contact_points[k].y;
             let mut dy = 0.0;
-            if self.plan[i][k] {
+            if self.planted[i][k] {
                 let e = y - self.plant_height[i][k];
                 terms.plant += w.plant * e * e;
                 dy += 2.0 * w.plant * e;
@@ -325,7 +329,7 @@ impl Problem {
         let (mut slide, mut slide_t) = (0.0, 0.0);
         for i in 0..nf - 1 {
             for k in 0..self.model.contact_points().len() {
-                if !(self.plan[i][k] && self.plan[i + 1][k]) {
+                if !(self.planted[i][k] && self.planted[i + 1][k]) {
                     continue;
                 }
                 let d =
@@ -375,6 +379,7 @@ impl Problem {
             tau_plus_sq: Vec::with_capacity(n),
             com: Vec::with_capacity(n),
             plan: self.plan.clone(),
+            availability: Vec::with_capacity(n),
         };
         for slot in frames.iter() {
             let sol = slot.problem.solution();
@@ -382,6 +387,7 @@ impl Problem {
             out.activations.push(sol.activations.clone());
             out.forces.push(sol.forces.clone());
             out.actuators.push(sol.actuators.clone());
+            out.availability.push(sol.availability.clone());
             out.residuals.push(sol.residuals.clone());
             let (mut t2, mut b2) = (0.0, 0.0);
             for (c, r) in sol.residuals.iter().enumerate() {

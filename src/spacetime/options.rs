@@ -134,6 +134,15 @@ pub struct SpacetimeOptions {
     /// reference): `max_height` \[m\] and `max_speed` \[m/s\] each finite within
     /// [0, [`MAX_CONTACT_THRESHOLD`]] = [0, 1000] (NaN would plan no contact at all).
     pub thresholds: ContactThresholds,
+    /// Half-width of the stance edges \[s\], finite and ≥ 0: within this time of a change of a
+    /// contact point's plan (heel strike, toe-off, landing, take-off), the point may push as
+    /// much as it is low ([`crate::frame::Availability::Height`]) instead of as the plan says,
+    /// and the plant and slide terms leave it free, so that the stance can begin or end earlier
+    /// or later with the motion. 0: the plan alone (as under the paper's ZMP term, where the
+    /// problem chooses no ground reaction). Default 0 (off: on the any-motion cases 0.05–0.1 s
+    /// lowers the residual of runs, the treadmill run and the kick but needs more iterations,
+    /// and 0.05 s raises the jump's; `docs/validation.md`).
+    pub contact_edge: f64,
     /// Optimize the duration `T` too. Default true.
     pub optimize_duration: bool,
     /// Iteration limit (accepted Gauss–Newton steps, or L-BFGS iterations), at most
@@ -175,6 +184,7 @@ impl SpacetimeOptions {
             weights: Weights::default(),
             so: FrameOptions::new(model),
             thresholds: ContactThresholds::default(),
+            contact_edge: 0.0,
             optimize_duration: true,
             max_iterations: 200,
             gradient_tolerance: 1e-5,

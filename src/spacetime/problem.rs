@@ -11,7 +11,7 @@ use sinew_solver::motion::{FitOptions, Motion, fit};
 use super::SpacetimeError;
 use super::options::{SpacetimeOptions, World};
 use super::scaling::diagonal_scaling;
-use crate::frame::FrameProblem;
+use crate::frame::{Availability, FrameProblem};
 
 /// The duration stays within `T₀ e^{±ρ}` (`T = T₀ exp(ρ tanh x_T)`), ρ = 0.5: from 0.61 to
 /// 1.65 times the reference's.
@@ -42,6 +42,12 @@ pub struct Problem {
     /// The reference's coordinates at the phases.
     pub(super) reference: Vec<Vec<f64>>,
     pub(super) plan: Vec<Vec<bool>>,
+    /// Per frame and contact point: whether it may push (on, off, or as available as it is low
+    /// near the plan's stance edges; see [`SpacetimeOptions::contact_edge`]).
+    pub(super) availability: Vec<Vec<Availability>>,
+    /// Per frame and contact point: planted and away from a stance edge (the plant and slide
+    /// terms hold these).
+    pub(super) planted: Vec<Vec<bool>>,
     /// Height of each planted contact point in the reference \[m\].
     pub(super) plant_height: Vec<Vec<f64>>,
     /// Range of each coordinate the limits term holds.
@@ -121,6 +127,14 @@ impl Problem {
             None => detect_plan(&model, reference, &samples.times, &options.thresholds),
         };
         let plant_height = planted_heights(&model, &samples.q);
+        let edge = if options.balance == super::options::BalanceTerm::Zmp {
+            0
+        } else {
+            #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let frames = (options.contact_edge * (n_frames - 1) as f64 / reference.duration).round() as usize;
+            frames
+        };
+        let (availability, planted) = stance_edges(&plan, edge);
         let nq = model.nq();
         let so = options.frame_options(&world);
         let frames = (0..n_frames)
@@ -167,6 +181,8 @@ impl Problem {
             phases: samples.phases,
             reference: samples.q,
             plan,
+            availability,
+            planted,
             plant_height,
             frames: Mutex::new(frames),
             pool,
@@ -290,6 +306,9 @@ fn validate(
     }
     if !(options.spacing.is_finite() && options.spacing >= MIN_SPACING) {
         return bad("spacing", options.spacing, "a finite spacing >= 0.001 s");
+    }
+    if !(options.contact_edge.is_finite() && (0.0..=10.0).contains(&options.contact_edge)) {
+        return bad("contact_edge", options.contact_edge, "a finite half-width within [0, 10] s");
     }
     let frames = reference.duration * options.sample_rate;
     #[allow(clippy::cast_precision_loss)]
@@ -462,6 +481,32 @@ fn limits(model: &Model) -> Vec<[f64; 2]> {
             }
         })
         .collect()
+}
+
+/// The availability of each point at each frame from the plan: on where planted, off where
+/// not, and [`Availability::Height`] within `edge` frames of a change of the point's plan (both
+/// sides), so that the stance can begin or end earlier or later with the motion; and which
+/// frames are planted away from an edge.
+fn stance_edges(plan: &[Vec<bool>], edge: usize) -> (Vec<Vec<Availability>>, Vec<Vec<bool>>) {
+    let nf = plan.len();
+    let np = plan.first().map_or(0, Vec::len);
+    let mut availability = vec![vec![Availability::Off; np]; nf];
+    let mut planted = vec![vec![false; np]; nf];
+    for k in 0..np {
+        for i in 0..nf {
+            let near_change =
+                edge > 0 && (i.saturating_sub(edge)..(i + edge + 1).min(nf)).any(|j| plan[j][k] != plan[i][k]);
+            availability[i][k] = if near_change {
+                Availability::Height
+            } else if plan[i][k] {
+                Availability::On
+            } else {
+                Availability::Off
+            };
+            planted[i][k] = plan[i][k] && !near_change;
+        }
+    }
+    (availability, planted)
 }
 
 /// Which contact points touch at each frame of `motion` (height and speed thresholds).

@@ -61,6 +61,9 @@ pub struct TransformOptions {
     /// contact plans ([`SpacetimeOptions::thresholds`]). A treadmill's belt is resolved
     /// before (`sinew::contact_plan`). Default: 6 cm, 0.5 m/s, a still floor.
     pub contact: sinew_dynamics::ContactThresholds,
+    /// Half-width of the stance edges \[s\] ([`SpacetimeOptions::contact_edge`]): near a change
+    /// of the plan a contact point may push as much as it is low. Default 0: the plan alone.
+    pub contact_edge: f64,
 }
 
 impl Default for TransformOptions {
@@ -76,6 +79,7 @@ impl Default for TransformOptions {
             skip_first_pass: false,
             initial_fatigue: None,
             contact: sinew_dynamics::ContactThresholds::default(),
+            contact_edge: 0.0,
         }
     }
 }
@@ -351,6 +355,7 @@ fn problem_options(model: &Model, options: &TransformOptions, iterations: usize)
     o.max_iterations = iterations;
     o.threads = options.threads;
     o.thresholds = options.contact;
+    o.contact_edge = options.contact_edge;
     o
 }
 

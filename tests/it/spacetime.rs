@@ -71,16 +71,20 @@ fn spacetime_gradient_matches_finite_differences() {
         *s = 0.3;
     }
     use sinew::spacetime::BalanceTerm::{RootResidual, Zmp};
-    for (name, world, passive, balance, belt) in [
-        ("default", World::default_for(&model), false, RootResidual, 0.0),
+    for (name, world, passive, balance, belt, edge) in [
+        ("default", World::default_for(&model), false, RootResidual, 0.0, 0.0),
+        // Stance edges: near heel strike and toe-off the points push as much as they are low
+        // (their bound moves with the pose).
+        ("stance edges 0.1 s", World::default_for(&model), false, RootResidual, 0.0, 0.1),
         // A treadmill belt: the slide term is relative to it (issue 13).
-        ("belt 0.3 m/s", World::default_for(&model), false, RootResidual, 0.3),
-        ("band, tilt, weak", weak.clone(), false, RootResidual, 0.0),
-        ("passive", weak.clone(), true, RootResidual, 0.0),
-        ("paper's ZMP balance term", World::default_for(&model), false, Zmp, 0.0),
-        ("ZMP, band, tilt, weak", weak, false, Zmp, 0.0),
+        ("belt 0.3 m/s", World::default_for(&model), false, RootResidual, 0.3, 0.0),
+        ("band, tilt, weak", weak.clone(), false, RootResidual, 0.0, 0.0),
+        ("passive", weak.clone(), true, RootResidual, 0.0, 0.0),
+        ("paper's ZMP balance term", World::default_for(&model), false, Zmp, 0.0, 0.0),
+        ("ZMP, band, tilt, weak", weak, false, Zmp, 0.0, 0.0),
     ] {
         let mut o = options(&model, 40.0);
+        o.contact_edge = edge;
         o.thresholds.belt = [belt, 0.0, 0.0];
         o.so.passive_forces = passive;
         o.balance = balance;
@@ -92,6 +96,13 @@ fn spacetime_gradient_matches_finite_differences() {
         let terms = problem.evaluate(&x0, None).unwrap();
         println!("  {name}: J joints {:.3e}, balance {:.3e}", terms.j_joints, terms.j_balance);
         assert!(terms.j_balance > 0.0 && terms.j_joints > 0.0 && terms.slide > 0.0);
+        if edge > 0.0 {
+            // Some points are partly available and push (their bound is active or near).
+            let (_, frames) = problem.frame_results(&x1).unwrap();
+            let partial = frames.availability.iter().flatten().filter(|a| **a > 0.0 && **a < 1.0).count();
+            println!("  {name}: {partial} point-frames partly available");
+            assert!(partial > 0, "no point was partly available");
+        }
         for x in [&x0, &x1] {
             let e = gradient_error(&problem, x, 7);
             println!("spacetime gradient ({name}): max relative error {e:.2e}");

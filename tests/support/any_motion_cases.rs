@@ -152,12 +152,18 @@ pub struct Prepared {
     pub options: TransformOptions,
 }
 
-/// Opens the case's capture window from `data` (`../shared/data`).
+/// Opens the case's capture window from `data` (`../shared/data`) with the default options.
 pub fn prepare(case: Case, data: &Path) -> Result<Prepared, String> {
+    prepare_with(case, data, |_| {})
+}
+
+/// As [`prepare`], with the default options edited by `edit` (e.g. a stance-edge width).
+pub fn prepare_with(case: Case, data: &Path, edit: impl Fn(&mut TransformOptions)) -> Result<Prepared, String> {
     let file = |k: usize| data.join(case.files()[k]).to_string_lossy().into_owned();
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", case.name());
     let opts = |w: (f64, f64)| sinew::input::OpenOptions { window: Some(w), ..Default::default() };
     let mut options = TransformOptions::default();
+    edit(&mut options);
     let mut conditions = Conditions::default();
     let gait2392 = sinew::gait2392();
     let (spec, capture, window) = match case {

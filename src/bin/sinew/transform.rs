@@ -70,6 +70,11 @@ pub struct TransformArgs {
     /// held near the capture's (0: free ends; default 100).
     #[arg(long = "boundary-weight", value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub boundary_weight: Option<f64>,
+    /// Stance edges [s]: within this time of a planned heel strike, toe-off, landing or
+    /// take-off a contact point may push as much as it is low, so stance timing can move
+    /// (default 0: the plan alone; 0.05–0.1 lowers the residual of runs, at more iterations).
+    #[arg(long = "contact-edge", value_parser = parse_nonneg, allow_hyphen_values = true)]
+    pub contact_edge: Option<f64>,
     /// Balance term of J: `root` (the wrench the chosen ground reaction cannot supply) or
     /// `zmp` (the paper's τ₊ of the ZMP against the support polygon, no chosen ground reaction).
     #[arg(long, default_value = "root", value_parser = ["root", "zmp"])]
@@ -325,6 +330,9 @@ fn options(args: &TransformArgs) -> sinew::transform::TransformOptions {
     };
     if let Some(w) = args.boundary_weight {
         options.weights.boundary = w;
+    }
+    if let Some(e) = args.contact_edge {
+        options.contact_edge = e;
     }
     if let Some(w) = args.tracking_weight {
         options.weights.tracking = w;
