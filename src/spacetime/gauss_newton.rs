@@ -96,13 +96,7 @@ pub(super) fn optimize(
         // The damped step's predicted decrease never exceeds the decrement: test the
         // decrement only when the damped step promises little.
         if predicted <= target {
-            let decrement = match normal.solve(&g, CONVERGENCE_DAMPING, &scale) {
-                Some(d0) => {
-                    let dn: f64 = d0.iter().zip(scale.iter()).map(|(a, s)| s * a * a).sum();
-                    0.5 * (-g.dot(&d0) + CONVERGENCE_DAMPING * dn)
-                }
-                None => predicted,
-            };
+            let decrement = decrement(&mut normal, &g, &scale).unwrap_or(predicted);
             if decrement <= target {
                 let reason =
                     format!("Gauss–Newton decrement {:.3e} ≤ {tol:.0e} × objective {:.4e}", decrement, terms.total);
@@ -110,11 +104,13 @@ pub(super) fn optimize(
             }
         }
         if iterations >= o.max_iterations as u64 {
+            // The convergence test's figure (the damped step's prediction is smaller).
+            let decrement = decrement(&mut normal, &g, &scale).unwrap_or(predicted);
             let reason = format!(
-                "{} iterations; the model still promises {:.3e} ({:.1e} of the objective)",
+                "{} iterations; the Gauss–Newton decrement is still {:.3e} ({:.1e} of the objective; converged at {tol:.0e})",
                 iterations,
-                predicted,
-                predicted / terms.total.abs().max(f64::MIN_POSITIVE)
+                decrement,
+                decrement / terms.total.abs().max(f64::MIN_POSITIVE)
             );
             return finish(x, terms, iterations, evaluations, Status::MaxIterations, reason, history);
         }
@@ -168,10 +164,7 @@ pub(super) fn optimize(
                         (Status::Failed, "the last trial step gave a non-finite objective".to_string())
                     }
                     Ok(_) => {
-                        let decrement = normal.solve(&g, CONVERGENCE_DAMPING, &scale).map_or(f64::NAN, |d0| {
-                            let dn: f64 = d0.iter().zip(scale.iter()).map(|(a, s)| s * a * a).sum();
-                            0.5 * (-g.dot(&d0) + CONVERGENCE_DAMPING * dn)
-                        });
+                        let decrement = decrement(&mut normal, &g, &scale).unwrap_or(f64::NAN);
                         (
                             Status::Stalled,
                             format!(
@@ -186,6 +179,15 @@ pub(super) fn optimize(
             }
         }
     }
+}
+
+/// The Gauss–Newton decrement of the convergence test: the decrease the model promises for the
+/// step `(H + 10⁻³ D) δ = −g`, `½ (−gᵀδ + 10⁻³ δᵀDδ)` (`None` if that system is not positive
+/// definite).
+fn decrement(normal: &mut super::normal::Normal, g: &DVector<f64>, scale: &DVector<f64>) -> Option<f64> {
+    let d0 = normal.solve(g, CONVERGENCE_DAMPING, scale)?;
+    let dn: f64 = d0.iter().zip(scale.iter()).map(|(a, s)| s * a * a).sum();
+    Some(0.5 * (-g.dot(&d0) + CONVERGENCE_DAMPING * dn))
 }
 
 /// Marquardt's scaling with a floor, so that a variable the objective does not see keeps a
