@@ -74,6 +74,23 @@ impl ResidualSummary {
         Self { rms, feasible: rms <= FEASIBLE_RESIDUAL_RMS, worst_coordinates: worst, spans }
     }
 
+    /// How many of the stretches of large residual ([`ResidualSummary::spans`]) lie within
+    /// `within` \[s\] of a change of the contact plan of `frames` (a planned heel strike,
+    /// toe-off, landing or take-off), and how many stretches there are.
+    #[must_use]
+    pub fn spans_at_stance_edges(&self, frames: &FrameResults, within: f64) -> (usize, usize) {
+        let changes: Vec<f64> = frames
+            .plan
+            .windows(2)
+            .zip(frames.time.windows(2))
+            .filter(|(p, _)| p[0] != p[1])
+            .map(|(_, t)| 0.5 * (t[0] + t[1]))
+            .collect();
+        let near =
+            self.spans.iter().filter(|(a, b, _)| changes.iter().any(|c| *c >= a - within && *c <= b + within)).count();
+        (near, self.spans.len())
+    }
+
     /// One line for a user: feasible, or how much residual is left, where and on what.
     #[must_use]
     pub fn describe(&self) -> String {
@@ -179,5 +196,48 @@ pub(super) fn pass_report(
         signature,
         mean_capacity,
         min_capacity,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{FrameResults, ResidualSummary};
+
+    fn frames(plan: Vec<Vec<bool>>) -> FrameResults {
+        let n = plan.len();
+        FrameResults {
+            time: (0..n).map(|i| f64::from(u32::try_from(i).unwrap()) * 0.1).collect(),
+            q: Vec::new(),
+            activations: Vec::new(),
+            forces: Vec::new(),
+            actuators: Vec::new(),
+            residuals: Vec::new(),
+            tau_ext_sq: Vec::new(),
+            balance_sq: Vec::new(),
+            grf: Vec::new(),
+            contact_points: Vec::new(),
+            zmp: Vec::new(),
+            tau_plus_sq: Vec::new(),
+            com: Vec::new(),
+            plan,
+            availability: Vec::new(),
+        }
+    }
+
+    /// A stretch counts when a change of the plan falls within `within` of it.
+    #[test]
+    fn spans_near_plan_changes_are_counted() {
+        // One point: planted for frames 0–4 (0–0.4 s), off after: a change at 0.45 s.
+        let f = frames((0..10).map(|i| vec![i < 5]).collect());
+        let summary = |spans: Vec<(f64, f64, f64)>| ResidualSummary {
+            rms: 5.0,
+            feasible: false,
+            worst_coordinates: Vec::new(),
+            spans,
+        };
+        assert_eq!(summary(vec![(0.5, 0.6, 9.0)]).spans_at_stance_edges(&f, 0.05), (1, 1));
+        assert_eq!(summary(vec![(0.6, 0.7, 9.0)]).spans_at_stance_edges(&f, 0.05), (0, 1));
+        assert_eq!(summary(vec![(0.1, 0.2, 9.0), (0.4, 0.4, 9.0)]).spans_at_stance_edges(&f, 0.05), (1, 2));
+        assert_eq!(summary(Vec::new()).spans_at_stance_edges(&f, 0.05), (0, 0));
     }
 }

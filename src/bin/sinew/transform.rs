@@ -195,6 +195,14 @@ pub fn run(args: TransformArgs) -> Result<()> {
             eprintln!("{:>14}: {}", "result", last.residual.describe());
         } else {
             eprintln!("warning: {}: {}", last.name, last.residual.describe());
+            let (near, all) = last.residual.spans_at_stance_edges(&result.frames, 0.05);
+            if options.contact_edge == 0.0 && all > 0 && 2 * near >= all {
+                eprintln!(
+                    "hint: {near} of the {all} stretches of large residual lie within 0.05 s of a planned heel strike, \
+                     toe-off, landing or take-off, where the contact plan is fixed: --contact-edge 0.05 (or 0.1) lets the \
+                     stance timing move there and may lower the residual (at more iterations)"
+                );
+            }
         }
     }
     let mut failures = pass_failures(&r.passes);
