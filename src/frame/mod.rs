@@ -364,9 +364,8 @@ pub struct FrameProblem {
     gradient: FrameGradient,
     /// The QP's active set at the last solve.
     bounds: Vec<sinew_solver::qp::BoundState>,
-    /// Per contact point under [`Availability::Height`]: `α`, `dα/dy` \[1/m\] and `∂V/∂α`
-    /// (zero elsewhere).
-    alpha: Vec<f64>,
+    /// Per contact point under [`Availability::Height`]: `dα/dy` \[1/m\] and `∂V/∂α` (zero
+    /// elsewhere).
     dalpha: Vec<f64>,
     dv_dalpha: Vec<f64>,
     /// The bound of one cone edge at `α = 1` \[N\] ([`AVAILABLE_EDGE_FORCE`] body weights).
@@ -416,7 +415,6 @@ impl FrameProblem {
             solution: FrameSolution::new(model),
             gradient: FrameGradient { dq: DVector::zeros(nv), dv: DVector::zeros(nv), da: DVector::zeros(nv) },
             bounds: vec![sinew_solver::qp::BoundState::Free; ncol],
-            alpha: vec![0.0; ncp],
             dalpha: vec![0.0; ncp],
             dv_dalpha: vec![0.0; ncp],
             edge_force: AVAILABLE_EDGE_FORCE * model.total_mass() * options.gravity.norm(),
@@ -541,22 +539,14 @@ impl FrameProblem {
             };
             fill_contact_columns(cols, &self.point_jac, 3 * k, nm + k * ne, &self.options, touching && push);
             // A point as available as it is low: its edges' bound follows its height.
-            let (alpha, dalpha) = match input.contacts {
-                Contacts::Available(av) if push && av[k] == Availability::Height => {
-                    availability(sol.contact_points[k].y, self.options.thresholds.max_height)
-                }
-                _ => (0.0, 0.0),
-            };
-            self.alpha[k] = alpha;
-            self.dalpha[k] = dalpha;
-            sol.availability[k] = match input.contacts {
-                Contacts::Available(av) if push && av[k] == Availability::Height => alpha,
-                _ => f64::from(u8::from(sol.touching[k] && push)),
-            };
-            if let Contacts::Available(av) = input.contacts
-                && push
-                && av[k] == Availability::Height
-            {
+            let height_bound =
+                push && matches!(input.contacts, Contacts::Available(av) if av[k] == Availability::Height);
+            self.dalpha[k] = 0.0;
+            sol.availability[k] = f64::from(u8::from(sol.touching[k] && push));
+            if height_bound {
+                let (alpha, dalpha) = availability(sol.contact_points[k].y, self.options.thresholds.max_height);
+                self.dalpha[k] = dalpha;
+                sol.availability[k] = alpha;
                 for e in 0..ne {
                     self.qp.upper[nm + k * ne + e] = alpha * self.edge_force;
                 }
