@@ -1,12 +1,6 @@
 //! `sinew import` and `sinew export` on other people's rigs, as a user runs them (issue 12).
 
-use std::process::Command;
-
-use crate::common::shared;
-
-fn sinew() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_sinew"))
-}
+use crate::common::{shared, sinew};
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("sinew-cli-{name}-{}", std::process::id()));

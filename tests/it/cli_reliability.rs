@@ -2,11 +2,9 @@
 //! written atomically, bad numbers refused up front, failed optimizations never exit 0.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn sinew() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_sinew"))
-}
+use crate::common::sinew;
 
 /// A fresh temporary folder for one test.
 fn temp_dir(name: &str) -> PathBuf {

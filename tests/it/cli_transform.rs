@@ -1,10 +1,6 @@
 //! `sinew transform` as a user runs it: a small job's outputs and report, and bad input.
 
-use std::process::Command;
-
-fn sinew() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_sinew"))
-}
+use crate::common::sinew;
 
 #[test]
 fn cli_transform_writes_the_motion_and_the_report() {

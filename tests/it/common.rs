@@ -77,3 +77,8 @@ impl Residual {
 pub fn poses(model: &Model, name: &str) -> Vec<(String, Vec<f64>)> {
     sinew::output::tables::read_poses(model, &table(name)).unwrap_or_else(|e| panic!("{e}"))
 }
+
+/// The `sinew` command-line program of this build.
+pub fn sinew() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_sinew"))
+}

@@ -2,15 +2,13 @@
 //! flight phases of runs and jumps, a kick's long single stance, and the support check that
 //! says when the data give no stance where the dynamics need one.
 
-use std::process::Command;
-
 use sinew::contact_plan::{
     ContactPlan, ContactSettings, MISSING_STANCE_FRACTION, Treadmill, estimate_belt, plan_contacts, sample_times,
 };
 use sinew::model::Model;
 use sinew::solver::motion::Motion;
 
-use crate::common::shared;
+use crate::common::{shared, sinew};
 
 /// Opens `name` on `base` (default options: `.mot` low-passed at 6 Hz, as the CLI).
 fn open(name: &str, base: &sinew::model::ModelSpec, window: Option<(f64, f64)>) -> (Model, Motion) {
@@ -366,10 +364,6 @@ fn issue_13_a_kick_stands_on_one_foot() {
     assert_eq!(p.flight_frames(), 0);
     assert!(longest > 0.5, "{longest}");
     assert!(p.warnings.is_empty(), "{:?}", p.warnings);
-}
-
-fn sinew() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_sinew"))
 }
 
 #[test]

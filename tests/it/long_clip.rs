@@ -1,7 +1,7 @@
 //! A window of a long clip costs what the window costs (issue 14): a 1.6 s window of a
 //! 30-minute `.mot` is cut before it is filtered and fitted.
 
-use std::process::Command;
+use crate::common::sinew;
 
 /// The embedded walk, repeated for `minutes` at 60 Hz as an OpenSim `.mot` (the pelvis moving
 /// on by one cycle's travel each cycle).
@@ -46,7 +46,7 @@ fn issue_14_a_window_of_a_30_minute_clip_stays_small() {
     long_walk_mot(30.0, &mot);
     let out = dir.join("window.mot");
     let start = std::time::Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+    let mut child = sinew()
         .args(["transform", "--motion"])
         .arg(&mot)
         .args(["--window", "1000,1001.6", "--rate", "30", "--iterations", "3", "--out"])

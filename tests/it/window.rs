@@ -1,7 +1,7 @@
 //! Issue 13: a window of a longer motion is optimized with padding and reported inner part only,
 //! so that its ends are held by the motion around them instead of swinging free.
 
-use std::process::Command;
+use crate::common::sinew;
 
 use sinew::input::{OpenedMotion, crop};
 use sinew::model::Model;
@@ -277,7 +277,7 @@ fn issue_13_cli_window_writes_the_window() {
     let dir = std::env::temp_dir().join(format!("sinew-cli-window-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (out, report) = (dir.join("w.mot"), dir.join("w.json"));
-    let status = Command::new(env!("CARGO_BIN_EXE_sinew"))
+    let status = sinew()
         .args(["transform", "--motion", "walk", "--window", "0.4,1.4", "--rate", "40", "--iterations", "20"])
         .arg("--out")
         .arg(&out)
