@@ -37,6 +37,12 @@ pub enum Experiment {
     Resize,
     /// Fatigued front kick, then strength × 1.5.
     Training,
+    /// Walk with the right hip abductors at a tenth (beyond the paper: Trendelenburg).
+    WeakAbductors,
+    /// Walk with the right dorsiflexors at a twentieth (beyond the paper: foot drop).
+    WeakDorsiflexors,
+    /// Walk with the right plantarflexors at a fifth (beyond the paper: weak push-off).
+    WeakPlantarflexors,
 }
 
 impl Experiment {
@@ -50,6 +56,11 @@ impl Experiment {
         Experiment::Training,
     ];
 
+    /// The targeted weaknesses beside the paper's six (issue 15), each against the unweakened
+    /// transform of the same walk with the same settings.
+    pub const WEAKNESS: [Experiment; 3] =
+        [Experiment::WeakAbductors, Experiment::WeakDorsiflexors, Experiment::WeakPlantarflexors];
+
     /// The command-line name (`fatigue-kick`, …).
     #[must_use]
     pub fn name(self) -> &'static str {
@@ -60,13 +71,16 @@ impl Experiment {
             Experiment::Uphill => "uphill",
             Experiment::Resize => "resize",
             Experiment::Training => "training",
+            Experiment::WeakAbductors => "weak-abductors",
+            Experiment::WeakDorsiflexors => "weak-dorsiflexors",
+            Experiment::WeakPlantarflexors => "weak-plantarflexors",
         }
     }
 
     /// By command-line name.
     #[must_use]
     pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|e| e.name() == name)
+        Self::ALL.into_iter().chain(Self::WEAKNESS).find(|e| e.name() == name)
     }
 }
 
@@ -261,6 +275,9 @@ pub fn run_experiment(
         Experiment::Limp => limp(options, &mut out, observer)?,
         Experiment::Uphill => uphill(options, &mut out, observer)?,
         Experiment::Resize => resize(options, &mut out, observer)?,
+        Experiment::WeakAbductors | Experiment::WeakDorsiflexors | Experiment::WeakPlantarflexors => {
+            weakness(experiment, options, &mut out, observer)?
+        }
     };
     Ok(Outcome { experiment, runs: out.runs, figures: out.figures, checks: out.checks, plot })
 }
@@ -425,6 +442,82 @@ fn limp(
     checks.push(check(format!("J ends near zero: {jn:.3e} (the capture started at {j0:.3e})"), jn < 1e-2 * j0));
     let plot = joint_plot("Walk, right leg at 1/5: knee angles", &r, &["knee_angle_r", "knee_angle_l"])?;
     runs.push(r);
+    Ok(plot)
+}
+
+/// A targeted weakness of the right leg on the walk: the walk made feasible once, then
+/// transformed for the unweakened body (the control, with the same effort and style weights)
+/// and for the weakened one; the signature from the literature is checked on the output
+/// motions (foot heights and speeds, joint angles), the weakened against the control.
+fn weakness(
+    experiment: Experiment,
+    options: &ExperimentOptions,
+    out: &mut Collected,
+    observer: &mut dyn FnMut(&str, &Progress) -> Control,
+) -> Result<Plot, ExperimentError> {
+    use crate::transform::Signature;
+    let Collected { figures, checks, runs } = out;
+    let to = &options.transform;
+    let c = clip("walk", false)?;
+    let first = run("first pass", &c, &Conditions::default(), to, observer)?;
+    let from_first =
+        Clip { spec: c.spec.clone(), model: c.model.clone(), motion: first.result.motion.clone(), foot: 0 };
+    let second = TransformOptions { skip_first_pass: true, ..to.clone() };
+    let (group, factor) = match experiment {
+        Experiment::WeakAbductors => ("hip_abductors_r", 0.1),
+        Experiment::WeakDorsiflexors => ("dorsiflexors_r", 0.05),
+        _ => ("plantarflexors_r", 0.2),
+    };
+    let control = run("control", &from_first, &Conditions::default(), &second, observer)?;
+    let cond = Conditions { strength: vec![(group.into(), factor)], ..Conditions::default() };
+    let weak = run("weak", &from_first, &cond, &second, observer)?;
+    let sig = |r: &Run| r.result.report.last().map_or_else(Signature::default, |p| p.signature);
+    let (s0, s1) = (sig(&control), sig(&weak));
+    let deg = f64::to_degrees;
+    let mut pair = |name: &str, f: &dyn Fn(&Signature) -> f64| {
+        figures.push(figure(&format!("{name}, control [deg]"), deg(f(&s0))));
+        figures.push(figure(&format!("{name}, {group} x{factor} [deg]"), deg(f(&s1))));
+        deg(f(&s1) - f(&s0))
+    };
+    let plot = match experiment {
+        Experiment::WeakAbductors => {
+            // Moco's hip-abductor weakness; the Trendelenburg compensation.
+            let list = pair("pelvic list range", &|s| s.pelvis_list_range);
+            let lateral = pair("trunk lateral tilt range", &|s| s.trunk_lateral_range);
+            checks.push(check(
+                format!("Trendelenburg: pelvic list range {list:+.1} deg or trunk lateral range {lateral:+.1} deg grows by >= 3 deg"),
+                list.max(lateral) >= 3.0,
+            ));
+            joint_plot("Walk, right hip abductors at 1/10", &weak, &["pelvis_list", "lumbar_bending"])?
+        }
+        Experiment::WeakDorsiflexors => {
+            let ankle = pair("right ankle in swing (mean)", &|s| s.ankle_swing_mean[0]);
+            let knee = pair("right knee flexion peak in swing", &|s| s.knee_flexion_swing_peak[0]);
+            checks.push(check(
+                format!("foot drop or steppage: right ankle in swing {ankle:+.1} deg (<= -5) or swing knee peak {knee:+.1} deg (>= +5)"),
+                ankle <= -5.0 || knee >= 5.0,
+            ));
+            joint_plot("Walk, right dorsiflexors at 1/20", &weak, &["ankle_angle_r", "knee_angle_r"])?
+        }
+        _ => {
+            // Ong 2019: weak plantarflexors push off with less plantarflexion.
+            let push = pair("right peak plantarflexion", &|s| s.plantarflexion_peak[0]);
+            checks
+                .push(check(format!("weak push-off: right peak plantarflexion {push:+.1} deg (<= -5)"), push <= -5.0));
+            joint_plot("Walk, right plantarflexors at 1/5", &weak, &["ankle_angle_r"])?
+        }
+    };
+    for (label, r) in [("control", &control), ("weak", &weak)] {
+        if let Some(p) = r.result.report.last() {
+            figures.push(figure(&format!("{label}: residual RMS [N·m]"), p.residual.rms));
+            checks.push(check(
+                format!("{label}: {} {:?} ({})", p.name, p.status, p.reason),
+                p.status == crate::spacetime::Status::Converged,
+            ));
+        }
+    }
+    runs.push(control);
+    runs.push(weak);
     Ok(plot)
 }
 

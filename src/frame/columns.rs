@@ -6,6 +6,10 @@ use sinew_model::Model;
 
 use super::FrameOptions;
 
+/// The smallest strength multiplier the effort divides by: a muscle at zero strength has no
+/// capacity (its bounds hold it at its passive force), and its effort weight stays finite.
+const MIN_EFFORT_STRENGTH: f64 = 1e-2;
+
 /// The parts of a frame's problem that contact columns fill.
 pub(super) struct ContactColumns<'a> {
     pub c: &'a mut DMatrix<f64>,
@@ -43,10 +47,17 @@ pub(super) fn fill_contact_columns(
 }
 
 /// Writes the muscle columns of `C = [A, …]`, their bounds and effort weights from `kin`
-/// (after the muscle capacities).
+/// (after the muscle capacities) and the strength multipliers `strength`.
+///
+/// A muscle's effort is `ε (f / (s F0))²`: its force over the largest isometric force it has
+/// left (strength or fatigue `s` applied), the activation it would need at its optimal length
+/// (Crowninshield & Brand 1981 with exponent 2: muscle stress over a weakened cross-section).
+/// So a weakened muscle costs more for the same force, and the optimum shifts load off it.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn fill_muscle_columns(
     model: &Model,
     kin: &sinew_model::Data,
+    strength: &[f64],
     options: &FrameOptions,
     c: &mut DMatrix<f64>,
     lower: &mut [f64],
@@ -56,7 +67,7 @@ pub(super) fn fill_muscle_columns(
     let nm = model.nmuscles();
     c.columns_mut(0, nm).copy_from(&kin.moment_arm);
     for m in 0..nm {
-        let f0 = model.muscles()[m].hill.max_isometric_force;
+        let f0 = model.muscles()[m].hill.max_isometric_force * strength[m].max(MIN_EFFORT_STRENGTH);
         reg[m] = options.effort_weight / (f0 * f0);
         if options.passive_forces {
             lower[m] = kin.f_min[m];

@@ -5,7 +5,7 @@
 //! Over all coordinates including the root's six:
 //!
 //! ```text
-//! min  ‖τ_ext‖² + w_root ‖r_root‖² + ε Σ (fᵢ/F0ᵢ)² + ε_c ‖λ‖²
+//! min  ‖τ_ext‖² + w_root ‖r_root‖² + ε Σ (fᵢ/(sᵢF0ᵢ))² + ε_c ‖λ‖²
 //! s.t. τ_ID(q, v, a) = A(q) f + J_c(q)ᵀ E λ + [r_root; τ_ext],   f_min ≤ f ≤ f_max,   λ ≥ 0
 //! ```
 //!
@@ -45,7 +45,8 @@ use columns::{ContactColumns, fill_contact_columns, fill_muscle_columns};
 /// Weights and settings of the per-frame problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameOptions {
-    /// Effort weight ε on `Σ (f/F0)²` (dimensionless activations squared, in the units of
+    /// Effort weight ε on `Σ (f/(s F0))²`, `s` the strength multiplier (dimensionless
+    /// activations at optimal length squared, in the units of
     /// `‖τ_ext‖²`, i.e. N²·m²). Default 1: small against reserve torques of 1 N·m, large enough
     /// to fix the redundant force distribution well.
     pub effort_weight: f64,
@@ -482,7 +483,16 @@ impl FrameProblem {
         let kin = &mut self.deriv.dynamics.kin;
         muscle_capacity_posed(model, kin, input.q, input.v, Some(input.strength));
         let qp = &mut self.qp;
-        fill_muscle_columns(model, kin, &self.options, &mut qp.c, &mut qp.lower, &mut qp.upper, &mut qp.regularization);
+        fill_muscle_columns(
+            model,
+            kin,
+            input.strength,
+            &self.options,
+            &mut qp.c,
+            &mut qp.lower,
+            &mut qp.upper,
+            &mut qp.regularization,
+        );
     }
 
     /// Contact points in ground, which may push, their Jacobians and the cone-edge columns.

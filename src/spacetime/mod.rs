@@ -12,7 +12,7 @@
 //! ```text
 //! total = J + effort + tracking + plant + slide + ground + limits + tempo + boundary
 //! J + effort = Σᵢ hᵢ V(qᵢ, q̇ᵢ, q̈ᵢ)         per-frame problem: ‖τ_ext‖² + ‖r_root‖² (= J)
-//!                                        + ε Σ (f/F0)² + ε_c ‖λ‖² (= effort)
+//!                                        + ε Σ (f/(s F0))² + ε_c ‖λ‖² (= effort)
 //! tracking   = w_t Σᵢ hᵢ ‖qᵢ − q_ref(σᵢ)‖²                      keep the motion's identity
 //! plant      = w_p Σᵢ hᵢ Σ_{k planted at i} (y_k − y_k,ref)²      stance foot does not sink
 //! slide      = w_s Σᵢ hᵢ Σ_{k planted at i, i+1} ‖Δ(x, z)_k / Δt − b‖²  nor slide (Δt = T/(N−1);

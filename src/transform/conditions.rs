@@ -86,7 +86,26 @@ pub struct Conditions {
     pub mass: Option<f64>,
     /// Fatigue over repetitions (`None`: one fresh repetition).
     pub repetitions: Option<Repetitions>,
+    /// How much the changed body spares its muscles: the per-frame effort weight ε on
+    /// `Σ (f/(s F0))²` of the passes after the first (`None`: [`DEFAULT_EFFORT_WEIGHT`];
+    /// within [0, [`MAX_EFFORT_WEIGHT`]]). The first pass, which only makes the capture
+    /// feasible, keeps the per-frame problem's own weight (1).
+    #[serde(default)]
+    pub effort_weight: Option<f64>,
+    /// How closely the changed body keeps the style of the capture: the tracking weight of the
+    /// passes after the first \[N²·m² per rad² or m²\] (`None`: [`DEFAULT_STYLE_WEIGHT`];
+    /// finite, ≥ 0).
+    #[serde(default)]
+    pub style_weight: Option<f64>,
 }
+
+/// [`Conditions::effort_weight`]'s default.
+pub const DEFAULT_EFFORT_WEIGHT: f64 = 1.0;
+/// [`Conditions::style_weight`]'s default \[N²·m² per rad² or m²\].
+pub const DEFAULT_STYLE_WEIGHT: f64 = 2.0e3;
+/// Largest effort weight: beyond it the per-frame problem would rather leave torque as
+/// residual than activate a weakened muscle.
+pub const MAX_EFFORT_WEIGHT: f64 = 100.0;
 
 impl Default for Conditions {
     fn default() -> Self {
@@ -98,13 +117,16 @@ impl Default for Conditions {
             segment_factors: Vec::new(),
             mass: None,
             repetitions: None,
+            effort_weight: None,
+            style_weight: None,
         }
     }
 }
 
 impl Conditions {
     /// Whether these conditions change nothing (the default body in the model's gravity, no
-    /// bands, one repetition): a base transform, which only makes the capture feasible.
+    /// bands, one repetition, the default effort and style): a base transform, which only
+    /// makes the capture feasible.
     #[must_use]
     pub fn is_base(&self) -> bool {
         self.strength.iter().all(|(_, f)| *f == 1.0)
@@ -114,6 +136,8 @@ impl Conditions {
             && self.segment_factors.iter().all(|(_, f)| *f == [1.0; 3])
             && self.mass.is_none()
             && self.repetitions.is_none()
+            && self.effort() == DEFAULT_EFFORT_WEIGHT
+            && self.style() == DEFAULT_STYLE_WEIGHT
     }
 }
 
@@ -179,6 +203,18 @@ impl Conditions {
         Ok(c)
     }
 
+    /// The effort weight of the passes after the first ([`Conditions::effort_weight`]).
+    #[must_use]
+    pub fn effort(&self) -> f64 {
+        self.effort_weight.unwrap_or(DEFAULT_EFFORT_WEIGHT)
+    }
+
+    /// The tracking weight of the passes after the first ([`Conditions::style_weight`]).
+    #[must_use]
+    pub fn style(&self) -> f64 {
+        self.style_weight.unwrap_or(DEFAULT_STYLE_WEIGHT)
+    }
+
     /// Checks every value's range.
     ///
     /// # Errors
@@ -187,6 +223,12 @@ impl Conditions {
         let bad = |field: String, value: f64, expected: &'static str| {
             Err(ConditionsError::OutOfRange { field, value, expected })
         };
+        if let Some(w) = self.effort_weight.filter(|w| !(w.is_finite() && (0.0..=MAX_EFFORT_WEIGHT).contains(w))) {
+            return bad("effort_weight".into(), w, "a finite weight within [0, 100]");
+        }
+        if let Some(w) = self.style_weight.filter(|w| !(w.is_finite() && *w >= 0.0)) {
+            return bad("style_weight".into(), w, "a finite weight >= 0");
+        }
         for (name, f) in &self.strength {
             if !(f.is_finite() && (0.0..=MAX_STRENGTH).contains(f)) {
                 return bad(format!("strength.{name}"), *f, "a finite factor within [0, 10]");
@@ -336,6 +378,7 @@ mod tests {
                 model: FatigueModel::ThreeCompartment,
                 fatigability: 10.0,
             }),
+            ..Conditions::default()
         };
         let r = c.resolve(&crate::gait2392()).unwrap();
         let soleus_r = r.model.muscle_id("soleus_r").unwrap().index();

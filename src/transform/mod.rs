@@ -25,7 +25,9 @@ use sinew_model::fatigue::{FatigueModel, FatigueState, PhParams};
 use sinew_model::{Model, ModelSpec};
 use sinew_solver::motion::Motion;
 
-pub use conditions::{Conditions, ConditionsError, Gravity, Repetitions};
+pub use conditions::{
+    Conditions, ConditionsError, DEFAULT_EFFORT_WEIGHT, DEFAULT_STYLE_WEIGHT, Gravity, MAX_EFFORT_WEIGHT, Repetitions,
+};
 pub use fatigue::fatigue_params;
 pub use report::{FEASIBLE_RESIDUAL_RMS, PassReport, ResidualSummary, TransformReport};
 pub use signature::{Signature, kick_window, signature};
@@ -291,6 +293,8 @@ fn second_passes(
     let n_second = reps.map_or(1, |r| r.count);
     let reference = retarget(model0, first, conditions.height_factor);
     let mut opts = problem_options(&model, options, options.iterations);
+    opts.so.effort_weight = conditions.effort();
+    opts.weights.tracking = conditions.style();
     // A belt runs at the retargeted speed: lengths × f, times × √f (same Froude number).
     for b in &mut opts.thresholds.belt {
         *b *= conditions.height_factor.sqrt();

@@ -48,8 +48,37 @@ pub struct Signature {
     pub step_length: [f64; 2],
     /// Distance the pelvis travels along x \[m\].
     pub travel: f64,
+    /// Range of the pelvis's list (`pelvis_list`, its tilt about the walking direction)
+    /// \[rad\]: with weak hip abductors the pelvis drops toward the swing side (Trendelenburg).
+    #[serde(default)]
+    pub pelvis_list_range: f64,
+    /// Range of the torso's lateral tilt in the frontal plane (its long axis toward ±z, in
+    /// ground) \[rad\]: the lean over the stance leg that compensates weak hip abductors.
+    #[serde(default)]
+    pub trunk_lateral_range: f64,
+    /// Mean ankle angle of each foot while it swings (off the ground while the model's
+    /// thresholds say so; `ankle_angle`, dorsiflexion positive) \[rad\]: foot drop lowers it.
+    /// NaN for a foot that never swings.
+    #[serde(default, deserialize_with = "nan_from_null")]
+    pub ankle_swing_mean: [f64; 2],
+    /// Peak knee flexion of each leg while its foot swings \[rad\] (steppage raises it).
+    /// NaN for a foot that never swings.
+    #[serde(default, deserialize_with = "nan_from_null")]
+    pub knee_flexion_swing_peak: [f64; 2],
+    /// Peak plantarflexion per foot, `−min ankle_angle` \[rad\]: in a walk it comes at
+    /// push-off.
+    #[serde(default)]
+    pub plantarflexion_peak: [f64; 2],
     /// Duration \[s\].
     pub duration: f64,
+}
+
+impl Signature {
+    /// Mean walking speed: `travel / duration` \[m/s\].
+    #[must_use]
+    pub fn speed(&self) -> f64 {
+        self.travel / self.duration
+    }
 }
 
 /// The [`Signature`] of `motion` on `model` (sampled at the options' rate; contact by its
@@ -71,6 +100,8 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
     let knee = [coord("knee_angle_r")?, coord("knee_angle_l")?];
     let hip = [coord("hip_flexion_r")?, coord("hip_flexion_l")?];
     let pelvis_tx = coord("pelvis_tx")?;
+    let pelvis_list = coord("pelvis_list")?;
+    let ankle = [coord("ankle_angle_r")?, coord("ankle_angle_l")?];
     let lumbar = coord("lumbar_extension")?;
     let nq = model.nq();
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -81,6 +112,10 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
     let mut s = Signature { duration: motion.duration, ankle_min_swing: [f64::INFINITY; 2], ..Signature::default() };
     let (mut tilt_min, mut tilt_max, mut tilt_sum) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
     let mut stance = [0usize; 2];
+    let (mut list_min, mut list_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut lateral_min, mut lateral_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut plantar_min = [f64::INFINITY; 2];
+    let mut knee_swing = [f64::NEG_INFINITY; 2];
     let mut tx = (0.0, 0.0);
     let mut torso0 = nalgebra::Rotation3::identity();
     for k in 0..=n {
@@ -105,7 +140,11 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
             stance[f] += usize::from(touching[f]);
             if touching[f] {
                 s.knee_flexion_stance[f] += -q[knee[f]];
+            } else {
+                s.ankle_swing_mean[f] += q[ankle[f]];
+                knee_swing[f] = knee_swing[f].max(-q[knee[f]]);
             }
+            plantar_min[f] = plantar_min[f].min(q[ankle[f]]);
             s.knee_flexion_peak[f] = s.knee_flexion_peak[f].max(-q[knee[f]]);
             s.knee_flexion_mean[f] += -q[knee[f]];
             s.hip_flexion_mean[f] += q[hip[f]];
@@ -125,6 +164,11 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
         tilt_min = tilt_min.min(tilt);
         tilt_max = tilt_max.max(tilt);
         tilt_sum += up.x.atan2(up.y);
+        let lateral = up.z.atan2(up.y);
+        lateral_min = lateral_min.min(lateral);
+        lateral_max = lateral_max.max(lateral);
+        list_min = list_min.min(q[pelvis_list]);
+        list_max = list_max.max(q[pelvis_list]);
         if k == 0 {
             tx.0 = q[pelvis_tx];
         }
@@ -140,11 +184,18 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
         let st = stance[f] as f64;
         s.stance_fraction[f] = st / count;
         s.knee_flexion_stance[f] /= st.max(1.0);
+        #[allow(clippy::cast_precision_loss)]
+        let swing = (n + 1 - stance[f]) as f64;
+        s.ankle_swing_mean[f] = if swing > 0.0 { s.ankle_swing_mean[f] / swing } else { f64::NAN };
+        s.knee_flexion_swing_peak[f] = if swing > 0.0 { knee_swing[f] } else { f64::NAN };
+        s.plantarflexion_peak[f] = -plantar_min[f];
         if !s.ankle_min_swing[f].is_finite() {
             s.ankle_min_swing[f] = f64::NAN;
         }
     }
     s.trunk_tilt_range = tilt_max - tilt_min;
+    s.trunk_lateral_range = lateral_max - lateral_min;
+    s.pelvis_list_range = list_max - list_min;
     s.trunk_lean = tilt_sum / count;
     s.travel = tx.1 - tx.0;
     Ok(s)

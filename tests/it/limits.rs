@@ -121,6 +121,10 @@ fn issue_14_conditions_limits_name_field_and_range() {
         ),
         (band(1e7), "bands[0].stiffness", "[0, 1e6] N/m"),
         (band(f64::NAN), "bands[0].stiffness", "[0, 1e6] N/m"),
+        (Conditions { effort_weight: Some(101.0), ..base.clone() }, "effort_weight", "[0, 100]"),
+        (Conditions { effort_weight: Some(f64::NAN), ..base.clone() }, "effort_weight", "[0, 100]"),
+        (Conditions { style_weight: Some(-1.0), ..base.clone() }, "style_weight", ">= 0"),
+        (Conditions { style_weight: Some(f64::INFINITY), ..base.clone() }, "style_weight", ">= 0"),
     ];
     for (c, field, range) in cases {
         let (f, msg) = out_of_range(&c);
@@ -131,6 +135,7 @@ fn issue_14_conditions_limits_name_field_and_range() {
     for c in [
         reps(1000, 3600.0, 1000.0),
         Conditions { height_factor: 3.0, mass: Some(500.0), ..base.clone() },
+        Conditions { effort_weight: Some(100.0), style_weight: Some(0.0), ..base.clone() },
         Conditions { height_factor: 0.3, strength: vec![("right_leg".into(), 10.0)], ..base.clone() },
         band(1e6),
     ] {

@@ -26,4 +26,5 @@ mod rigs;
 mod shared_data;
 mod spacetime;
 mod static_opt;
+mod weakness;
 mod window;

@@ -117,6 +117,13 @@ fn condition_sliders(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, out: &mut Vec<Command
             .add(egui::Slider::new(&mut c.band_stiffness, 10.0..=1000.0).suffix(" N/m").text("band stiffness"))
             .drag_stopped();
     });
+    ui.label("The changed body's preference");
+    released |= ui
+        .add(egui::Slider::new(&mut c.effort_weight, 0.1..=100.0).logarithmic(true).text("effort (spare muscles)"))
+        .drag_stopped();
+    released |= ui
+        .add(egui::Slider::new(&mut c.style_weight, 20.0..=20000.0).logarithmic(true).text("style (keep the capture)"))
+        .drag_stopped();
     if ui.button("Reset conditions").clicked() {
         c = crate::settings::ConditionsUi::default();
     }

@@ -50,6 +50,11 @@ pub struct ConditionsUi {
     pub band_on: bool,
     /// Band stiffness \[N/m\], 10..1000.
     pub band_stiffness: f64,
+    /// Effort weight of the changed body's passes ([`Conditions::effort_weight`]), 0.1..100.
+    pub effort_weight: f64,
+    /// Style (tracking) weight of the changed body's passes ([`Conditions::style_weight`])
+    /// \[N²·m² per rad²\], 20..20000.
+    pub style_weight: f64,
 }
 
 impl Default for ConditionsUi {
@@ -65,6 +70,8 @@ impl Default for ConditionsUi {
             height_factor: 1.0,
             band_on: false,
             band_stiffness: 100.0,
+            effort_weight: sinew::transform::DEFAULT_EFFORT_WEIGHT,
+            style_weight: sinew::transform::DEFAULT_STYLE_WEIGHT,
         }
     }
 }
@@ -100,6 +107,9 @@ impl ConditionsUi {
                 model: self.fatigue_model,
                 fatigability: self.fatigability,
             }),
+            effort_weight: (self.effort_weight != sinew::transform::DEFAULT_EFFORT_WEIGHT)
+                .then_some(self.effort_weight),
+            style_weight: (self.style_weight != sinew::transform::DEFAULT_STYLE_WEIGHT).then_some(self.style_weight),
         }
     }
 
@@ -122,6 +132,8 @@ impl ConditionsUi {
             ui.band_stiffness = b.stiffness;
         }
         ui.height_factor = c.height_factor;
+        ui.effort_weight = c.effort();
+        ui.style_weight = c.style();
         if let Some(r) = &c.repetitions {
             ui.repetitions_on = true;
             ui.repetitions = r.count;

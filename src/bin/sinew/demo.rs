@@ -7,8 +7,9 @@ use crate::args::*;
 /// Arguments of `sinew demo`.
 #[derive(clap::Args)]
 pub struct DemoArgs {
-    /// fatigue-kick, band-kick, limp, uphill, resize or training.
-    #[arg(value_parser = ["fatigue-kick", "band-kick", "limp", "uphill", "resize", "training"])]
+    /// The paper's fatigue-kick, band-kick, limp, uphill, resize or training; or a targeted
+    /// weakness of the right leg: weak-abductors, weak-dorsiflexors or weak-plantarflexors.
+    #[arg(value_parser = ["fatigue-kick", "band-kick", "limp", "uphill", "resize", "training", "weak-abductors", "weak-dorsiflexors", "weak-plantarflexors"])]
     pub experiment: String,
     /// Output directory.
     #[arg(long)]

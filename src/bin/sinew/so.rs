@@ -18,7 +18,7 @@ pub struct SoArgs {
     /// Which contact points may push when the problem chooses the ground reactions.
     #[command(flatten)]
     pub contact: ContactArgs,
-    /// Effort weight on Σ (f/F0)².
+    /// Effort weight on Σ (f/(s F0))² (s: strength multiplier).
     #[arg(long = "effort-weight", default_value_t = 1.0, value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub effort_weight: f64,
     /// Solve every N-th frame of the motion (OpenSim's step_interval; the subject01 setup uses 10).

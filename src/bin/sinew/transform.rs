@@ -63,9 +63,19 @@ pub struct TransformArgs {
     /// Iteration limit per pass (accepted Gauss–Newton steps), at most 100000.
     #[arg(long, default_value_t = 400, value_parser = parse_iterations, allow_hyphen_values = true)]
     pub iterations: usize,
-    /// Weight of the tracking term [N²·m² per rad²] (lower: the motion may change more).
+    /// Weight of the first pass's tracking term [N²·m² per rad²] (lower: the capture may
+    /// change more to become feasible; the changed body's passes use --style-weight).
     #[arg(long = "tracking-weight", value_parser = parse_nonneg, allow_hyphen_values = true)]
     pub tracking_weight: Option<f64>,
+    /// How much the changed body spares its muscles: the effort weight ε on Σ (f/(s F0))² of
+    /// the passes after the first, within [0, 100] (default 1; a weakened muscle's force costs
+    /// 1/s² as much).
+    #[arg(long = "effort-weight", value_parser = parse_nonneg, allow_hyphen_values = true)]
+    pub effort_weight: Option<f64>,
+    /// How closely the changed body keeps the capture's style: the tracking weight of the
+    /// passes after the first [N²·m² per rad²] (default 2000).
+    #[arg(long = "style-weight", value_parser = parse_nonneg, allow_hyphen_values = true)]
+    pub style_weight: Option<f64>,
     /// Weight of the boundary term [N²·m²·s per (rad/s)²]: the speeds at the window's two ends
     /// held near the capture's (0: free ends; default 100).
     #[arg(long = "boundary-weight", value_parser = parse_nonneg, allow_hyphen_values = true)]
@@ -312,6 +322,12 @@ fn conditions(args: &TransformArgs) -> Result<sinew::transform::Conditions> {
     }
     if args.mass.is_some() {
         cond.mass = args.mass;
+    }
+    if args.effort_weight.is_some() {
+        cond.effort_weight = args.effort_weight;
+    }
+    if args.style_weight.is_some() {
+        cond.style_weight = args.style_weight;
     }
     if let Some(n) = args.repetitions {
         cond.repetitions = Some(sinew::transform::Repetitions {
