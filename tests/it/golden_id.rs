@@ -66,7 +66,7 @@ pub fn add_forces(model: &Model, states: &mut BTreeMap<String, State>, file: &st
     }
 }
 
-fn check_tau(model: &Model, states: &BTreeMap<String, State>, tau_file: &str, abs_tol: f64, rel_tol: f64) {
+pub(crate) fn check_tau(model: &Model, states: &BTreeMap<String, State>, tau_file: &str, abs_tol: f64, rel_tol: f64) {
     let t = table(tau_file);
     let mut data = Data::new(model);
     let mut res = Residual::new(&format!("{tau_file} generalized force [N·m or N], relative"), rel_tol);

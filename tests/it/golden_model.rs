@@ -18,7 +18,7 @@ fn subject01() -> Option<ModelSpec> {
 }
 
 /// `tol`: value, first and second derivative.
-fn check_functions(spec: &ModelSpec, file: &str, tol: [f64; 3]) {
+pub(crate) fn check_functions(spec: &ModelSpec, file: &str, tol: [f64; 3]) {
     let t = table(file);
     let [owner, element, x, value, d1, d2] =
         ["owner", "element", "x", "value", "d1", "d2"].map(|c| t.require_column(c).unwrap());

@@ -15,6 +15,7 @@ mod dynamics_checks;
 mod experiments;
 mod golden_id;
 mod golden_model;
+mod golden_models;
 mod golden_scale;
 mod limits;
 mod long_clip;

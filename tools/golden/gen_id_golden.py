@@ -33,6 +33,8 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 MODELS = {
     "generic": "models/gait2392_thelen2003muscle.osim",
     "subject01": "subject01_walk1/subject01_simbody.osim",
+    # Issue 16: PinJoint and WeldJoint, Millard2012EquilibriumMuscle (planar, 10 dof).
+    "gait10dof18musc": "models/gait10dof18musc.osim",
 }
 SEED = 7
 N_STATES = 10
@@ -232,9 +234,11 @@ def random_states(tag, model_path, outdir, written):
         tau = np.array(tau_in_model_order(osim.InverseDynamicsSolver(m).solve(
             s, osim.Vector(len(coords), 0.0)), uidx))
         mass = m.getTotalMass(s)
-        it = [cnames.index(n) for n in ("pelvis_tx", "pelvis_ty", "pelvis_tz")]
+        axes = [(cnames.index(n), k) for k, n in enumerate(("pelvis_tx", "pelvis_ty", "pelvis_tz"))
+                if n in cnames]
+        it, ik = [a for a, _ in axes], [k for _, k in axes]
         checks.append("static pelvis force vs -m*g (g=%s): %.3g N" % (
-            tuple(round(x, 4) for x in grav), np.abs(tau[it] + mass * np.array(grav)).max()))
+            tuple(round(x, 4) for x in grav), np.abs(tau[it] + mass * np.array(grav)[ik]).max()))
     # Sanity 2: one nonzero qddot -> tau = column of M (mapping check) vs calcM.
     m, s = models[GRAVITY]
     set_state(m, s, coords, uidx, np.array([c.getDefaultValue() for c in coords]),
@@ -439,6 +443,9 @@ def main():
                     help="shared directory (default: <repo>/../shared)")
     ap.add_argument("--out", default=os.path.join(REPO, "tests", "golden"),
                     help="output directory (default: <repo>/tests/golden)")
+    ap.add_argument("--tags", default=",".join(MODELS),
+                    help="comma-separated model tags (default: all: %s); the subject01 walk "
+                         "runs with subject01" % ",".join(MODELS))
     args = ap.parse_args()
     osim.Logger.removeFileSink()
     osim.Logger.setLevelString("warn")
@@ -447,12 +454,14 @@ def main():
     outdir = os.path.abspath(args.out)
     os.makedirs(outdir, exist_ok=True)
     written = []
-    for tag, rel in MODELS.items():
-        path = os.path.join(shared, "data", "opensim", rel)
+    tags = args.tags.split(",")
+    for tag in tags:
+        path = os.path.join(shared, "data", "opensim", MODELS[tag])
         if not os.path.isfile(path):
             sys.exit("model not found: %s (use --shared)" % path)
         random_states(tag, path, outdir, written)
-    walk(shared, outdir, written)
+    if "subject01" in tags:
+        walk(shared, outdir, written)
     total = sum(s for _, _, s in written)
     print("total: %d files, %d bytes (largest %d bytes)"
           % (len(written), total, max(s for _, _, s in written)))

@@ -31,7 +31,11 @@ MODELS = {
     # tag: (relative path below <shared>/data/opensim, random seed)
     "generic": ("models/gait2392_thelen2003muscle.osim", 2392),
     "subject01": ("subject01_walk1/subject01_simbody.osim", 1),
+    # Issue 16: OpenSim's PinJoint and WeldJoint, Millard2012EquilibriumMuscle (planar, 10 dof).
+    "gait10dof18musc": ("models/gait10dof18musc.osim", 10),
 }
+# Tags whose ground_pelvis is gait2392's six-axis custom joint (23 coordinates).
+GAIT2392_FAMILY = ("generic", "subject01")
 N_RANDOM_POSES = 10
 PELVIS_COORDS = ["pelvis_tilt", "pelvis_list", "pelvis_rotation",
                  "pelvis_tx", "pelvis_ty", "pelvis_tz"]
@@ -266,7 +270,8 @@ def generate(tag, model_path, seed, outdir, written):
     state = model.initSystem()
     coords = coordinate_list(model)
     cnames = [c.getName() for c in coords]
-    assert len(cnames) == 23, cnames
+    if tag in GAIT2392_FAMILY:
+        assert len(cnames) == 23, cnames
     clamped = [c.getName() for c in coords if c.get_clamped()]
     locked = [c.getName() for c in coords if c.get_locked()]
     print("  clamped coordinates: %s, locked: %s" % (clamped, locked))
@@ -290,8 +295,9 @@ def generate(tag, model_path, seed, outdir, written):
         set_state(model, state, coords, Q[p], U[p])
         pose_rows.append([p] + list(Q[p]))
         speed_rows.append([p] + list(U[p]))
-        dp = sanity_pelvis(model, state, coords)
-        worst_pelvis = (max(worst_pelvis[0], dp[0]), max(worst_pelvis[1], dp[1]))
+        if tag in GAIT2392_FAMILY:
+            dp = sanity_pelvis(model, state, coords)
+            worst_pelvis = (max(worst_pelvis[0], dp[0]), max(worst_pelvis[1], dp[1]))
         for b in bodies:
             X = b.getTransformInGround(state)
             pos = [X.p().get(i) for i in range(3)]
@@ -362,12 +368,15 @@ def main():
                     help="shared directory (default: <repo>/../shared)")
     ap.add_argument("--out", default=os.path.join(REPO, "tests", "golden"),
                     help="output directory (default: <repo>/tests/golden)")
+    ap.add_argument("--tags", default=",".join(MODELS),
+                    help="comma-separated model tags (default: all: %s)" % ",".join(MODELS))
     args = ap.parse_args()
     quiet_opensim()
     print("OpenSim %s" % osim.__version__)
     os.makedirs(args.out, exist_ok=True)
     written = []
-    for tag, (rel, seed) in MODELS.items():
+    for tag in args.tags.split(","):
+        rel, seed = MODELS[tag]
         path = os.path.join(args.shared, "data", "opensim", rel)
         if not os.path.isfile(path):
             sys.exit("model not found: %s (use --shared)" % path)

@@ -2,8 +2,12 @@
 //!
 //! Supported: bodies (mass, mass centre, inertia), `CustomJoint`s with their offset frames and
 //! six transform axes (`Constant`, `LinearFunction`, `SimmSpline`, `MultiplierFunction`),
-//! coordinates, `Thelen2003Muscle`s with `PathPoint`, `ConditionalPathPoint` and
-//! `MovingPathPoint`, `CoordinateActuator`s, and the force set's muscle groups. A coordinate
+//! OpenSim's fixed-layout joints (`PinJoint`, `SliderJoint`, `UniversalJoint`, `GimbalJoint`,
+//! `BallJoint`, `FreeJoint`, `WeldJoint`) as the custom joints that move the same way,
+//! coordinates, `Thelen2003Muscle`s, `DeGrooteFregly2016Muscle`s and
+//! `Millard2012EquilibriumMuscle`s (parameters; De Groote–Fregly curves, said in the notes) with
+//! `PathPoint`, `ConditionalPathPoint` and `MovingPathPoint`, `CoordinateActuator`s, and the
+//! force set's muscle groups. A coordinate
 //! that no muscle spans and no actuator drives gets an ideal torque actuator
 //! ([`ModelSpec::drive_unmuscled_coordinates`], said in the notes). Visual geometry, markers and empty
 //! sets are ignored (listed in [`OsimImport::notes`]). Anything else that would change the
@@ -47,13 +51,20 @@ pub fn read_osim(path: &Path) -> Result<OsimImport, ImportError> {
 /// [`ImportError`] naming the file, line and element.
 pub fn parse_osim(text: &str, path: &Path) -> Result<OsimImport, ImportError> {
     let doc = Document::parse(text).map_err(|e| ImportError::Xml { path: path.to_owned(), message: e.to_string() })?;
-    let cx = Cx { doc: &doc, path: path.to_owned() };
+    let version: u32 = doc.root_element().attribute("Version").and_then(|v| v.trim().parse().ok()).unwrap_or(0);
+    let cx = Cx { doc: &doc, path: path.to_owned(), legacy: (LEGACY_VERSION..40000).contains(&version) };
     cx.model()
 }
+
+/// The oldest document version read (OpenSim 3.x's layout: each body holds the joint to its
+/// parent; path points and coordinates are named by element, not by socket).
+const LEGACY_VERSION: u32 = 20303;
 
 struct Cx<'a, 'input> {
     doc: &'a Document<'input>,
     path: PathBuf,
+    /// The file is in OpenSim 3.x's layout.
+    legacy: bool,
 }
 
 impl<'a, 'input> Cx<'a, 'input> {
@@ -140,6 +151,14 @@ impl<'a, 'input> Cx<'a, 'input> {
         }
     }
 
+    /// A force's `appliesForce` (OpenSim 3.x: not `isDisabled`).
+    fn applies_force(&self, m: Node) -> Result<bool, ImportError> {
+        if self.legacy && child(m, "isDisabled").is_some() {
+            return Ok(!self.boolean(m, "isDisabled", false)?);
+        }
+        self.boolean(m, "appliesForce", true)
+    }
+
     fn boolean(&self, owner: Node, tag: &str, default: bool) -> Result<bool, ImportError> {
         match child(owner, tag) {
             None => Ok(default),
@@ -184,14 +203,19 @@ impl<'a, 'input> Cx<'a, 'input> {
             return Err(self.unsupported(root, "an .osim file starts with <OpenSimDocument>"));
         }
         let version: u32 = root.attribute("Version").and_then(|v| v.trim().parse().ok()).unwrap_or(0);
-        if version < 40000 {
+        if version < LEGACY_VERSION {
             return Err(self.unsupported(
                 root,
-                &format!("OpenSim document version {version}: Sinew reads the 4.x format (Version >= 40000); open and re-save the model in OpenSim 4"),
+                &format!("OpenSim document version {version}: Sinew reads OpenSim 3.x (Version >= {LEGACY_VERSION}) and 4.x files; open and re-save the model in OpenSim 4"),
             ));
         }
         let model = self.required(root, "Model")?;
         let mut notes = Vec::new();
+        if self.legacy {
+            notes.push(format!(
+                "read in OpenSim 3.x's layout (Version {version}: joints inside bodies), as OpenSim 4 converts it"
+            ));
+        }
         for (tag, expected) in [("length_units", "meters"), ("force_units", "N")] {
             if let Some(u) = child(model, tag)
                 && text_of(u) != expected
@@ -221,7 +245,7 @@ impl<'a, 'input> Cx<'a, 'input> {
         self.empty_set_or(child(model, "ComponentSet"), "components are not supported", &mut notes, false)?;
 
         let bodies = self.bodies(model)?;
-        let joints = self.joints(model, &bodies)?;
+        let joints = self.joints(model, &bodies, &mut notes)?;
         let (muscles, groups, actuators) = self.forces(model, &bodies, &joints, &mut notes)?;
         let mut spec = ModelSpec {
             name: root.children().find(|n| n.has_tag_name("Model")).map(name_of).unwrap_or_default(),
@@ -266,7 +290,21 @@ impl<'a, 'input> Cx<'a, 'input> {
                 return Err(self.unsupported(b, "the body set may hold only <Body>"));
             }
             self.empty_set_or(child(b, "WrapObjectSet"), "wrap objects are not supported", &mut Vec::new(), false)?;
-            let inertia = {
+            if self.legacy && name_of(b) == GROUND {
+                // OpenSim 3.x lists ground as a body (with an empty joint).
+                continue;
+            }
+            let inertia = if child(b, "inertia").is_none() && child(b, "inertia_xx").is_some() {
+                // OpenSim 3.x: six fields.
+                let mut v = [0.0; 6];
+                for (k, tag) in ["inertia_xx", "inertia_yy", "inertia_zz", "inertia_xy", "inertia_xz", "inertia_yz"]
+                    .iter()
+                    .enumerate()
+                {
+                    v[k] = self.scalar(b, tag)?;
+                }
+                v
+            } else {
                 let field = self.required(b, "inertia")?;
                 let v = self.numbers_of(b, field)?;
                 match v.len() {
@@ -323,8 +361,18 @@ impl<'a, 'input> Cx<'a, 'input> {
         })
     }
 
+    /// The element naming what a 4.x socket names, in this file's layout (OpenSim 3.x: a path
+    /// point's `body`, a conditional point's `coordinate`, a moving point's `x_coordinate`).
+    fn socket<'s>(&self, socket: &'s str) -> &'s str {
+        match (self.legacy, socket) {
+            (true, "socket_parent_frame") => "body",
+            (true, s) => s.strip_prefix("socket_").unwrap_or(s),
+            (false, s) => s,
+        }
+    }
+
     fn body_ref(&self, owner: Node, socket: &str, bodies: &[BodySpec]) -> Result<String, ImportError> {
-        let field = self.required(owner, socket)?;
+        let field = self.required(owner, self.socket(socket))?;
         let target = text_of(field);
         let last = last_component(target);
         if last == GROUND || bodies.iter().any(|b| b.name == last) {
@@ -341,25 +389,64 @@ impl<'a, 'input> Cx<'a, 'input> {
         }
     }
 
-    fn joints(&self, model: Node, bodies: &[BodySpec]) -> Result<Vec<JointSpec>, ImportError> {
-        let set = self.required(model, "JointSet")?;
-        let objects = self.required(set, "objects")?;
-        let mut out = Vec::new();
-        for j in children(objects) {
-            if !j.has_tag_name("CustomJoint") {
-                return Err(self.unsupported(
-                    j,
-                    "Sinew supports CustomJoint (gait2392's joint type); express the joint as a CustomJoint",
-                ));
+    fn joints(&self, model: Node, bodies: &[BodySpec], notes: &mut Vec<String>) -> Result<Vec<JointSpec>, ImportError> {
+        let mut listed = Vec::new();
+        if self.legacy {
+            // OpenSim 3.x: each body's <Joint> holds the joint to its parent (ground's is empty).
+            for b in children(self.required(self.required(model, "BodySet")?, "objects")?) {
+                if let Some(j) = child(b, "Joint").and_then(|holder| children(holder).next()) {
+                    listed.push(j);
+                }
             }
-            out.push(self.custom_joint(j, bodies)?);
+        } else {
+            listed.extend(children(self.required(self.required(model, "JointSet")?, "objects")?));
+        }
+        let mut out = Vec::new();
+        let mut euler = Vec::new();
+        for j in listed {
+            let kind = j.tag_name().name();
+            let joint = if kind == "CustomJoint" {
+                self.custom_joint(j, bodies)?
+            } else if let Some(layout) = JointLayout::of(kind) {
+                if matches!(kind, "BallJoint" | "FreeJoint") {
+                    euler.push(name_of(j));
+                }
+                self.fixed_joint(j, kind, &layout, bodies)?
+            } else {
+                return Err(self.unsupported(j, SUPPORTED_JOINTS));
+            };
+            out.push(joint);
+        }
+        if !euler.is_empty() {
+            notes.push(format!(
+                "ball and free joints ({}) are read with OpenSim's coordinates, body-fixed X-Y-Z angles: \
+                 their second angle must stay away from ±90° (gimbal lock)",
+                euler.join(", ")
+            ));
         }
         Ok(out)
     }
 
-    fn custom_joint(&self, j: Node, bodies: &[BodySpec]) -> Result<JointSpec, ImportError> {
-        let name = name_of(j);
-        // Offset frames local to the joint.
+    /// A joint's offset frames (`<frames>`), its parent and child frames.
+    fn joint_frames(&self, j: Node, bodies: &[BodySpec]) -> Result<(OffsetFrameSpec, OffsetFrameSpec), ImportError> {
+        if self.legacy {
+            // OpenSim 3.x: the frames are given in the parent body and in this (the child) body.
+            if self.boolean(j, "reverse", false)? {
+                return Err(self.unsupported(j, "a reversed joint (OpenSim 3.x `reverse`) is not supported"));
+            }
+            let parent = OffsetFrameSpec {
+                body: self.body_ref(j, "parent_body", bodies)?,
+                translation: self.fixed::<3>(j, "location_in_parent")?,
+                orientation: self.fixed::<3>(j, "orientation_in_parent")?,
+            };
+            let body = j.ancestors().find(|n| n.has_tag_name("Body")).map(name_of).unwrap_or_default();
+            let child_frame = OffsetFrameSpec {
+                body,
+                translation: self.fixed::<3>(j, "location")?,
+                orientation: self.fixed::<3>(j, "orientation")?,
+            };
+            return Ok((parent, child_frame));
+        }
         let mut locals = Vec::new();
         if let Some(frames) = child(j, "frames") {
             for f in children(frames) {
@@ -379,9 +466,20 @@ impl<'a, 'input> Cx<'a, 'input> {
         }
         let parent = self.resolve_frame(j, "socket_parent_frame", &locals, bodies)?;
         let child_frame = self.resolve_frame(j, "socket_child_frame", &locals, bodies)?;
-        // Coordinates (motion type decided by the axes they drive, as OpenSim 4 does).
+        Ok((parent, child_frame))
+    }
+
+    /// A joint's `<coordinates>` (all rotational here; a custom joint's motion types follow
+    /// from the axes they drive).
+    fn joint_coordinates(&self, j: Node) -> Result<Vec<CoordinateSpec>, ImportError> {
         let mut coordinates = Vec::new();
-        if let Some(cs) = child(j, "coordinates") {
+        // OpenSim 3.x: <CoordinateSet><objects>.
+        let set = if self.legacy {
+            child(j, "CoordinateSet").and_then(|s| child(s, "objects"))
+        } else {
+            child(j, "coordinates")
+        };
+        if let Some(cs) = set {
             for c in children(cs) {
                 if !c.has_tag_name("Coordinate") {
                     return Err(self.unsupported(c, "expected <Coordinate>"));
@@ -389,7 +487,9 @@ impl<'a, 'input> Cx<'a, 'input> {
                 if self.boolean(c, "prescribed", false)? {
                     return Err(self.unsupported(c, "prescribed coordinates are not supported"));
                 }
-                let range = self.fixed::<2>(c, "range")?;
+                // OpenSim writes no <range> when it is its default.
+                let range =
+                    if child(c, "range").is_some() { self.fixed::<2>(c, "range")? } else { OPENSIM_DEFAULT_RANGE };
                 coordinates.push(CoordinateSpec {
                     name: name_of(c),
                     motion_type: MotionType::Rotational,
@@ -401,6 +501,51 @@ impl<'a, 'input> Cx<'a, 'input> {
                 });
             }
         }
+        Ok(coordinates)
+    }
+
+    /// One of OpenSim's joints of fixed layout (`PinJoint`, `SliderJoint`, ...), as the custom
+    /// joint that moves the same way: its coordinates drive the layout's axes one to one.
+    fn fixed_joint(
+        &self,
+        j: Node,
+        kind: &str,
+        layout: &JointLayout,
+        bodies: &[BodySpec],
+    ) -> Result<JointSpec, ImportError> {
+        let (parent, child_frame) = self.joint_frames(j, bodies)?;
+        let mut coordinates = self.joint_coordinates(j)?;
+        let needed = layout.driven.iter().flatten().count();
+        if coordinates.len() != needed {
+            return Err(self.unsupported(
+                j,
+                &format!("a {kind} has {needed} coordinate(s), this one lists {}", coordinates.len()),
+            ));
+        }
+        let axes = std::array::from_fn(|i| {
+            let axis = LAYOUT_AXES[i % 3];
+            match layout.driven[i] {
+                Some(k) => {
+                    if i >= 3 {
+                        coordinates[k].motion_type = MotionType::Translational;
+                    }
+                    TransformAxisSpec {
+                        axis,
+                        coordinate: Some(coordinates[k].name.clone()),
+                        function: FunctionSpec::Linear { slope: 1.0, intercept: 0.0 },
+                    }
+                }
+                None => TransformAxisSpec { axis, coordinate: None, function: FunctionSpec::Constant { value: 0.0 } },
+            }
+        });
+        Ok(JointSpec { name: name_of(j), parent, child: child_frame, coordinates, axes })
+    }
+
+    fn custom_joint(&self, j: Node, bodies: &[BodySpec]) -> Result<JointSpec, ImportError> {
+        let name = name_of(j);
+        let (parent, child_frame) = self.joint_frames(j, bodies)?;
+        // Coordinates (motion type decided by the axes they drive, as OpenSim 4 does).
+        let mut coordinates = self.joint_coordinates(j)?;
         // Spatial transform.
         let st = self.required(j, "SpatialTransform")?;
         let names = ["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"];
@@ -435,6 +580,8 @@ impl<'a, 'input> Cx<'a, 'input> {
                 }
             }
             let function = match children(ta).find(|n| !matches!(n.tag_name().name(), "coordinates" | "axis")) {
+                // OpenSim 3.x wraps the function in <function>.
+                Some(f) if f.has_tag_name("function") => self.function_child(ta, "function")?,
                 Some(f) => self.function(ta, f)?,
                 None => FunctionSpec::Constant { value: 0.0 },
             };
@@ -503,25 +650,42 @@ impl<'a, 'input> Cx<'a, 'input> {
         let mut muscles = Vec::new();
         let mut actuators = Vec::new();
         let mut skipped = Vec::new();
+        let mut millard = Vec::new();
         if let Some(objects) = child(set, "objects") {
             for m in children(objects) {
                 if m.has_tag_name("CoordinateActuator") {
-                    if self.boolean(m, "appliesForce", true)? {
+                    if self.applies_force(m)? {
                         actuators.push(self.coordinate_actuator(m, &coord_exists)?);
                     } else {
                         skipped.push(name_of(m));
                     }
                     continue;
                 }
-                if !m.has_tag_name("Thelen2003Muscle") {
-                    return Err(self.unsupported(m, "Sinew imports Thelen2003Muscle (gait2392's muscle type) and CoordinateActuator; other forces and actuators are not supported"));
-                }
-                if !self.boolean(m, "appliesForce", true)? {
+                let curves = match m.tag_name().name() {
+                    "Thelen2003Muscle" => CurveFamily::Thelen2003,
+                    "DeGrooteFregly2016Muscle" => CurveFamily::DeGroote2016,
+                    "Millard2012EquilibriumMuscle" => {
+                        millard.push(name_of(m));
+                        CurveFamily::DeGroote2016
+                    }
+                    _ => return Err(self.unsupported(m, "Sinew imports Thelen2003Muscle, Millard2012EquilibriumMuscle, DeGrooteFregly2016Muscle and CoordinateActuator; other forces and actuators are not supported")),
+                };
+                if !self.applies_force(m)? {
                     skipped.push(name_of(m));
                     continue;
                 }
-                muscles.push(self.muscle(m, bodies, &coord_exists)?);
+                muscles.push(self.muscle(m, bodies, &coord_exists, curves)?);
             }
+        }
+        if !millard.is_empty() {
+            notes.push(format!(
+                "{} Millard2012EquilibriumMuscle(s): their parameters are read, their force-length and \
+                 force-velocity curves are De Groote-Fregly 2016's smooth ones (Sinew has no quintic \
+                 Bezier curves): against OpenSim's default Millard curves, active force-length differs \
+                 by up to 0.18 F0 (at 1.48 optimal lengths) and force-velocity by up to 0.26 F0 within \
+                 half the maximum speed",
+                millard.len()
+            ));
         }
         if !skipped.is_empty() {
             notes.push(format!(
@@ -582,7 +746,7 @@ impl<'a, 'input> Cx<'a, 'input> {
     }
 
     fn coordinate_ref(&self, owner: Node, socket: &str, exists: &dyn Fn(&str) -> bool) -> Result<String, ImportError> {
-        let field = self.required(owner, socket)?;
+        let field = self.required(owner, self.socket(socket))?;
         let last = last_component(text_of(field));
         if exists(last) {
             Ok(last.to_owned())
@@ -603,6 +767,7 @@ impl<'a, 'input> Cx<'a, 'input> {
         m: Node,
         bodies: &[BodySpec],
         coord_exists: &dyn Fn(&str) -> bool,
+        curves: CurveFamily,
     ) -> Result<MuscleSpec, ImportError> {
         let path_node = self.required(m, "GeometryPath")?;
         self.empty_set_or(child(path_node, "PathWrapSet"), "path wrapping is not supported", &mut Vec::new(), false)?;
@@ -653,8 +818,45 @@ impl<'a, 'input> Cx<'a, 'input> {
             },
             activation_time_constant: self.scalar_or(m, "activation_time_constant", 0.01)?,
             deactivation_time_constant: self.scalar_or(m, "deactivation_time_constant", 0.04)?,
-            curves: CurveFamily::Thelen2003,
+            curves,
             path,
         })
+    }
+}
+
+/// OpenSim's `Coordinate` range when the file gives none (its property default).
+const OPENSIM_DEFAULT_RANGE: [f64; 2] = [-10.0, 10.0];
+
+/// What an unsupported joint's error says.
+const SUPPORTED_JOINTS: &str = "Sinew reads CustomJoint, PinJoint, SliderJoint, UniversalJoint, GimbalJoint, BallJoint, \
+     FreeJoint and WeldJoint; express the joint as a CustomJoint";
+
+/// The axes of a fixed-layout joint's custom-joint form, rotations then translations: x, y, z
+/// (a pin turns about z, the first axis of its layout below).
+const LAYOUT_AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// Which coordinate drives each of the six axes (rotations about x, y, z in turn in the
+/// rotating frame, then translations along the parent frame's x, y, z) of one of OpenSim's
+/// fixed-layout joints (Simbody's mobilizers): a pin turns about the joint frames' common z, a
+/// slider moves along their x, a universal joint turns about x then the new y, gimbal, ball and
+/// free joints about x, y, z in turn (body-fixed: OpenSim's coordinates of a ball joint), a
+/// free joint then moves along the parent's x, y, z, and a weld does not move.
+struct JointLayout {
+    driven: [Option<usize>; 6],
+}
+
+impl JointLayout {
+    fn of(kind: &str) -> Option<Self> {
+        let driven = match kind {
+            "WeldJoint" => [None; 6],
+            // A rotation about z alone: the x and y rotations are constant zero.
+            "PinJoint" => [None, None, Some(0), None, None, None],
+            "SliderJoint" => [None, None, None, Some(0), None, None],
+            "UniversalJoint" => [Some(0), Some(1), None, None, None, None],
+            "GimbalJoint" | "BallJoint" => [Some(0), Some(1), Some(2), None, None, None],
+            "FreeJoint" => [Some(0), Some(1), Some(2), Some(3), Some(4), Some(5)],
+            _ => return None,
+        };
+        Some(Self { driven })
     }
 }

@@ -159,14 +159,15 @@ fn nan_and_bad_numbers_name_the_field() {
 #[test]
 fn physics_changing_elements_are_refused_not_skipped() {
     let bad = GOOD
-        .replace("<Thelen2003Muscle name=\"flexor\">", "<Millard2012EquilibriumMuscle name=\"flexor\">")
-        .replace("</Thelen2003Muscle>", "</Millard2012EquilibriumMuscle>");
+        .replace("<Thelen2003Muscle name=\"flexor\">", "<RigidTendonMuscle name=\"flexor\">")
+        .replace("</Thelen2003Muscle>", "</RigidTendonMuscle>");
     assert!(
-        matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "Millard2012EquilibriumMuscle")
+        matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "RigidTendonMuscle")
     );
-    let bad =
-        GOOD.replace("<CustomJoint name=\"pin\">", "<PinJoint name=\"pin\">").replace("</CustomJoint>", "</PinJoint>");
-    assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "PinJoint"));
+    let bad = GOOD
+        .replace("<CustomJoint name=\"pin\">", "<PlanarJoint name=\"pin\">")
+        .replace("</CustomJoint>", "</PlanarJoint>");
+    assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "PlanarJoint"));
     let bad = GOOD.replace(
         "</JointSet>",
         "</JointSet><ConstraintSet><objects><CoordinateCouplerConstraint name=\"c\"/></objects></ConstraintSet>",
@@ -174,8 +175,33 @@ fn physics_changing_elements_are_refused_not_skipped() {
     assert!(
         matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "CoordinateCouplerConstraint")
     );
-    let bad = GOOD.replace("<OpenSimDocument Version=\"40000\">", "<OpenSimDocument Version=\"30000\">");
+    // Older than OpenSim 3.x's layout.
+    let bad = GOOD.replace("<OpenSimDocument Version=\"40000\">", "<OpenSimDocument Version=\"20000\">");
     assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { .. }));
+    // A pin with a wrong number of coordinates.
+    let bad = GOOD
+        .replace("<CustomJoint name=\"pin\">", "<UniversalJoint name=\"pin\">")
+        .replace("</CustomJoint>", "</UniversalJoint>");
+    let e = import(&bad).unwrap_err();
+    assert!(e.to_string().contains("has 2 coordinate(s), this one lists 1"), "{e}");
+}
+
+/// OpenSim's `PinJoint` (its spatial transform, if any, is not read: a pin turns about the
+/// joint frames' z) and `Millard2012EquilibriumMuscle` (parameters, De Groote–Fregly curves).
+#[test]
+fn pin_joints_and_millard_muscles_are_read() {
+    let text = GOOD
+        .replace("<CustomJoint name=\"pin\">", "<PinJoint name=\"pin\">")
+        .replace("</CustomJoint>", "</PinJoint>")
+        .replace("<Thelen2003Muscle name=\"flexor\">", "<Millard2012EquilibriumMuscle name=\"flexor\">")
+        .replace("</Thelen2003Muscle>", "</Millard2012EquilibriumMuscle>");
+    let import = import(&text).unwrap();
+    let j = &import.spec.joints[0];
+    assert_eq!(j.axes[2].coordinate.as_deref(), Some("theta"));
+    assert_eq!(j.axes[2].axis, [0.0, 0.0, 1.0]);
+    assert!(j.axes.iter().enumerate().all(|(i, a)| i == 2 || a.coordinate.is_none()));
+    assert_eq!(import.spec.muscles[0].curves, sinew_model::CurveFamily::DeGroote2016);
+    assert!(import.notes.iter().any(|n| n.contains("Millard2012EquilibriumMuscle")), "{:?}", import.notes);
 }
 
 #[test]
