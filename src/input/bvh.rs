@@ -272,6 +272,8 @@ struct RigJoints {
     chest: usize,
     legs: [[usize; 3]; 2],
     toe: [Foot; 2],
+    /// Per side (0 right, 1 left) shoulder, elbow and wrist, when the rig has all three.
+    arms: [Option<[usize; 3]>; 2],
 }
 
 /// What ends a foot in the clip.
@@ -288,11 +290,15 @@ impl RigJoints {
     fn of(rig: &Rig) -> Self {
         let side = |s: &super::rig::SideJoints| [s.hip.index, s.knee.index, s.ankle.index];
         let toe = |s: &super::rig::SideJoints| s.toe.as_ref().map_or(Foot::AnkleEndSite, |t| Foot::Toe(t.index));
+        let arm = |s: &super::rig::SideJoints| {
+            Some([s.upper_arm.as_ref()?.index, s.elbow.as_ref()?.index, s.wrist.as_ref()?.index])
+        };
         Self {
             hips: rig.hips.index,
             chest: rig.chest.index,
             legs: [side(&rig.right), side(&rig.left)],
             toe: [toe(&rig.right), toe(&rig.left)],
+            arms: [arm(&rig.right), arm(&rig.left)],
         }
     }
 
@@ -335,6 +341,105 @@ impl RigJoints {
                 c.end_sites[a].map(|p| (a, true, p))
             }
         }
+    }
+}
+
+/// The arm bodies of OpenSim's full-body models (Hamner 2010, Rajagopal 2016) per side: each
+/// one's joint centre is the shoulder, elbow and wrist.
+const ARM_BODIES: [[&str; 3]; 2] = [["humerus_r", "ulna_r", "hand_r"], ["humerus_l", "ulna_l", "hand_l"]];
+
+/// The weight of an arm's elbow and wrist targets in the arms' own fit (the second stage of
+/// each frame, with the rest of the body held).
+const ARM_TARGET_WEIGHT: f64 = 1.0;
+
+/// The regularization that holds every coordinate but the arms' at the first stage's pose in
+/// the arms' fit.
+const ARM_STAGE_HOLD: f64 = 1e8;
+
+/// The second stage of each frame's fit when the arms have targets: the elbows and wrists alone,
+/// every other coordinate held at the first stage's pose (weights, regularization and
+/// reference swapped in place: no allocation per frame).
+struct ArmStage {
+    /// Point weights of the first stage (arms 0) and of the second (arms only).
+    first: Vec<f64>,
+    second: Vec<f64>,
+    /// Orientation weights of the first stage (0 in the second).
+    orientations: Vec<f64>,
+    /// Regularization of the first stage and of the second (the body held).
+    regularization: Vec<f64>,
+    hold: Vec<f64>,
+    /// The first stage's reference pose.
+    reference: Vec<f64>,
+}
+
+impl ArmStage {
+    fn new(model: &Model, solver: &IkSolver, arm_points: &[usize]) -> Option<Self> {
+        if arm_points.is_empty() {
+            return None;
+        }
+        let first: Vec<f64> = solver.points.iter().map(|p| p.weight).collect();
+        let second = (0..first.len()).map(|k| if arm_points.contains(&k) { ARM_TARGET_WEIGHT } else { 0.0 }).collect();
+        // The arms' coordinates: those of the joints below a humerus.
+        let humeri: Vec<_> = ARM_BODIES.iter().filter_map(|b| model.body_id(b[0])).collect();
+        let below_humerus = |mut b: sinew_model::BodyId| loop {
+            if humeri.contains(&b) {
+                return true;
+            }
+            if b.index() == 0 {
+                return false;
+            }
+            b = model.joints()[b.index() - 1].parent;
+        };
+        let mut hold = vec![ARM_STAGE_HOLD; model.nq()];
+        for j in model.joints() {
+            if below_humerus(j.child) {
+                for c in j.q_start..j.q_start + j.nq {
+                    hold[c] = solver.regularization[c];
+                }
+            }
+        }
+        Some(Self {
+            first,
+            second,
+            orientations: solver.orientations.iter().map(|o| o.weight).collect(),
+            regularization: solver.regularization.clone(),
+            hold,
+            reference: solver.reference.clone(),
+        })
+    }
+
+    /// Fits the arms from the first stage's `q`, then restores the first stage's settings.
+    fn solve(
+        &mut self,
+        model: &Model,
+        solver: &mut IkSolver,
+        q: &mut [f64],
+        positions: &[Vector3<f64>],
+        rotations: &[Matrix3<f64>],
+    ) {
+        for (p, w) in solver.points.iter_mut().zip(&self.second) {
+            p.weight = *w;
+        }
+        for o in &mut solver.orientations {
+            o.weight = 0.0;
+        }
+        solver.regularization.copy_from_slice(&self.hold);
+        solver.reference.copy_from_slice(q);
+        // Arm coordinates keep their own (weak) pull toward the default pose.
+        for (c, h) in self.hold.iter().enumerate() {
+            if *h < ARM_STAGE_HOLD {
+                solver.reference[c] = self.reference[c];
+            }
+        }
+        solver.solve(model, q, positions, rotations);
+        for (p, w) in solver.points.iter_mut().zip(&self.first) {
+            p.weight = *w;
+        }
+        for (o, w) in solver.orientations.iter_mut().zip(&self.orientations) {
+            o.weight = *w;
+        }
+        solver.regularization.copy_from_slice(&self.regularization);
+        solver.reference.copy_from_slice(&self.reference);
     }
 }
 
@@ -414,6 +519,8 @@ struct Targets {
     /// Per orientation target: the clip joint it follows and the rotation from that joint's
     /// frame to the body's (the calibration frame stands for the model's default pose).
     orientation_sources: Vec<(usize, Matrix3<f64>)>,
+    /// The point targets of the arms (fitted in a second stage, weight 0 in the first).
+    arm_points: Vec<usize>,
 }
 
 impl Targets {
@@ -453,6 +560,22 @@ impl Targets {
                     sources.push((Source::EndSite(a), false, format!("toe_tip_{}", side_name(side))));
                 }
                 _ => {}
+            }
+        }
+        // Arms, where both the model and the rig have them: the elbow and wrist centres (each
+        // the centre of the joint that moves the body, in that body), fitted in a second stage
+        // with the rest of the body held (`ArmStage`), so that a clip's shoulders, placed
+        // differently on its torso than the model's, cannot tilt the trunk. They do not count
+        // in the fit's RMS error, which measures the legs and the pelvis.
+        let mut arm_points = Vec::new();
+        for side in 0..2 {
+            let bodies = ARM_BODIES[side].map(|n| model.body_id(n));
+            let (Some(joints), [Some(_), Some(elbow), Some(hand)]) = (rig.arms[side], bodies) else { continue };
+            for (body, joint, label) in [(elbow, joints[1], "elbow"), (hand, joints[2], "wrist")] {
+                let local = model.joints()[body.index() - 1].frame_from_child.inverse().translation.vector;
+                arm_points.push(points.len());
+                points.push(PointTarget { body, local, weight: 0.0 });
+                sources.push((Source::Joint(joint), false, format!("{label}_{}", side_name(side))));
             }
         }
         // Orientations: pelvis and torso from the hips and chest; each heel from its ankle, so
@@ -498,7 +621,7 @@ impl Targets {
             orientations.push(OrientationTarget { body, weight });
             orientation_sources.push((joint, cal.rotations[joint].transpose() * default));
         }
-        Ok(Self { points, orientations, sources, orientation_sources })
+        Ok(Self { points, orientations, sources, orientation_sources, arm_points })
     }
 
     /// The point targets' positions in a converted frame.
@@ -595,6 +718,7 @@ fn fit_frames(
     let mut positions = vec![Vector3::zeros(); sources.len()];
     let mut rotations = vec![Matrix3::identity(); targets.orientation_sources.len()];
     let mut kin_err = sinew_model::Data::new(model);
+    let mut arms = ArmStage::new(model, solver, &targets.arm_points);
     // A window starts its fit up to 2 s early (not recorded), so that it settles into the pose
     // the whole clip's fit would have reached there.
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -635,6 +759,9 @@ fn fit_frames(
             }
         }
         solver.solve(model, &mut q, &positions, &rotations);
+        if let Some(a) = &mut arms {
+            a.solve(model, solver, &mut q, &positions, &rotations);
+        }
         if f < start {
             qs.push(q.clone()); // for the warm start only; dropped below
             continue;
@@ -645,7 +772,9 @@ fn fit_frames(
             let p = sinew_model::kinematics::body_point_in_world(&kin_err, t.body, &t.local);
             let e = (p - positions[k]).norm();
             sum2[k] += e * e;
-            max_err = max_err.max(e);
+            if !targets.arm_points.contains(&k) {
+                max_err = max_err.max(e);
+            }
         }
         #[allow(clippy::cast_precision_loss)]
         time.push((f - start) as f64 * bvh.frame_time);

@@ -234,3 +234,45 @@ fn a_skeleton_without_legs_is_a_clear_error() {
         other => panic!("{:?}", other.map(|i| i.report)),
     }
 }
+
+/// Issue 16: a model with arms (Hamner 2010) gets the clip's arms. The elbows and wrists are
+/// fitted in a second stage with the rest of the body held, so the legs and trunk are those of
+/// the arm-less fit (same RMS joint-centre error), and the arms swing against the legs as in
+/// any walk: the right arm forward with the left leg.
+#[test]
+fn issue_16_the_cmu_walk_moves_hamner_s_arms_against_the_legs() {
+    let Some(path) = shared("mocap/walk_cmu_02_01.bvh", "BVH arms") else { return };
+    let Some(osim) = shared("opensim/models/FullBodyModel_Hamner2010_v2_0.osim", "BVH arms") else { return };
+    let bvh = sinew::io::bvh::read_bvh(&path).unwrap();
+    let hamner = sinew::io::read_osim(&osim).unwrap().spec;
+    let imp = import_bvh(&bvh, &hamner, &BvhImportOptions::cmu()).unwrap();
+    let model = imp.model.compile().unwrap();
+    let col = |n: &str| {
+        let c = model.coordinate_id(n).unwrap().index();
+        imp.q.iter().map(|q| q[c].to_degrees()).collect::<Vec<f64>>()
+    };
+    let range = |v: &[f64]| {
+        v.iter().copied().fold(f64::NEG_INFINITY, f64::max) - v.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    let corr = |a: &[f64], b: &[f64]| {
+        let n = a.len() as f64;
+        let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+        let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+        cov / (a.iter().map(|x| (x - ma).powi(2)).sum::<f64>() * b.iter().map(|y| (y - mb).powi(2)).sum::<f64>()).sqrt()
+    };
+    let (arm_r, arm_l, hip_r, elbow_r) =
+        (col("arm_flex_r"), col("arm_flex_l"), col("hip_flexion_r"), col("elbow_flex_r"));
+    let (c_same, c_arms) = (corr(&arm_r, &hip_r), corr(&arm_r, &arm_l));
+    println!(
+        "arm flexion range R {:.1} L {:.1} deg, elbow R {:.1} deg; corr(arm_r, hip_r) {c_same:.2}, corr(arm_r, arm_l) {c_arms:.2}; RMS {:.4} m",
+        range(&arm_r),
+        range(&arm_l),
+        range(&elbow_r),
+        imp.report.rms_joint_error
+    );
+    assert!(range(&arm_r) > 15.0 && range(&arm_l) > 15.0, "the arms do not swing");
+    assert!(range(&elbow_r) > 10.0, "the elbow does not move");
+    assert!(c_same < -0.5 && c_arms < -0.5, "the arms do not swing against the legs");
+    // The legs' fit is the arm-less one's (gait2392 on this clip: 0.0035 m).
+    assert!(imp.report.rms_joint_error < 0.005, "{}", imp.report.rms_joint_error);
+}
