@@ -393,9 +393,8 @@ impl ArmStage {
         let mut hold = vec![ARM_STAGE_HOLD; model.nq()];
         for j in model.joints() {
             if below_humerus(j.child) {
-                for c in j.q_start..j.q_start + j.nq {
-                    hold[c] = solver.regularization[c];
-                }
+                let coords = j.q_start..j.q_start + j.nq;
+                hold[coords.clone()].copy_from_slice(&solver.regularization[coords]);
             }
         }
         Some(Self {
