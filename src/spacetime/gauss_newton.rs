@@ -3,7 +3,8 @@
 //!
 //! Each iteration solves `(H + μ D) δ = −g` (banded, bordered by the duration; `D` the running
 //! maximum of `diag H`, Moré's scaling), and takes the step when the objective falls by a
-//! fraction `ρ > 10⁻⁴` of the decrease the model predicts; `μ` follows Nielsen's update (shrink by
+//! fraction `ρ > 10⁻⁴` of the decrease the model predicts (a trial's value is computed first,
+//! its derivatives and normal equations only for a step taken); `μ` follows Nielsen's update (shrink by
 //! up to 3 on good steps, double and keep doubling on refused ones). Every step is a decrease,
 //! so the last iterate is the best.
 //!
@@ -115,14 +116,20 @@ pub(super) fn optimize(
             return finish(x, terms, iterations, evaluations, Status::MaxIterations, reason, history);
         }
         let x_trial = &x + &delta;
-        let trial = problem.evaluate_normal(&x_trial, &mut g_trial, &mut trial_normal);
+        // The trial's value first (no derivatives: about a sixth of a full evaluation); its
+        // gradient and normal equations only when the step is taken.
+        let mut trial = problem.evaluate(&x_trial, None);
         evaluations += 1;
-        let rho = match &trial {
-            Ok(t) if t.total.is_finite() && g_trial.iter().all(|v| v.is_finite()) => {
-                (terms.total - t.total) / predicted
-            }
+        let mut rho = match &trial {
+            Ok(t) if t.total.is_finite() => (terms.total - t.total) / predicted,
             _ => f64::NEG_INFINITY,
         };
+        if rho > ACCEPT {
+            trial = problem.evaluate_normal(&x_trial, &mut g_trial, &mut trial_normal);
+            if !matches!(&trial, Ok(t) if t.total.is_finite() && g_trial.iter().all(|v| v.is_finite())) {
+                rho = f64::NEG_INFINITY;
+            }
+        }
         if rho > ACCEPT {
             let Ok(t) = trial else { unreachable!("an accepted trial evaluated") };
             x = x_trial;
