@@ -11,9 +11,9 @@ use sinew::transform::{Conditions, Gravity, Repetitions, TransformOptions};
 use crate::camera::OrbitCamera;
 
 /// The strength groups the panel offers (names the importer adds to gait2392; see
-/// `sinew::model::strength`): each leg, then hip flexors, hip extensors, knee extensors and
-/// plantarflexors per side.
-pub const STRENGTH_GROUPS: [&str; 10] = [
+/// `sinew::model::strength`): each leg, then hip flexors, hip extensors, knee extensors,
+/// plantarflexors, and the targeted weaknesses' hip abductors and dorsiflexors per side.
+pub const STRENGTH_GROUPS: [&str; 14] = [
     "right_leg",
     "left_leg",
     "hip_flexors_r",
@@ -24,6 +24,10 @@ pub const STRENGTH_GROUPS: [&str; 10] = [
     "knee_extensors_l",
     "plantarflexors_r",
     "plantarflexors_l",
+    "hip_abductors_r",
+    "hip_abductors_l",
+    "dorsiflexors_r",
+    "dorsiflexors_l",
 ];
 
 /// The conditions panel's values.
