@@ -29,7 +29,7 @@ pub use conditions::{
     Conditions, ConditionsError, DEFAULT_EFFORT_WEIGHT, DEFAULT_STYLE_WEIGHT, Gravity, MAX_EFFORT_WEIGHT, Repetitions,
 };
 pub use fatigue::fatigue_params;
-pub use report::{FEASIBLE_RESIDUAL_RMS, PassReport, ResidualSummary, TransformReport};
+pub use report::{FEASIBLE_RESIDUAL_RMS, PassReport, ResidualSummary, TransformReport, Verdict};
 pub use signature::{Signature, kick_window, signature};
 pub use window::{WINDOW_PADDING, WindowReport, padded_span, transform_window};
 

@@ -169,6 +169,55 @@ impl TransformReport {
     pub fn last(&self) -> Option<&PassReport> {
         self.passes.last()
     }
+
+    /// What a user is told about the result, in one line: failed, not feasible (residual
+    /// left, where and on what), not converged, or converged and feasible; the CLI and the
+    /// viewer show it.
+    #[must_use]
+    pub fn verdict(&self) -> (Verdict, String) {
+        if let Some(p) = self.passes.iter().find(|p| matches!(p.status, Status::Failed | Status::Cancelled)) {
+            return (Verdict::Failed, format!("{} {:?}: {}", p.name, p.status, p.reason));
+        }
+        let Some(last) = self.last() else { return (Verdict::Failed, "no pass ran".to_string()) };
+        let unconverged: Vec<String> = self
+            .passes
+            .iter()
+            .filter(|p| p.status != Status::Converged)
+            .map(|p| format!("{} {} after {} iterations", p.name, status_words(&p.status), p.iterations))
+            .collect();
+        let converged =
+            if unconverged.is_empty() { String::new() } else { format!("; not converged: {}", unconverged.join(", ")) };
+        if !last.residual.feasible {
+            return (Verdict::NotFeasible, format!("{}{converged}", last.residual.describe()));
+        }
+        if !unconverged.is_empty() {
+            return (Verdict::NotConverged, format!("{}{converged}", last.residual.describe()));
+        }
+        (Verdict::Feasible, format!("converged, {}", last.residual.describe()))
+    }
+}
+
+/// How a result stands ([`TransformReport::verdict`]), worst first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// A pass failed or was cancelled.
+    Failed,
+    /// More residual is left than [`FEASIBLE_RESIDUAL_RMS`]: the changed body cannot do it.
+    NotFeasible,
+    /// Feasible, but a pass stopped before its convergence test held.
+    NotConverged,
+    /// Every pass converged and the residual left is feasible.
+    Feasible,
+}
+
+fn status_words(s: &Status) -> &'static str {
+    match s {
+        Status::Converged => "converged",
+        Status::MaxIterations => "stopped at its iteration limit",
+        Status::Stalled => "stalled",
+        Status::Cancelled => "cancelled",
+        Status::Failed => "failed",
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -201,7 +250,62 @@ pub(super) fn pass_report(
 
 #[cfg(test)]
 mod tests {
-    use super::{FrameResults, ResidualSummary};
+    use super::{FrameResults, PassReport, ResidualSummary, Status, TransformReport, Verdict};
+
+    fn report(passes: &[(Status, f64)]) -> TransformReport {
+        TransformReport {
+            conditions: crate::transform::Conditions::default(),
+            input: crate::transform::Signature::default(),
+            passes: passes
+                .iter()
+                .enumerate()
+                .map(|(k, (status, rms))| PassReport {
+                    name: if k == 0 { "first pass".into() } else { "second pass".into() },
+                    before: Default::default(),
+                    after: Default::default(),
+                    iterations: 7,
+                    evaluations: 9,
+                    status: status.clone(),
+                    reason: "why".into(),
+                    seconds: 0.1,
+                    j_history: Vec::new(),
+                    residual: ResidualSummary {
+                        rms: *rms,
+                        feasible: *rms <= super::FEASIBLE_RESIDUAL_RMS,
+                        worst_coordinates: vec![("knee_angle_r".into(), *rms)],
+                        spans: vec![(0.2, 0.3, 3.0 * rms)],
+                    },
+                    signature: Default::default(),
+                    mean_capacity: 1.0,
+                    min_capacity: 1.0,
+                })
+                .collect(),
+            seconds: 0.2,
+            window: None,
+        }
+    }
+
+    /// Each state of a result gets its verdict, the worst one winning.
+    #[test]
+    fn the_verdict_says_failed_not_feasible_not_converged_or_feasible() {
+        let (v, text) = report(&[(Status::Converged, 0.1), (Status::Converged, 0.5)]).verdict();
+        assert_eq!(v, Verdict::Feasible, "{text}");
+        assert!(text.starts_with("converged, feasible"), "{text}");
+        let (v, text) = report(&[(Status::Converged, 0.1), (Status::Stalled, 0.5)]).verdict();
+        assert_eq!(v, Verdict::NotConverged, "{text}");
+        assert!(text.contains("not converged: second pass stalled after 7 iterations"), "{text}");
+        let (v, text) = report(&[(Status::Converged, 0.1), (Status::Converged, 6.0)]).verdict();
+        assert_eq!(v, Verdict::NotFeasible, "{text}");
+        assert!(
+            text.contains("NOT feasible") && text.contains("knee_angle_r 6.0") && text.contains("0.20–0.30 s"),
+            "{text}"
+        );
+        let (v, text) = report(&[(Status::MaxIterations, 0.1), (Status::Converged, 6.0)]).verdict();
+        assert_eq!(v, Verdict::NotFeasible, "{text}");
+        assert!(text.contains("first pass stopped at its iteration limit"), "{text}");
+        let (v, text) = report(&[(Status::Failed, 0.1)]).verdict();
+        assert_eq!(v, Verdict::Failed, "{text}");
+    }
 
     fn frames(plan: Vec<Vec<bool>>) -> FrameResults {
         let n = plan.len();

@@ -181,6 +181,16 @@ fn job_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, released: bool, out: &mut Vec<Co
             ui.add(egui::ProgressBar::new(0.0).text("setting up..."));
         }
     } else if let Some(r) = &ctx.state.result {
+        // The verdict first, in its colour: what the result can be trusted for.
+        let (verdict, text) = r.transformed.report.verdict();
+        let colour = match verdict {
+            sinew::transform::Verdict::Feasible => egui::Color32::from_rgb(90, 190, 100),
+            sinew::transform::Verdict::NotConverged => egui::Color32::from_rgb(230, 160, 40),
+            sinew::transform::Verdict::NotFeasible | sinew::transform::Verdict::Failed => {
+                egui::Color32::from_rgb(230, 80, 70)
+            }
+        };
+        ui.colored_label(colour, format!("result: {text}"));
         for pass in &r.transformed.report.passes {
             ui.monospace(format!(
                 "{}: J {:.3e} -> {:.3e} ({} it, {:?}, residual RMS {:.2})",

@@ -82,8 +82,13 @@ fn strength_slider_then_transform_shows_a_result() {
     let shown = app.state.shown().unwrap();
     assert!(shown.activations.is_some());
     assert!((shown.duration() - 0.6).abs() < 0.05, "cropped motion, duration {}", shown.duration());
-    // The status line reports it.
+    // The status line reports it, and the verdict says what it is worth: 5 iterations per
+    // pass neither converge nor reach a feasible residual.
     h.get_by_label_contains("transformed in");
+    let (verdict, text) = report.verdict();
+    assert_ne!(verdict, sinew::transform::Verdict::Feasible, "{text}");
+    println!("verdict: {text}");
+    h.get_by_label_contains(&format!("result: {}", text.chars().take(20).collect::<String>()));
 }
 
 #[test]
