@@ -356,6 +356,17 @@ const ARM_TARGET_WEIGHT: f64 = 1.0;
 /// the arms' fit.
 const ARM_STAGE_HOLD: f64 = 1e8;
 
+/// The arms' own pull toward their warm start (the previous frames' motion carried on) in
+/// their fit \[per rad²\]: two points per arm leave the humerus's twist and the forearm's
+/// rotation undetermined when the elbow is nearly straight, and unregularized they flip between
+/// frames (the CMU kick on Hamner: up to 10,700°/s).
+const ARM_REGULARIZATION: f64 = 1e-3;
+
+/// The arms' pull toward the default pose in their fit \[per rad²\] (beside
+/// [`ARM_REGULARIZATION`]'s toward the warm start): without it a twist the points do not fix
+/// drifts to its range's end and flips back (the kick: 7,100°/s).
+const ARM_DEFAULT_PULL: f64 = 3e-4;
+
 /// The second stage of each frame's fit when the arms have targets: the elbows and wrists alone,
 /// every other coordinate held at the first stage's pose (weights, regularization and
 /// reference swapped in place: no allocation per frame).
@@ -393,8 +404,9 @@ impl ArmStage {
         let mut hold = vec![ARM_STAGE_HOLD; model.nq()];
         for j in model.joints() {
             if below_humerus(j.child) {
-                let coords = j.q_start..j.q_start + j.nq;
-                hold[coords.clone()].copy_from_slice(&solver.regularization[coords]);
+                for c in j.q_start..j.q_start + j.nq {
+                    hold[c] = solver.regularization[c].max(ARM_REGULARIZATION);
+                }
             }
         }
         Some(Self {
@@ -423,11 +435,16 @@ impl ArmStage {
             o.weight = 0.0;
         }
         solver.regularization.copy_from_slice(&self.hold);
+        // Held at the first stage's pose; the arms pulled weakly toward their warm start (the
+        // last frames' motion carried on), which keeps an undetermined twist continuous, and
+        // more weakly toward the default pose, which keeps it from running off: the two pulls
+        // as one, toward their weighted mean.
         solver.reference.copy_from_slice(q);
-        // Arm coordinates keep their own (weak) pull toward the default pose.
+        let w = ARM_REGULARIZATION + ARM_DEFAULT_PULL;
         for (c, h) in self.hold.iter().enumerate() {
             if *h < ARM_STAGE_HOLD {
-                solver.reference[c] = self.reference[c];
+                solver.reference[c] = (ARM_REGULARIZATION * q[c] + ARM_DEFAULT_PULL * self.reference[c]) / w;
+                solver.regularization[c] = (self.regularization[c] - ARM_REGULARIZATION).max(0.0) + w;
             }
         }
         solver.solve(model, q, positions, rotations);
