@@ -221,6 +221,11 @@ fn optimizer_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, out: &mut Vec<Command>) {
         ui.checkbox(&mut j.auto_run, "re-run on slider release");
         ui.checkbox(&mut j.zmp_balance, "paper's ZMP balance term (no chosen ground reaction)");
         contact_ui(ui, &mut j.contact);
+        ui.add(
+            egui::Slider::new(&mut j.contact_edge, 0.0..=0.15)
+                .suffix(" s")
+                .text("stance edges (stance timing may move; 0 = the plan)"),
+        );
         if j != ctx.settings.job {
             out.push(Command::SetJob(j));
         }

@@ -171,6 +171,10 @@ pub struct JobSettings {
     /// Which contact points may push: the facade's settings, as `sinew transform
     /// --contact-height/--contact-speed/--treadmill` (resolved on the motion when a job starts).
     pub contact: ContactSettings,
+    /// Stance edges \[s\], as `sinew transform --contact-edge`: near a planned heel strike or
+    /// toe-off a contact point may push as much as it is low, so stance timing can move (0: the
+    /// plan alone).
+    pub contact_edge: f64,
 }
 
 impl Default for JobSettings {
@@ -183,6 +187,7 @@ impl Default for JobSettings {
             auto_run: false,
             zmp_balance: false,
             contact: ContactSettings::default(),
+            contact_edge: 0.0,
         }
     }
 }
@@ -196,6 +201,7 @@ impl JobSettings {
             first_pass_iterations: self.first_pass_iterations,
             iterations: self.iterations,
             balance: if self.zmp_balance { BalanceTerm::Zmp } else { BalanceTerm::RootResidual },
+            contact_edge: self.contact_edge,
             ..TransformOptions::default()
         }
     }

@@ -46,7 +46,12 @@ fn a_saved_session_restores_the_conditions() {
     c.band_on = true;
     c.band_stiffness = 200.0;
     c.height_factor = 1.1;
+    c.effort_weight = 10.0;
+    c.style_weight = 200.0;
     app.apply(Command::SetConditions(c.clone()));
+    let mut job = app.settings.job.clone();
+    job.contact_edge = 0.1;
+    app.apply(Command::SetJob(job));
     app.apply(Command::Open("kick_front".into()));
     app.apply(Command::SaveSession(path.clone()));
     assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
@@ -57,6 +62,10 @@ fn a_saved_session_restores_the_conditions() {
     assert_eq!(other.settings.conditions, c);
     assert_eq!(other.state.motion_name, "kick_front");
     assert_eq!(other.settings.conditions.to_conditions(), c.to_conditions());
+    // The changed body's preference and the stance edges reach the facade.
+    let conditions = other.settings.conditions.to_conditions();
+    assert_eq!((conditions.effort_weight, conditions.style_weight), (Some(10.0), Some(200.0)));
+    assert_eq!(other.settings.job.options().contact_edge, 0.1);
 
     // A file that is not a session.
     std::fs::write(&path, "{ not json").unwrap();
