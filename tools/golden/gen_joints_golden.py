@@ -58,11 +58,17 @@ def build(name, kinds, seed):
     return m, state
 
 
-def zoo(outdir, written):
-    m, state = build("joint_zoo", ZOO, 16)
-    path = os.path.join(outdir, "joint_zoo.osim")
+def build_and_write(name, kinds, seed, outdir, written):
+    """`build`, then the model written as <outdir>/<name>.osim (committed with its fixtures)."""
+    m, state = build(name, kinds, seed)
+    path = os.path.join(outdir, "%s.osim" % name)
     m.printToXML(path)
     written.append((path, 0, os.path.getsize(path)))
+    return m, state
+
+
+def zoo(outdir, written):
+    m, state = build_and_write("joint_zoo", ZOO, 16, outdir, written)
     coords = idg.coords_of(m)
     names = [c.getName() for c in coords]
     rng = np.random.default_rng(17)
@@ -86,10 +92,7 @@ def zoo(outdir, written):
 
 
 def chain(outdir, written):
-    m, state = build("joint_chain", CHAIN, 18)
-    path = os.path.join(outdir, "joint_chain.osim")
-    m.printToXML(path)
-    written.append((path, 0, os.path.getsize(path)))
+    m, state = build_and_write("joint_chain", CHAIN, 18, outdir, written)
     coords = idg.coords_of(m)
     uidx = idg.u_index_map(m, state, coords)
     rng = np.random.default_rng(19)
