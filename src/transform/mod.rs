@@ -30,7 +30,7 @@ pub use conditions::{
 };
 pub use fatigue::fatigue_params;
 pub use report::{FEASIBLE_RESIDUAL_RMS, PassReport, ResidualSummary, TransformReport, Verdict};
-pub use signature::{Signature, kick_window, signature};
+pub use signature::{Signature, kick_window, signature, stance_spans};
 pub use window::{WINDOW_PADDING, WindowReport, padded_span, transform_window};
 
 use crate::spacetime::{

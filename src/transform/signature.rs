@@ -201,6 +201,58 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
     Ok(s)
 }
 
+/// Stance per foot as a biomechanist measures it on a motion: the stretches of time \[s\]
+/// during which any of the foot's contact points touches under `thresholds` (height and speed
+/// relative to the belt), sampled at `rate` \[Hz\]; index 0 the right foot, 1 the left (by the
+/// contact points' `_r`/`_l` names). A model without contact points gives none.
+#[must_use]
+pub fn stance_spans(
+    model: &Model,
+    motion: &Motion,
+    thresholds: &sinew_dynamics::ContactThresholds,
+    rate: f64,
+) -> [Vec<(f64, f64)>; 2] {
+    let nq = model.nq();
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = ((motion.duration * rate).round() as usize).max(1);
+    let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+    let mut kin = sinew_model::Data::new(model);
+    let mut states = Vec::new();
+    let mut spans: [Vec<(f64, f64)>; 2] = [Vec::new(), Vec::new()];
+    let mut open: [Option<f64>; 2] = [None, None];
+    let mut last = 0.0;
+    for k in 0..=n {
+        #[allow(clippy::cast_precision_loss)]
+        let t = motion.duration * k as f64 / n as f64;
+        motion.eval(t, &mut q, &mut v, &mut a);
+        sinew_model::forward_kinematics(model, &mut kin, &q);
+        sinew_dynamics::contact::contact_states(model, &kin, &v, thresholds, &mut states);
+        let mut touching = [false; 2];
+        for (cp, st) in model.contact_points().iter().zip(&states) {
+            if let Some(f) = foot_of(&cp.name) {
+                touching[f] |= st.touching;
+            }
+        }
+        for f in 0..2 {
+            match (open[f], touching[f]) {
+                (None, true) => open[f] = Some(t),
+                (Some(t0), false) => {
+                    spans[f].push((t0, last));
+                    open[f] = None;
+                }
+                _ => {}
+            }
+        }
+        last = t;
+    }
+    for f in 0..2 {
+        if let Some(t0) = open[f] {
+            spans[f].push((t0, last));
+        }
+    }
+    spans
+}
+
 /// A motion's kick: the window around the first clear peak of the higher-kicking ankle, from
 /// the last moment the foot was near the ground before it to the first after it, padded by
 /// `pad` seconds. Returns `(t0, t1, kicking foot: 0 right / 1 left)`.

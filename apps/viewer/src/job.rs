@@ -47,6 +47,10 @@ pub struct Outcome {
     /// The contact plan's support check on the input (`sinew::contact_plan`): where the data
     /// give no stance where the dynamics need one, with the likely fix.
     pub contact_warnings: Vec<String>,
+    /// The gait diagram: stance per foot (0 right, 1 left) on the original (the transformed
+    /// window of it) and on the result, measured from foot heights and speeds
+    /// (`sinew::transform::stance_spans`, the job's contact thresholds) \[s\].
+    pub gait: [[Vec<(f64, f64)>; 2]; 2],
 }
 
 /// What the worker sends.
@@ -180,7 +184,23 @@ fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: 
         }
         .map_err(|e| format!("the transformation failed: {e}"))?;
         let track = result_track(&input.base, &input.conditions, &transformed).map_err(|e| format!("{e:#}"))?;
-        Ok::<_, String>(Outcome { transformed, track, conditions: input.conditions.clone(), belt, contact_warnings })
+        let original = match input.window {
+            Some((t0, t1)) => sinew::input::crop(&input.motion, t0, t1).map_err(|e| format!("{e}"))?,
+            None => input.motion.clone(),
+        };
+        let rate = options.sample_rate;
+        let gait = [
+            sinew::transform::stance_spans(&model, &original, &options.contact, rate),
+            sinew::transform::stance_spans(&transformed.model, &transformed.motion, &options.contact, rate),
+        ];
+        Ok::<_, String>(Outcome {
+            transformed,
+            track,
+            conditions: input.conditions.clone(),
+            belt,
+            contact_warnings,
+            gait,
+        })
     }));
     let msg = match result {
         Ok(Ok(outcome)) => JobMsg::Done(Box::new(outcome)),

@@ -380,6 +380,11 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         }
     });
 
+    // The gait diagram, once there is a result: stance bars per foot, original against result.
+    if let Some(r) = result {
+        gait_diagram(ui, &r.gait);
+    }
+
     ui.strong("muscle activations (rows: muscles, time ->)");
     if let Some(tex) = &ctx.state.heatmap {
         let w = ui.available_width();
@@ -429,6 +434,26 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         out.push(Command::SetView(view));
     }
     out
+}
+
+/// Stance bars per foot (from foot heights and speeds): rows, top to bottom, right foot
+/// original and result, left foot original and result; time in seconds.
+fn gait_diagram(ui: &mut egui::Ui, gait: &[[Vec<(f64, f64)>; 2]; 2]) {
+    ui.strong("gait diagram: stance per foot [s] (rows: R original, R result, L original, L result)");
+    let colours = [Color32::from_rgb(140, 170, 220), Color32::from_rgb(240, 150, 60)];
+    let names = ["original", "result"];
+    Plot::new("plot-gait").height(70.0).legend(Legend::default()).show_y(false).show(ui, |p| {
+        for foot in 0..2 {
+            for (k, name) in names.iter().enumerate() {
+                // Right foot on top: rows 3 and 2, left 1 and 0.
+                #[allow(clippy::cast_precision_loss)]
+                let y = (3 - 2 * foot - k) as f64;
+                for (t0, t1) in &gait[k][foot] {
+                    p.line(Line::new(*name, vec![[*t0, y], [*t1, y]]).color(colours[k]).width(6.0));
+                }
+            }
+        }
+    });
 }
 
 /// The activation colour scale (0 ... 1).

@@ -88,6 +88,10 @@ fn strength_slider_then_transform_shows_a_result() {
     let (verdict, text) = report.verdict();
     assert_ne!(verdict, sinew::transform::Verdict::Feasible, "{text}");
     println!("verdict: {text}");
+    // The gait diagram: stance on both feet in the original and in the result.
+    println!("gait: {:?}", result.gait);
+    assert!(result.gait.iter().all(|motion| motion.iter().all(|foot| !foot.is_empty())), "{:?}", result.gait);
+    h.get_by_label_contains("gait diagram");
     h.get_by_label_contains(&format!("result: {}", text.chars().take(20).collect::<String>()));
 }
 
