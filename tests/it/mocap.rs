@@ -303,3 +303,28 @@ fn issue_16_hamner_s_arm_twists_do_not_flip_in_the_kick() {
     println!("fastest arm coordinate: {} at {:.1} rad/s", worst.1, worst.0);
     assert!(worst.0 < 60.0, "{} jumps at {:.0} rad/s", worst.1, worst.0);
 }
+
+/// The gait diagram's stance (`sinew::transform::stance_spans`) on the embedded walk: stances
+/// alternate with double support between them, as the contact phases above, and their time
+/// adds up to the signature's stance fraction.
+#[test]
+fn stance_spans_of_the_embedded_walk_alternate_and_match_the_signature() {
+    let base = sinew::gait2392();
+    let opened = sinew::input::open_motion("walk", &base, "gait2392", &Default::default()).unwrap();
+    let model = opened.spec.compile().unwrap();
+    let options = sinew::spacetime::SpacetimeOptions::new(&model);
+    let spans = sinew::transform::stance_spans(&model, &opened.motion, &options.thresholds, options.sample_rate);
+    let sig = sinew::transform::signature(&model, &opened.motion, &options).unwrap();
+    println!("stance spans: {spans:?}");
+    for f in 0..2 {
+        assert!((2..=4).contains(&spans[f].len()), "foot {f}: {:?}", spans[f]);
+        assert!(spans[f].windows(2).all(|w| w[0].1 < w[1].0), "ordered, apart");
+        let down: f64 = spans[f].iter().map(|(a, b)| b - a).sum::<f64>() / opened.motion.duration;
+        // Spans measure between samples; the signature counts samples (one per 1/60 s more).
+        let slack = 2.0 * spans[f].len() as f64 / (options.sample_rate * opened.motion.duration);
+        assert!((down - sig.stance_fraction[f]).abs() <= slack, "foot {f}: {down} against {}", sig.stance_fraction[f]);
+    }
+    // Each right stance overlaps a left one (double support) and vice versa.
+    let overlaps = |a: &(f64, f64), b: &(f64, f64)| a.0 < b.1 && b.0 < a.1;
+    assert!(spans[0].iter().all(|r| spans[1].iter().any(|l| overlaps(r, l))));
+}
