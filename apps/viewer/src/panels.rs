@@ -409,7 +409,7 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         p.line(Line::new("|s|", s));
     });
 
-    ui.strong("kick height per repetition [m]");
+    // Shown only when it applies: a result with repetitions.
     let reps: Vec<[f64; 2]> = result
         .map(|r| {
             r.transformed
@@ -425,10 +425,13 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
                 .collect()
         })
         .unwrap_or_default();
-    Plot::new("plot-reps").height(h).show(ui, |p| {
-        p.line(Line::new("ankle peak", reps.clone()));
-        p.points(Points::new("repetitions", reps).radius(3.0));
-    });
+    if !reps.is_empty() {
+        ui.strong("kick height per repetition [m]");
+        Plot::new("plot-reps").height(h).show(ui, |p| {
+            p.line(Line::new("ankle peak", reps.clone()));
+            p.points(Points::new("repetitions", reps).radius(3.0));
+        });
+    }
 
     if view != ctx.settings.view {
         out.push(Command::SetView(view));
