@@ -4,11 +4,15 @@
 //! (foot heights and speeds, as a biomechanist would) against the control.
 //!
 //!     cargo run --release --example weakness [-- [CLIP] [--window=T0,T1] [--effort=E]
-//!         [--style=W] [--tempo=W] [--contact-edge=S] [CASE ...]]
+//!         [--style=W] [--tempo=W] [--contact-edge=S] [--reserve=K] [CASE ...]]
 //!
 //! `CLIP` is the embedded `walk` (default) or a BVH/.mot file; CASE is `leg`, `abductors`,
 //! `dorsiflexors` or `plantarflexors`. The options set [`Conditions::effort_weight`],
-//! [`Conditions::style_weight`], the tempo weight and [`TransformOptions::contact_edge`].
+//! [`Conditions::style_weight`], the tempo weight and [`TransformOptions::contact_edge`];
+//! `--reserve=K` (a diagnostic) makes every term but the per-frame problem K times lighter in
+//! the passes after the first, as if residuals and effort weighed K times more. With
+//! `WEAKNESS_TRACE=1` each run prints its right ankle angle and residual per frame, with the
+//! contact plan. The residual's worst coordinates, spans and terms go to standard error.
 
 use sinew::prelude::*;
 use sinew::transform::{PassReport, Signature};
