@@ -263,15 +263,8 @@ impl App {
 
     fn on_result(&mut self, ctx: Option<&egui::Context>, outcome: Outcome, cancelled: bool) {
         let report = &outcome.transformed.report;
-        // Converged or not, feasible or not: said plainly.
-        let verdict = report.last().map_or_else(String::new, |p| {
-            let converged = report.passes.iter().all(|q| q.status == sinew::spacetime::Status::Converged);
-            format!(
-                "{}; {}",
-                if converged { "converged" } else { "NOT converged (raise the iterations)" },
-                p.residual.describe()
-            )
-        });
+        // Converged or not, feasible or not: said plainly (the panel shows it in colour too).
+        let (_, verdict) = report.verdict();
         self.state.status = format!(
             "{} in {:.1} s: {verdict}{}",
             if cancelled { "cancelled; best iterate shown" } else { "transformed" },
