@@ -203,8 +203,9 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
 
 /// Stance per foot as a biomechanist measures it on a motion: the stretches of time \[s\]
 /// during which any of the foot's contact points touches under `thresholds` (height and speed
-/// relative to the belt), sampled at `rate` \[Hz\]; index 0 the right foot, 1 the left (by the
-/// contact points' `_r`/`_l` names). A model without contact points gives none.
+/// relative to the belt), sampled at `rate` \[Hz\], gaps of less than 2.5 samples closed; index 0
+/// the right foot, 1 the left (by the contact points' `_r`/`_l` names). A model without contact
+/// points gives none.
 #[must_use]
 pub fn stance_spans(
     model: &Model,
@@ -249,6 +250,17 @@ pub fn stance_spans(
         if let Some(t0) = open[f] {
             spans[f].push((t0, last));
         }
+        // A foot that lifts for one or two samples has not left the ground: such gaps (a point
+        // flickering at the height threshold) are closed.
+        let gap = 2.5 / rate;
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(spans[f].len());
+        for &(a, b) in &spans[f] {
+            match merged.last_mut() {
+                Some(prev) if a - prev.1 < gap => prev.1 = b,
+                _ => merged.push((a, b)),
+            }
+        }
+        spans[f] = merged;
     }
     spans
 }

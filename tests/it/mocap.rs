@@ -318,7 +318,8 @@ fn stance_spans_of_the_embedded_walk_alternate_and_match_the_signature() {
     println!("stance spans: {spans:?}");
     for f in 0..2 {
         assert!((2..=4).contains(&spans[f].len()), "foot {f}: {:?}", spans[f]);
-        assert!(spans[f].windows(2).all(|w| w[0].1 < w[1].0), "ordered, apart");
+        // Ordered, and apart by more than a flicker at the height threshold.
+        assert!(spans[f].windows(2).all(|w| w[1].0 - w[0].1 >= 2.5 / options.sample_rate), "{:?}", spans[f]);
         let down: f64 = spans[f].iter().map(|(a, b)| b - a).sum::<f64>() / opened.motion.duration;
         // Spans measure between samples; the signature counts samples (one per 1/60 s more).
         let slack = 2.0 * spans[f].len() as f64 / (options.sample_rate * opened.motion.duration);
