@@ -147,3 +147,14 @@ fn an_opensim_3_file_imports_as_the_same_model_as_its_opensim_4_form() {
     println!("3.x against 4.x: poses {worst_pose:.1e}, lengths {worst_length:.1e} m, moment arms {worst_arm:.1e} m");
     assert!(worst_pose < 1e-12 && worst_length < 1e-12 && worst_arm < 1e-12);
 }
+
+/// `sinew model info` says what an import approximated (here: a ball joint's angles).
+#[test]
+fn model_info_prints_the_import_notes() {
+    let out =
+        crate::common::sinew().args(["model", "info"]).arg(crate::common::golden("joint_zoo.osim")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (stderr, stdout) = (String::from_utf8_lossy(&out.stderr), String::from_utf8_lossy(&out.stdout));
+    assert!(stderr.contains("note: ball and free joints") && stderr.contains("gimbal lock"), "{stderr}");
+    assert!(stdout.contains("coordinates: 16"), "{stdout}");
+}

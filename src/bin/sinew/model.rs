@@ -1,6 +1,6 @@
 //! Model inspection and conversion.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Subcommand;
 
 use crate::args::*;
@@ -27,7 +27,18 @@ pub enum ModelCommand {
 pub fn run(command: ModelCommand) -> Result<()> {
     match command {
         ModelCommand::Info { model } => {
-            print!("{}", sinew::output::tables::model_info(&load(&model)?));
+            // An imported model's notes (what was approximated or left out) come first.
+            if Path::new(&model).extension().is_some_and(|e| e.eq_ignore_ascii_case("osim")) {
+                let import =
+                    sinew::io::read_osim(Path::new(&model)).with_context(|| format!("loading model `{model}`"))?;
+                for note in &import.notes {
+                    eprintln!("note: {note}");
+                }
+                let compiled = import.spec.compile().with_context(|| format!("compiling model `{model}`"))?;
+                print!("{}", sinew::output::tables::model_info(&compiled));
+            } else {
+                print!("{}", sinew::output::tables::model_info(&load(&model)?));
+            }
         }
         ModelCommand::Convert { model, out } => {
             check_outputs(&[Path::new(&model)], &[("--out", &out, JSON)])?;
