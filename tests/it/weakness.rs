@@ -93,7 +93,8 @@ fn assert_all_hold(e: Experiment) {
 }
 
 /// Right hip abductors ×0.1: the trunk leans over the stance leg (Trendelenburg compensation;
-/// Moco's hip-abductor weakness example): lateral tilt range +3.9° (4.6° → 8.5°).
+/// Moco's hip-abductor weakness example): lateral tilt range +3.9° (4.6° → 8.5°) on the CMU
+/// walk. On a held-out walk (Bandai's turning walk) it is +0.6° only (docs/validation.md).
 #[test]
 fn weak_hip_abductors_lean_the_trunk_sideways() {
     assert_all_hold(Experiment::WeakAbductors);
