@@ -226,6 +226,11 @@ fn issue_14_out_of_range_numbers_are_refused_naming_the_range() {
         refused(&run(&[&"transform", &"--motion", &"walk", &flag, &value, &"--out", &out]), &[flag, range]);
     }
     refused(&run(&[&"export", &"walk", &"--rate", &"1e4", &"--out", &out]), &["--rate", "(0, 1000]"]);
+    // The changed body's effort weight is a conditions field: its range is the conditions'.
+    refused(
+        &run(&[&"transform", &"--motion", &"walk", &"--effort-weight", &"1000", &"--out", &out]),
+        &["effort_weight", "[0, 100]"],
+    );
     let (f, a) = (dir.join("f.sto"), dir.join("a.sto"));
     let so = |flag: &str, value: &str| {
         run(&[
