@@ -479,6 +479,12 @@ fn legend_bar(ui: &mut egui::Ui) {
     });
 }
 
+/// The camera presets of the 3D view: name, yaw and pitch \[rad\] (see
+/// [`crate::camera::OrbitCamera`]): the subject's side, its front (it walks toward the camera),
+/// and from above.
+pub const CAMERA_PRESETS: [(&str, f32, f32); 3] =
+    [("side", 0.0, 0.1), ("front", std::f32::consts::FRAC_PI_2, 0.1), ("top", 0.0, 1.45)];
+
 /// The 3D view: orbit (left drag), pan (right or middle drag), zoom (scroll), reset (double click
 /// or R); overlay toggles and the legend.
 pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
@@ -502,6 +508,16 @@ pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
             });
         if ui.button("Reset view").clicked() {
             out.push(Command::ResetView);
+        }
+    });
+    // Camera presets: the subject walks along +x, so the side view looks along −z.
+    ui.horizontal(|ui| {
+        ui.label("camera");
+        for (name, yaw, pitch) in CAMERA_PRESETS {
+            if ui.button(name).clicked() {
+                view.camera.yaw = yaw;
+                view.camera.pitch = pitch;
+            }
         }
     });
     let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());

@@ -135,6 +135,21 @@ fn play_pause_and_keyboard_step() {
     assert!(h.state().state.time > t);
 }
 
+/// The camera presets turn the view: front looks at the subject walking toward the camera, top
+/// from above.
+#[test]
+fn camera_presets_turn_the_view() {
+    let mut h = harness([1100.0, 700.0]);
+    h.run_steps(2);
+    h.get_by_label("front").click();
+    h.run_steps(2);
+    let cam = h.state().settings.view.camera;
+    assert!((cam.yaw - std::f32::consts::FRAC_PI_2).abs() < 1e-6 && cam.pitch < 0.2, "{cam:?}");
+    h.get_by_label("top").click();
+    h.run_steps(2);
+    assert!(h.state().settings.view.camera.pitch > 1.4);
+}
+
 /// Writes `docs/images/viewer.png`: the window after a transformation (right leg at 30 %),
 /// the original as a ghost beside it. Run on demand:
 /// `cargo test -p sinew-viewer --test it -- --ignored doc_screenshot`.
