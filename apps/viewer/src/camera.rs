@@ -42,6 +42,15 @@ impl OrbitCamera {
         proj * view
     }
 
+    /// [`OrbitCamera::view_proj`] of a world turned by `tilt` \[rad\] about ground's z axis, so
+    /// that a tilted gravity points down on screen and level ground shows as the slope it
+    /// stands for (uphill for a positive tilt, the subject walking along +x).
+    #[must_use]
+    pub fn view_proj_tilted(&self, target: Vec3, aspect: f32, tilt: f32) -> Mat4 {
+        let turn = Mat4::from_rotation_z(tilt);
+        self.view_proj(turn.transform_point3(target), aspect) * turn
+    }
+
     /// Orbits by a mouse drag of `(dx, dy)` points.
     pub fn orbit(&mut self, dx: f32, dy: f32) {
         self.yaw -= dx * 0.008;
@@ -60,5 +69,27 @@ impl OrbitCamera {
     /// Zooms by a scroll of `dy` points (positive: closer).
     pub fn zoom(&mut self, dy: f32) {
         self.distance = (self.distance * (-dy * 0.002).exp()).clamp(0.3, 30.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Turned by the tilt, a gravity tilted backwards points straight down on screen, and the
+    /// ground ahead (+x) rises: the uphill slope.
+    #[test]
+    fn a_tilted_world_turns_gravity_down() {
+        let tilt = 30_f32.to_radians();
+        let turn = Mat4::from_rotation_z(tilt);
+        let g = Vec3::new(-tilt.sin(), -tilt.cos(), 0.0);
+        assert!((turn.transform_vector3(g) - Vec3::new(0.0, -1.0, 0.0)).length() < 1e-6);
+        assert!(turn.transform_vector3(Vec3::X).y > 0.4);
+        // The camera's matrix is the untilted one of the turned world.
+        let cam = OrbitCamera::default();
+        let p = Vec3::new(0.3, 0.2, -0.1);
+        let a = cam.view_proj_tilted(Vec3::ZERO, 1.5, tilt) * p.extend(1.0);
+        let b = cam.view_proj(Vec3::ZERO, 1.5) * turn.transform_point3(p).extend(1.0);
+        assert!((a - b).length() < 1e-5);
     }
 }

@@ -539,7 +539,7 @@ pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     if let Some(scene) = &ctx.scene {
         let ppp = ui.ctx().pixels_per_point();
         let size = [(rect.width() * ppp).round() as u32, (rect.height() * ppp).round() as u32];
-        let u = uniforms(&view.camera, ctx.target, rect.width() / rect.height().max(1.0));
+        let u = uniforms(&view.camera, ctx.target, rect.width() / rect.height().max(1.0), ctx.state.gravity_tilt());
         ui.painter().add(egui_wgpu::Callback::new_paint_callback(
             rect,
             ViewportCallback { scene: scene.clone(), uniforms: u, size },

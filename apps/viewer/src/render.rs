@@ -67,10 +67,14 @@ pub struct Uniforms {
     pub light: [f32; 4],
 }
 
-/// The uniforms for a camera looking at `target` \[m\] with the viewport's `aspect` ratio.
+/// The uniforms for a camera looking at `target` \[m\] with the viewport's `aspect` ratio, the
+/// world turned by `tilt` \[rad\] so that gravity points down ([`OrbitCamera::view_proj_tilted`]).
 #[must_use]
-pub fn uniforms(camera: &OrbitCamera, target: glam::Vec3, aspect: f32) -> Uniforms {
-    Uniforms { view_proj: camera.view_proj(target, aspect).to_cols_array_2d(), light: [0.35, 0.9, 0.45, 0.0] }
+pub fn uniforms(camera: &OrbitCamera, target: glam::Vec3, aspect: f32, tilt: f32) -> Uniforms {
+    Uniforms {
+        view_proj: camera.view_proj_tilted(target, aspect, tilt).to_cols_array_2d(),
+        light: [0.35, 0.9, 0.45, 0.0],
+    }
 }
 
 struct Target {

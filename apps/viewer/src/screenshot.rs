@@ -83,7 +83,7 @@ pub fn screenshot(options: &ScreenshotOptions) -> Result<image::RgbaImage> {
     let target =
         build_frame(&mut buffers, &app.state, &app.settings.view, Some(&mut main), ghost.as_mut(), options.time);
     let aspect = options.size[0] as f32 / options.size[1].max(1) as f32;
-    let u = uniforms(&app.settings.view.camera, target, aspect);
+    let u = uniforms(&app.settings.view.camera, target, aspect, app.state.gravity_tilt());
     crate::render::render_offscreen_on(&buffers, &u, options.size, options.backends)
 }
 

@@ -63,6 +63,19 @@ impl Runtime {
         }
     }
 
+    /// How far the shown result's gravity is tilted about ground's z axis \[rad\] (positive:
+    /// backwards, an uphill slope), 0 for the input or the model's gravity: the 3D view turns
+    /// the world by it so that gravity points down.
+    #[must_use]
+    pub fn gravity_tilt(&self) -> f32 {
+        let Some(r) = &self.result else { return 0.0 };
+        match &r.conditions.gravity {
+            sinew::transform::Gravity::Tilt { degrees } => degrees.to_radians() as f32,
+            sinew::transform::Gravity::Vector(g) if g[0] != 0.0 || g[1] != 0.0 => (-g[0]).atan2(-g[1]) as f32,
+            _ => 0.0,
+        }
+    }
+
     /// The track shown: the result if any, else the input.
     #[must_use]
     pub fn shown(&self) -> Option<&Track> {
