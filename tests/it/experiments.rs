@@ -5,7 +5,7 @@
 use sinew::experiments::{Experiment, ExperimentOptions, Outcome, run_experiment, write_outcome};
 use sinew::spacetime::Control;
 
-fn run(e: Experiment) -> Outcome {
+pub(crate) fn run(e: Experiment) -> Outcome {
     run_with(e, &ExperimentOptions::default())
 }
 

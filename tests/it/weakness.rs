@@ -4,9 +4,8 @@
 //! literature reports, on the embedded walk (no `../shared` needed).
 
 use sinew::dynamics::Environment;
-use sinew::experiments::{Experiment, ExperimentOptions, run_experiment};
+use sinew::experiments::Experiment;
 use sinew::frame::{BalanceMode, Contacts, FrameInput, FrameOptions, FrameProblem, Request};
-use sinew::spacetime::Control;
 
 /// One frame of the embedded walk in right stance: with the right soleus at half strength
 /// and its capacity nowhere near binding, the effort `(f/(s F0))²` costs its force four times
@@ -72,24 +71,11 @@ fn a_weakened_muscle_hands_its_load_to_its_synergists_before_its_capacity_binds(
     );
 }
 
-fn checks(e: Experiment) -> Vec<(String, bool)> {
-    let start = std::time::Instant::now();
-    let outcome = run_experiment(e, &ExperimentOptions::default(), &mut |_, _| Control::Continue)
-        .unwrap_or_else(|err| panic!("{}: {err}", e.name()));
-    println!("== {} ({:.1} s)", e.name(), start.elapsed().as_secs_f64());
-    for f in &outcome.figures {
-        println!("  {:<72} {:.6}", f.name, f.value);
-    }
-    outcome.checks.into_iter().map(|c| (c.claim, c.holds)).collect()
-}
-
+/// The experiment's checks all hold: the signature and both passes converged (the runner of
+/// the paper's six, `experiments::run`, prints the figures and checks).
 fn assert_all_hold(e: Experiment) {
-    let checks = checks(e);
-    for (claim, holds) in &checks {
-        println!("  [{}] {claim}", if *holds { "holds" } else { "FAILS" });
-    }
-    assert_eq!(checks.len(), 3, "the signature and two converged passes");
-    assert!(checks.iter().all(|(_, h)| *h), "{}: {checks:#?}", e.name());
+    let outcome = crate::experiments::run(e);
+    assert_eq!(outcome.checks.len(), 3, "the signature and two converged passes");
 }
 
 /// Right hip abductors ×0.1: the trunk leans over the stance leg (Trendelenburg compensation;
