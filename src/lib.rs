@@ -43,11 +43,13 @@
 
 #![allow(clippy::result_large_err)] // ImportError carries file, line and element context.
 
+pub mod batch;
 pub mod contact_plan;
 #[cfg(feature = "experiments")]
 pub mod experiments;
 pub mod frame;
 pub mod input;
+pub mod job;
 pub mod output;
 pub mod spacetime;
 pub mod states;

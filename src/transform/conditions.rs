@@ -60,13 +60,15 @@ pub struct Repetitions {
     pub fatigability: f64,
 }
 
-/// Everything a user can change. Unknown fields (a typo such as `strenght`) are errors.
+/// Everything a user can change. Unknown fields (a typo such as `strenght`) are errors; a
+/// missing field takes its default (`{}` is the unchanged body).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Conditions {
     /// Strength multipliers `(group or muscle, factor)`, applied in order; each factor within
-    /// [0, [`MAX_STRENGTH`]] = [0, 10].
-    #[serde(default)]
+    /// [0, [`MAX_STRENGTH`]] = [0, 10]. In JSON a list of pairs `[["right_leg", 0.2]]` or an
+    /// object `{"right_leg": 0.2}` (applied in the order written).
+    #[serde(deserialize_with = "strength_list_or_map")]
     pub strength: Vec<(String, f64)>,
     /// Gravity.
     pub gravity: Gravity,
@@ -97,6 +99,32 @@ pub struct Conditions {
     /// finite, ≥ 0).
     #[serde(default)]
     pub style_weight: Option<f64>,
+}
+
+/// Strength as a list of `[name, factor]` pairs or an object `{name: factor}` (document order).
+fn strength_list_or_map<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<(String, f64)>, D::Error> {
+    struct V;
+    impl<'de> serde::de::Visitor<'de> for V {
+        type Value = Vec<(String, f64)>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a list of [group, factor] pairs or an object {group: factor}")
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut out = Vec::new();
+            while let Some(pair) = seq.next_element::<(String, f64)>()? {
+                out.push(pair);
+            }
+            Ok(out)
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+            let mut out = Vec::new();
+            while let Some(pair) = map.next_entry::<String, f64>()? {
+                out.push(pair);
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_any(V)
 }
 
 /// [`Conditions::effort_weight`]'s default.

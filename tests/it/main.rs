@@ -6,6 +6,7 @@
 //! skipped with a printed `SKIPPED` line on a fresh clone, failed when `CI` is set.
 
 mod any_motion;
+mod batch;
 mod cli_import;
 mod cli_reliability;
 mod cli_transform;

@@ -6,6 +6,7 @@
 
 mod args;
 mod balance;
+mod batch;
 mod demo;
 mod export;
 mod id;
@@ -55,6 +56,9 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Balance per frame: zero moment point, centre of mass, touching contact points, tau_plus.
     Balance(balance::BalanceArgs),
+    /// Transform every item of a manifest (clips × conditions), several at once, resumable:
+    /// one motion and report per item and a summary table.
+    Batch(batch::BatchArgs),
 }
 
 /// Errors print as their message chain, one cause a line; a backtrace only with `-v` (not
@@ -87,5 +91,6 @@ fn run(command: Command) -> Result<()> {
         Command::Transform(a) => transform::run(*a),
         Command::Demo(a) => demo::run(a),
         Command::Balance(a) => balance::run(a),
+        Command::Batch(a) => batch::run(a),
     }
 }

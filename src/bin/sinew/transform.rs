@@ -1,7 +1,7 @@
 //! Transform a motion: the nearest motion the changed body (or world) can perform
 //! (first pass: the capture made feasible for the default body; second pass: the conditions).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 use crate::args::*;
 
@@ -128,39 +128,32 @@ pub fn run(args: TransformArgs) -> Result<()> {
         outputs.push(("--write-joint-map", p, JOINT_MAP));
     }
     check_outputs(&inputs, &outputs)?;
-    let contact = args.contact.settings(None)?;
-    let base = load_spec(&args.model)?;
+    let job = sinew::job::TransformJob {
+        motion: args.motion.clone(),
+        model: args.model.clone(),
+        conditions: conditions(&args)?,
+        window: args.window.map(|(a, b)| [a, b]),
+        window_padding: args.window_padding,
+        settings: settings(&args)?,
+    };
     let source = sinew::input::read_source(&args.motion)?;
-    // The window is cut as the motion is opened: a long clip costs what the window costs.
-    let mut open = sinew::input::OpenOptions { window: args.window, ..Default::default() };
-    if let sinew::input::Source::Bvh(clip, _) = &source {
-        open.bvh = args.clip.options(clip)?;
-    }
-    // It is opened with its padding (a window outside the motion is opened as given, for the
-    // opener to say so).
-    let span = args.window.and_then(|w| {
-        let duration = source_duration(&source, &open.bvh);
-        sinew::transform::padded_span(duration, w, args.window_padding, args.rate).ok()
-    });
-    if span.is_some() {
-        open.window = span;
-    }
-    let opened = sinew::input::map_source(&source, &base, &args.model, &open)
-        .with_context(|| format!("opening `{}`", args.motion))?;
-    if let Some(imp) = &opened.bvh {
+    let bvh = match &source {
+        sinew::input::Source::Bvh(clip, _) => Some(args.clip.options(clip)?),
+        _ => None,
+    };
+    let prepared = sinew::job::prepare_source(&job, &source, bvh)?;
+    if let Some(imp) = &prepared.opened.bvh {
         report_import(imp, std::path::Path::new(&args.motion), args.clip.strict)?;
     }
-    let motion = opened.motion.clone();
-    let cond = conditions(&args)?;
-    let mut options = options(&args);
-    // The contact plan of the input at the objective's rate: the belt resolved, and a warning
-    // where the data give no stance where the dynamics need one.
-    let model0 = opened.spec.compile().with_context(|| format!("compiling the model of `{}`", args.motion))?;
-    let times = sinew::contact_plan::sample_times(motion.duration, args.rate);
-    let plan = sinew::contact_plan::plan_contacts(&model0, &motion, &times, &contact);
-    // Times in the clip's (the motion opened starts at its window's or padding's start).
-    report_contacts(&plan, contact.treadmill, &args.motion, open.window.map_or(0.0, |w| w.0));
-    options.contact = plan.thresholds;
+    // What the contact plan found on the input: the belt, and a warning where the data give no
+    // stance where the dynamics need one (times in the clip's).
+    for m in prepared.contact_messages() {
+        match m.strip_prefix("warning: ") {
+            Some(w) => eprintln!("warning: {}: {w}", args.motion),
+            None => eprintln!("{}: {m}", args.motion),
+        }
+    }
+    let (base, opened, cond, options) = (&prepared.base, &prepared.opened, &job.conditions, &prepared.options);
     let bar = progress_bar(1 + cond.repetitions.as_ref().map_or(1, |r| r.count));
     let mut obs = |p: &sinew::transform::Progress| {
         bar.set_position(p.pass as u64);
@@ -170,27 +163,7 @@ pub fn run(args: TransformArgs) -> Result<()> {
         ));
         sinew::spacetime::Control::Continue
     };
-    let result = match (args.window, span) {
-        (Some((t0, t1)), Some((a, _))) => {
-            let inner = (t0 - a, (t1 - a).min(motion.duration));
-            let mut result = sinew::transform::transform_window(
-                &opened.spec,
-                &motion,
-                inner,
-                args.window_padding,
-                &cond,
-                &options,
-                &mut obs,
-            )?;
-            // The report's window in the clip's time.
-            if let Some(w) = &mut result.report.window {
-                w.window = [t0, t1];
-                w.padded = [w.padded[0] + a, w.padded[1] + a];
-            }
-            result
-        }
-        _ => sinew::transform::transform(&opened.spec, &motion, &cond, &options, &mut obs)?,
-    };
+    let result = sinew::job::execute(&prepared, &mut obs)?;
     bar.finish_and_clear();
     let r = &result.report;
     for p in &r.passes {
@@ -235,7 +208,7 @@ pub fn run(args: TransformArgs) -> Result<()> {
             failures.join("; ")
         );
     }
-    write_result(&args, &base, &opened, &cond, &result)?;
+    write_result(&args, base, opened, cond, &result)?;
     eprintln!("-> {}", args.out.display());
     if let Some(p) = &args.report {
         write_atomic(p, (serde_json::to_string_pretty(r)? + "\n").as_bytes())?;
@@ -277,25 +250,6 @@ pub fn pass_failures(passes: &[sinew::transform::PassReport]) -> Vec<String> {
         }
     }
     failures
-}
-
-/// The duration of `source`'s motion as the opener sees it [s]: a BVH clip from its first
-/// motion frame (frame 1 when not given, as after a T-pose: at most one frame short), a
-/// `.mot` from its first row.
-fn source_duration(source: &sinew::input::Source, bvh: &sinew::input::bvh::BvhImportOptions) -> f64 {
-    match source {
-        sinew::input::Source::Sinew(file, _) => file.duration,
-        sinew::input::Source::Bvh(clip, _) => {
-            let first = bvh.overrides.first_frame.unwrap_or(1).min(clip.frames.len());
-            #[allow(clippy::cast_precision_loss)]
-            let frames = clip.frames.len().saturating_sub(first + 1) as f64;
-            frames * clip.frame_time
-        }
-        sinew::input::Source::Mot(storage, _) => {
-            let time = storage.time();
-            time.last().copied().unwrap_or(0.0) - time.first().copied().unwrap_or(0.0)
-        }
-    }
 }
 
 /// The conditions: a conditions file, then the flags added to it.
@@ -344,27 +298,21 @@ fn conditions(args: &TransformArgs) -> Result<sinew::transform::Conditions> {
     Ok(cond)
 }
 
-/// The optimizer's settings from the flags.
-fn options(args: &TransformArgs) -> sinew::transform::TransformOptions {
-    let mut options = sinew::transform::TransformOptions {
-        sample_rate: args.rate,
-        first_pass_iterations: args.iterations,
+/// The optimizer's and the contact plan's settings from the flags.
+fn settings(args: &TransformArgs) -> Result<sinew::job::JobSettings> {
+    Ok(sinew::job::JobSettings {
+        rate: args.rate,
         iterations: args.iterations,
-        ..Default::default()
-    };
-    if let Some(w) = args.boundary_weight {
-        options.weights.boundary = w;
-    }
-    if let Some(e) = args.contact_edge {
-        options.contact_edge = e;
-    }
-    if let Some(w) = args.tracking_weight {
-        options.weights.tracking = w;
-    }
-    if args.balance == "zmp" {
-        options.balance = sinew::spacetime::BalanceTerm::Zmp;
-    }
-    options
+        tracking_weight: args.tracking_weight,
+        boundary_weight: args.boundary_weight,
+        contact_edge: args.contact_edge,
+        balance: if args.balance == "zmp" {
+            sinew::spacetime::BalanceTerm::Zmp
+        } else {
+            sinew::spacetime::BalanceTerm::RootResidual
+        },
+        contact: args.contact.settings(None)?,
+    })
 }
 
 /// Writes the transformed motion in the format of `--out`.
