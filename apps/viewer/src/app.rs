@@ -15,7 +15,7 @@ use crate::panels;
 use crate::render::SceneGpu;
 use crate::scene::{SceneBuffers, SkeletonScene, add_grid, add_overlay};
 use crate::settings::{ConditionsUi, GhostMode, SESSION_FORMAT, Session, Settings, ViewSettings};
-use crate::state::Runtime;
+use crate::state::{PendingOpen, Runtime};
 
 /// Key of the persisted settings in eframe's storage.
 pub const SETTINGS_KEY: &str = "sinew-viewer-settings";
@@ -100,14 +100,59 @@ impl App {
         self.state.job = None;
         self.state.progress = None;
         self.state.time = 0.0;
+        self.state.result_exported = false;
         self.state.motion_name = motion.to_owned();
+        // Conditions carry over to the new motion: say so.
+        if self.settings.conditions != ConditionsUi::default() {
+            self.state.status.push_str("; the conditions set before are kept (Reset conditions clears them)");
+        }
     }
 
     /// Applies a command: the only place that changes the app.
     pub fn apply(&mut self, command: Command) {
         match command {
+            Command::Open(name) if self.state.would_discard() => {
+                self.state.pending_discard = Some(PendingOpen::Open(name));
+            }
+            Command::LoadSession(path) if self.state.would_discard() => {
+                self.state.pending_discard = Some(PendingOpen::LoadSession(path));
+            }
+            Command::Discard(go_on) => match self.state.pending_discard.take() {
+                Some(_) if !go_on => self.state.status = "kept the result (export it to keep it on disk)".into(),
+                Some(PendingOpen::Open(name)) => self.open(name.trim()),
+                Some(PendingOpen::LoadSession(path)) => self.load_session(&path),
+                None => {}
+            },
             Command::Open(name) => self.open(name.trim()),
-            Command::SetConditions(c) => self.settings.conditions = c,
+            Command::SetConditions(c) => {
+                if self.state.edit_base.is_none() {
+                    self.state.edit_base = Some(self.settings.conditions.clone());
+                }
+                self.settings.conditions = c;
+                self.state.redo.clear();
+            }
+            Command::Undo => {
+                self.state.commit_edit(&self.settings.conditions);
+                match self.state.undo.pop() {
+                    Some(prev) => {
+                        let now = std::mem::replace(&mut self.settings.conditions, prev);
+                        self.state.redo.push(now);
+                        self.state.status = "undone: the conditions before the last change".into();
+                    }
+                    None => self.state.status = "nothing to undo".into(),
+                }
+            }
+            Command::Redo => {
+                self.state.commit_edit(&self.settings.conditions);
+                match self.state.redo.pop() {
+                    Some(next) => {
+                        let now = std::mem::replace(&mut self.settings.conditions, next);
+                        self.state.undo.push(now);
+                        self.state.status = "redone".into();
+                    }
+                    None => self.state.status = "nothing to redo".into(),
+                }
+            }
             Command::SetJob(j) => self.settings.job = j,
             Command::SetView(v) => self.settings.view = v,
             Command::SetPlayback(p) => self.settings.playback = p,
@@ -129,21 +174,33 @@ impl App {
                 let Some(input) = &self.state.input else { return };
                 let result = self.state.result.as_ref().map(|r| &r.transformed);
                 match export(kind, &path, input, result) {
-                    Ok(()) => self.state.status = format!("exported {}", path.display()),
+                    Ok(()) => {
+                        self.state.result_exported |= result.is_some();
+                        self.state.status = format!("exported {}", path.display());
+                    }
                     Err(e) => self.state.error(format!("export failed: {e:#}")),
                 }
             }
             Command::SaveSession(path) => self.save_session(&path),
-            Command::LoadSession(path) => match read_session(&path) {
-                Ok(s) => {
-                    self.open_motion(&s.motion, &s.model);
-                    self.settings.conditions = ConditionsUi::from_conditions(&s.conditions);
-                    self.settings.job = s.job;
-                    self.state.status = format!("loaded {}", path.display());
-                }
-                Err(e) => self.state.error(format!("{e:#}")),
-            },
+            Command::LoadSession(path) => self.load_session(&path),
             Command::DismissErrors => self.state.errors.clear(),
+        }
+    }
+
+    /// Loads a session: its motion, model, conditions (an undoable change) and settings.
+    fn load_session(&mut self, path: &Path) {
+        match read_session(path) {
+            Ok(s) => {
+                self.open_motion(&s.motion, &s.model);
+                self.state.commit_edit(&self.settings.conditions);
+                let loaded = ConditionsUi::from_conditions(&s.conditions);
+                if loaded != self.settings.conditions {
+                    self.state.undo.push(std::mem::replace(&mut self.settings.conditions, loaded));
+                }
+                self.settings.job = s.job;
+                self.state.status = format!("loaded {}", path.display());
+            }
+            Err(e) => self.state.error(format!("{e:#}")),
         }
     }
 
@@ -279,6 +336,7 @@ impl App {
         self.main_scene = Some(SkeletonScene::new(outcome.track.model.clone()));
         self.state.time = self.state.time.min(outcome.track.duration());
         self.state.result = Some(Arc::new(outcome));
+        self.state.result_exported = false;
     }
 
     /// Advances playback by `dt` seconds of wall time.
@@ -337,6 +395,25 @@ impl App {
                 commands.push(Command::Open(f.path().display().to_string()));
             }
         });
+        if !ctx.text_edit_focused() {
+            // Undo and redo of the conditions, whatever has focus but a text field (which keeps
+            // its own undo).
+            let (undo, redo) = ctx.input_mut(|i| {
+                let redo = i.consume_shortcut(&egui::KeyboardShortcut::new(
+                    egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                    egui::Key::Z,
+                )) || i
+                    .consume_shortcut(&egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::Y));
+                let undo = i.consume_shortcut(&egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::Z));
+                (undo, redo)
+            });
+            if undo {
+                commands.push(Command::Undo);
+            }
+            if redo {
+                commands.push(Command::Redo);
+            }
+        }
         if !ctx.egui_wants_keyboard_input() {
             ctx.input(|i| {
                 if i.key_pressed(egui::Key::Space) {
@@ -363,6 +440,10 @@ impl App {
         commands.extend(panels::app_ui(ui, &view));
         for c in commands {
             self.apply(c);
+        }
+        // A condition edit ends when no button is held (a slider drag is one undo step).
+        if !ctx.input(|i| i.pointer.any_down()) {
+            self.state.commit_edit(&self.settings.conditions);
         }
     }
 }

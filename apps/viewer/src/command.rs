@@ -65,4 +65,10 @@ pub enum Command {
     LoadSession(PathBuf),
     /// Clear the error messages.
     DismissErrors,
+    /// Undo the last change of the conditions.
+    Undo,
+    /// Redo the last undone change.
+    Redo,
+    /// The discard prompt's answer: go on (discard the result) or keep it.
+    Discard(bool),
 }

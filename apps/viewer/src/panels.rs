@@ -21,17 +21,70 @@ pub fn app_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     });
     egui::Panel::bottom("sinew-timeline").show(ui, |ui| out.extend(timeline_ui(ui, ctx)));
     egui::CentralPanel::default().show(ui, |ui| out.extend(viewport_ui(ui, ctx)));
+    out.extend(notifications_ui(ui.ctx(), ctx));
+    out.extend(discard_prompt(ui.ctx(), ctx));
     out
 }
 
-/// A text field whose content lives in egui's temporary memory under `id`.
-fn path_field(ui: &mut egui::Ui, label: &str, default: &str, width: f32) -> String {
+/// The error messages, over the 3D view's lower right corner: they never move the layout.
+fn notifications_ui(egui_ctx: &egui::Context, ctx: &ViewCtx<'_>) -> Vec<Command> {
+    let mut out = Vec::new();
+    if ctx.state.errors.is_empty() {
+        return out;
+    }
+    egui::Area::new(egui::Id::unique("sinew-notifications"))
+        .anchor(egui::Align2::RIGHT_BOTTOM, [-350.0, -60.0])
+        .order(egui::Order::Foreground)
+        .show(egui_ctx, |ui| {
+            egui::Frame::popup(ui.style()).show(ui, |ui| {
+                ui.set_max_width(420.0);
+                for e in &ctx.state.errors {
+                    ui.label(RichText::new(format!("Error: {e}")).color(Color32::from_rgb(255, 110, 100)));
+                }
+                if ui.button("Dismiss").clicked() {
+                    out.push(Command::DismissErrors);
+                }
+            });
+        });
+    out
+}
+
+/// Asks before an open or a session load discards a result that was not exported.
+fn discard_prompt(egui_ctx: &egui::Context, ctx: &ViewCtx<'_>) -> Vec<Command> {
+    let mut out = Vec::new();
+    let Some(pending) = &ctx.state.pending_discard else { return out };
+    let what = match pending {
+        crate::state::PendingOpen::Open(name) => format!("Opening `{name}`"),
+        crate::state::PendingOpen::LoadSession(p) => format!("Loading the session {}", p.display()),
+    };
+    let r = egui::Modal::new(egui::Id::unique("sinew-discard")).show(egui_ctx, |ui| {
+        ui.heading("Discard the result?");
+        ui.label(format!("{what} replaces the transformed motion, which has not been exported."));
+        ui.horizontal(|ui| {
+            if ui.button("Discard and open").clicked() {
+                out.push(Command::Discard(true));
+            }
+            if ui.button("Keep the result").clicked() {
+                out.push(Command::Discard(false));
+            }
+        });
+    });
+    if r.should_close() && out.is_empty() {
+        out.push(Command::Discard(false));
+    }
+    out
+}
+
+/// A text field whose content lives in egui's temporary memory under `id`; also whether Enter
+/// was pressed in it this frame.
+fn path_field(ui: &mut egui::Ui, label: &str, default: &str, width: f32) -> (String, bool) {
     let id = ui.scope_id().with(label);
     let mut text: String = ui.data_mut(|d| d.get_temp_mut_or_insert_with(id, || default.to_owned()).clone());
     let l = ui.label(label);
-    ui.add(egui::TextEdit::singleline(&mut text).desired_width(width)).labelled_by(l.id);
+    let r = ui.add(egui::TextEdit::singleline(&mut text).desired_width(width)).labelled_by(l.id);
+    let entered = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
     ui.data_mut(|d| d.insert_temp(id, text.clone()));
-    text
+    (text, entered)
 }
 
 /// Open a file, status line, error messages.
@@ -40,8 +93,8 @@ pub fn file_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     ui.horizontal(|ui| {
         ui.strong("Sinew");
         ui.separator();
-        let path = path_field(ui, "Path", "", 320.0);
-        if ui.button("Open").on_hover_text("A motion (.json, .bvh, .mot/.sto, walk, kick_front, kick_side) or a model (.osim, .json, gait2392); or drop a file on the window").clicked() {
+        let (path, entered) = path_field(ui, "Path", "", 320.0);
+        if ui.button("Open").on_hover_text("A motion (.json, .bvh, .mot/.sto, walk, kick_front, kick_side) or a model (.osim, .json, gait2392); or drop a file on the window; Enter opens too").clicked() || entered {
             out.push(Command::Open(path));
         }
         ui.separator();
@@ -51,16 +104,6 @@ pub fn file_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         ui.separator();
         ui.label(&ctx.state.status);
     });
-    if !ctx.state.errors.is_empty() {
-        ui.horizontal_wrapped(|ui| {
-            for e in &ctx.state.errors {
-                ui.label(RichText::new(format!("Error: {e}")).color(Color32::from_rgb(255, 110, 100)));
-            }
-            if ui.button("Dismiss").clicked() {
-                out.push(Command::DismissErrors);
-            }
-        });
-    }
     out
 }
 
@@ -71,7 +114,7 @@ pub fn conditions_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     ui.separator();
     job_ui(ui, ctx, released, &mut out);
     optimizer_ui(ui, ctx, &mut out);
-    export_ui(ui, &mut out);
+    export_ui(ui, ctx, &mut out);
     out
 }
 
@@ -124,9 +167,20 @@ fn condition_sliders(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, out: &mut Vec<Command
     released |= ui
         .add(egui::Slider::new(&mut c.style_weight, 20.0..=20000.0).logarithmic(true).text("style (keep the capture)"))
         .drag_stopped();
-    if ui.button("Reset conditions").clicked() {
-        c = crate::settings::ConditionsUi::default();
-    }
+    ui.horizontal(|ui| {
+        if ui.button("Reset conditions").clicked() {
+            c = crate::settings::ConditionsUi::default();
+        }
+        let undo =
+            ui.add_enabled(!ctx.state.undo.is_empty() || ctx.state.edit_base.is_some(), egui::Button::new("Undo"));
+        if undo.on_hover_text("The conditions before the last change (Ctrl+Z)").clicked() {
+            out.push(Command::Undo);
+        }
+        let redo = ui.add_enabled(!ctx.state.redo.is_empty(), egui::Button::new("Redo"));
+        if redo.on_hover_text("Ctrl+Shift+Z or Ctrl+Y").clicked() {
+            out.push(Command::Redo);
+        }
+    });
     if c != ctx.settings.conditions {
         out.push(Command::SetConditions(c));
     }
@@ -262,9 +316,24 @@ fn contact_ui(ui: &mut egui::Ui, c: &mut sinew::contact_plan::ContactSettings) {
 }
 
 /// Exports (`.glb`, `.bvh`, `.mot`, forces `.csv`) and session save/load.
-fn export_ui(ui: &mut egui::Ui, out: &mut Vec<Command>) {
+/// Where exports go by default: beside the input file (`DIR/STEM_sinew`), or `sinew_NAME` in
+/// the working folder for an embedded motion.
+#[must_use]
+pub fn export_base(motion: &str) -> String {
+    let p = std::path::Path::new(motion);
+    let stem = p.file_stem().map_or_else(|| "result".into(), |s| s.to_string_lossy().into_owned());
+    match p.parent().filter(|d| !d.as_os_str().is_empty() && p.extension().is_some()) {
+        Some(dir) => dir.join(format!("{stem}_sinew")).display().to_string(),
+        None => format!("sinew_{stem}"),
+    }
+}
+
+fn export_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, out: &mut Vec<Command>) {
     ui.collapsing("Export and session", |ui| {
-        let base = path_field(ui, "Export to", "sinew_result", 180.0);
+        // The field starts from the open motion's place (a new motion, a new default).
+        let base_default = export_base(&ctx.state.motion_name);
+        let (base, _) =
+            ui.push_id(&ctx.state.motion_name, |ui| path_field(ui, "Export to", &base_default, 180.0)).inner;
         ui.horizontal_wrapped(|ui| {
             for (kind, label) in [
                 (ExportKind::Glb, "Export .glb"),
@@ -282,7 +351,7 @@ fn export_ui(ui: &mut egui::Ui, out: &mut Vec<Command>) {
                 }
             }
         });
-        let session = path_field(ui, "Session", "sinew_session.json", 180.0);
+        let (session, _) = path_field(ui, "Session", "sinew_session.json", 180.0);
         ui.horizontal(|ui| {
             if ui.button("Save session").clicked() {
                 out.push(Command::SaveSession(session.clone().into()));
@@ -535,6 +604,15 @@ pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     }
     if response.double_clicked() {
         out.push(Command::ResetView);
+    }
+    // A click or drag in the 3D view takes the keyboard from any widget, so that Space, the
+    // arrows and Ctrl+Z reach the viewer's shortcuts.
+    if response.clicked() || response.drag_started() {
+        ui.memory_mut(|m| {
+            if let Some(id) = m.focused() {
+                m.surrender_focus(id);
+            }
+        });
     }
     if let Some(scene) = &ctx.scene {
         let ppp = ui.ctx().pixels_per_point();

@@ -6,6 +6,19 @@ use std::sync::Arc;
 
 use crate::data::{Input, Track};
 use crate::job::{Job, Outcome, ProgressMsg};
+use crate::settings::ConditionsUi;
+
+/// How many condition edits are kept for undo.
+const MAX_UNDO: usize = 100;
+
+/// An action that would discard the unexported result, held until the user answers the prompt.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PendingOpen {
+    /// Open a motion or model.
+    Open(String),
+    /// Load a session.
+    LoadSession(std::path::PathBuf),
+}
 
 /// How many error messages are kept (the oldest goes first).
 const MAX_ERRORS: usize = 8;
@@ -38,6 +51,16 @@ pub struct Runtime {
     pub has_gpu: bool,
     /// Name or path of the opened motion.
     pub motion_name: String,
+    /// Conditions before each edit, newest last (undo).
+    pub undo: Vec<ConditionsUi>,
+    /// Conditions undone, newest last (redo).
+    pub redo: Vec<ConditionsUi>,
+    /// The conditions when the current edit began (a slider drag is one edit).
+    pub edit_base: Option<ConditionsUi>,
+    /// An open or load waiting for the discard prompt's answer.
+    pub pending_discard: Option<PendingOpen>,
+    /// The shown result has been exported (nothing is lost if it goes).
+    pub result_exported: bool,
     repaint: Option<egui::Context>,
 }
 
@@ -59,6 +82,11 @@ impl Runtime {
             heatmap: None,
             has_gpu: false,
             motion_name: String::new(),
+            undo: Vec::new(),
+            redo: Vec::new(),
+            edit_base: None,
+            pending_discard: None,
+            result_exported: false,
             repaint,
         }
     }
@@ -80,6 +108,23 @@ impl Runtime {
     #[must_use]
     pub fn shown(&self) -> Option<&Track> {
         self.result.as_ref().map(|r| &r.track).or(self.input_track.as_deref())
+    }
+
+    /// Ends the current condition edit: the conditions it started from go on the undo stack
+    /// (when they differ from `now`).
+    pub fn commit_edit(&mut self, now: &ConditionsUi) {
+        if let Some(base) = self.edit_base.take().filter(|b| b != now) {
+            self.undo.push(base);
+            if self.undo.len() > MAX_UNDO {
+                self.undo.remove(0);
+            }
+        }
+    }
+
+    /// Whether opening something else would lose a result that was not exported.
+    #[must_use]
+    pub fn would_discard(&self) -> bool {
+        self.result.is_some() && !self.result_exported
     }
 
     /// Whether a job runs.

@@ -93,6 +93,76 @@ fn strength_slider_then_transform_shows_a_result() {
     assert!(result.gait.iter().all(|motion| motion.iter().all(|foot| !foot.is_empty())), "{:?}", result.gait);
     h.get_by_label_contains("gait diagram");
     h.get_by_label_contains(&format!("result: {}", text.chars().take(20).collect::<String>()));
+
+    // Opening another motion (typed, then Enter) would discard the unexported result: a prompt
+    // asks first. Keeping it keeps the result and the motion.
+    h.get_by_role_and_label(Role::TextInput, "Path").focus();
+    h.run();
+    h.get_by_role_and_label(Role::TextInput, "Path").type_text("kick_front");
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+    assert!(h.state().state.pending_discard.is_some(), "the prompt is up");
+    h.get_by_label_contains("has not been exported");
+    h.get_by_label("Keep the result").click();
+    h.run();
+    assert!(h.state().state.result.is_some() && h.state().state.motion_name == "walk");
+    assert!(h.state().state.pending_discard.is_none());
+    // Asked again and answered "discard": the kick opens (and the kept conditions are announced).
+    h.get_by_label("Open").click();
+    h.run();
+    h.get_by_label("Discard and open").click();
+    h.run();
+    let app = h.state();
+    assert_eq!(app.state.motion_name, "kick_front");
+    assert!(app.state.result.is_none());
+    assert!(app.state.status.contains("conditions set before are kept"), "{}", app.state.status);
+    // Undo (the button) takes the strength back to 1, redo to 0.4.
+    h.get_by_label("Undo").click();
+    h.run();
+    let strength = |h: &Harness<'static, App>| {
+        h.state().settings.conditions.strength.iter().find(|(n, _)| n == "right_leg").map(|e| e.1)
+    };
+    assert_eq!(strength(&h), Some(1.0));
+    h.get_by_label("Redo").click();
+    h.run();
+    assert_eq!(strength(&h), Some(0.4));
+}
+
+/// Enter in the path field opens (no prompt without a result); an error goes to the
+/// notification area, which does not move the panels; Ctrl+Z undoes a condition change when no
+/// text field has focus.
+#[test]
+fn enter_opens_and_ctrl_z_undoes() {
+    let mut h = harness([1100.0, 700.0]);
+    h.run_steps(2);
+    let transform_at = h.get_by_label("Transform").rect();
+    h.get_by_role_and_label(Role::TextInput, "Path").focus();
+    h.run();
+    h.get_by_role_and_label(Role::TextInput, "Path").type_text("kick_side");
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+    assert_eq!(h.state().state.motion_name, "kick_side");
+    h.get_by_role_and_label(Role::TextInput, "Path").focus();
+    h.run();
+    h.get_by_role_and_label(Role::TextInput, "Path").type_text("_missing");
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+    assert_eq!(h.state().state.errors.len(), 1, "{:?}", h.state().state.errors);
+    h.get_by_label_contains("Error: cannot open");
+    assert_eq!(h.get_by_label("Transform").rect(), transform_at, "the message moved the layout");
+    // A condition change, then Ctrl+Z (no text field in focus).
+    h.get_by_role_and_label(Role::Slider, "left_leg").set_value_accesskit(0.5);
+    h.run();
+    assert_eq!(h.state().settings.conditions.strength.iter().find(|(n, _)| n == "left_leg").map(|e| e.1), Some(0.5));
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run();
+    assert_eq!(h.state().settings.conditions.strength.iter().find(|(n, _)| n == "left_leg").map(|e| e.1), Some(1.0));
+    h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+    h.run();
+    assert_eq!(h.state().settings.conditions.strength.iter().find(|(n, _)| n == "left_leg").map(|e| e.1), Some(0.5));
 }
 
 #[test]

@@ -108,3 +108,42 @@ fn opening_a_missing_or_unknown_file_is_an_error_message() {
     assert!(app.state.errors[1].contains("unknown motion"));
     assert_eq!(app.state.motion_name, "walk");
 }
+
+/// Undo and redo of condition changes through the commands; a slider drag (several
+/// `SetConditions` before the edit ends) is one step; a new change clears the redo stack.
+#[test]
+fn condition_changes_undo_and_redo() {
+    let mut app = App::with_settings(Default::default(), None);
+    let start = app.settings.conditions.clone();
+    let mut c = start.clone();
+    for f in [0.9, 0.7, 0.5] {
+        c.strength[0].1 = f;
+        app.apply(Command::SetConditions(c.clone()));
+    }
+    app.state.commit_edit(&app.settings.conditions);
+    let mut d = c.clone();
+    d.tilt_deg = 20.0;
+    app.apply(Command::SetConditions(d.clone()));
+    app.apply(Command::Undo);
+    assert_eq!(app.settings.conditions, c);
+    app.apply(Command::Undo);
+    assert_eq!(app.settings.conditions, start, "the drag was one step");
+    app.apply(Command::Undo);
+    assert_eq!(app.settings.conditions, start);
+    assert!(app.state.status.contains("nothing to undo"));
+    app.apply(Command::Redo);
+    assert_eq!(app.settings.conditions, c);
+    app.apply(Command::SetConditions(start.clone()));
+    app.apply(Command::Redo);
+    assert_eq!(app.settings.conditions, start, "a new change clears the redo stack");
+    assert!(app.state.status.contains("nothing to redo"));
+}
+
+/// Exports go beside the input file by default (`DIR/STEM_sinew`), or to the working folder
+/// for an embedded motion.
+#[test]
+fn exports_default_to_the_input_s_folder() {
+    assert_eq!(sinew_viewer::panels::export_base("walk"), "sinew_walk");
+    let p = std::path::Path::new("/data/clips/run.bvh");
+    assert_eq!(sinew_viewer::panels::export_base(&p.display().to_string()), "/data/clips/run_sinew");
+}
