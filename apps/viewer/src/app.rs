@@ -102,6 +102,7 @@ impl App {
         self.state.time = 0.0;
         self.state.result_exported = false;
         self.state.motion_name = motion.to_owned();
+        self.remember(motion);
         // Conditions carry over to the new motion: say so.
         if self.settings.conditions != ConditionsUi::default() {
             self.state.status.push_str("; the conditions set before are kept (Reset conditions clears them)");
@@ -112,6 +113,7 @@ impl App {
     pub fn apply(&mut self, command: Command) {
         match command {
             Command::Open(name) if self.state.would_discard() => {
+                self.state.file_dialog = None;
                 self.state.pending_discard = Some(PendingOpen::Open(name));
             }
             Command::LoadSession(path) if self.state.would_discard() => {
@@ -123,7 +125,19 @@ impl App {
                 Some(PendingOpen::LoadSession(path)) => self.load_session(&path),
                 None => {}
             },
-            Command::Open(name) => self.open(name.trim()),
+            Command::Open(name) => {
+                self.state.file_dialog = None;
+                self.open(name.trim());
+            }
+            Command::Browse(None) => self.state.file_dialog = None,
+            Command::Browse(Some(dir)) => {
+                self.state.file_dialog = Some(crate::file_dialog::FileDialog::at(&dir));
+            }
+            Command::BrowseSelect(path) => {
+                if let Some(d) = &mut self.state.file_dialog {
+                    d.selected = Some(path);
+                }
+            }
             Command::SetConditions(c) => {
                 if self.state.edit_base.is_none() {
                     self.state.edit_base = Some(self.settings.conditions.clone());
@@ -184,6 +198,21 @@ impl App {
             Command::SaveSession(path) => self.save_session(&path),
             Command::LoadSession(path) => self.load_session(&path),
             Command::DismissErrors => self.state.errors.clear(),
+        }
+    }
+
+    /// Adds a file (not an embedded name) to the recent files.
+    fn remember(&mut self, name: &str) {
+        let path = Path::new(name);
+        if !path.exists() {
+            return;
+        }
+        let full = std::fs::canonicalize(path).map_or_else(|_| name.to_owned(), |p| p.display().to_string());
+        let recent = &mut self.settings.recent;
+        recent.retain(|r| r != &full);
+        recent.push(full);
+        if recent.len() > crate::settings::MAX_RECENT {
+            recent.remove(0);
         }
     }
 
@@ -398,15 +427,19 @@ impl App {
         if !ctx.text_edit_focused() {
             // Undo and redo of the conditions, whatever has focus but a text field (which keeps
             // its own undo).
-            let (undo, redo) = ctx.input_mut(|i| {
+            let (undo, redo, browse) = ctx.input_mut(|i| {
                 let redo = i.consume_shortcut(&egui::KeyboardShortcut::new(
                     egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
                     egui::Key::Z,
                 )) || i
                     .consume_shortcut(&egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::Y));
                 let undo = i.consume_shortcut(&egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::Z));
-                (undo, redo)
+                let browse = i.consume_shortcut(&egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::O));
+                (undo, redo, browse)
             });
+            if browse {
+                commands.push(Command::Browse(Some(crate::file_dialog::start_dir(&self.state.motion_name))));
+            }
             if undo {
                 commands.push(Command::Undo);
             }

@@ -71,4 +71,8 @@ pub enum Command {
     Redo,
     /// The discard prompt's answer: go on (discard the result) or keep it.
     Discard(bool),
+    /// Show the file dialog on a folder (`None`: close it).
+    Browse(Option<PathBuf>),
+    /// Select an entry of the file dialog.
+    BrowseSelect(PathBuf),
 }

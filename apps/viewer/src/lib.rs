@@ -23,6 +23,7 @@ pub mod app;
 pub mod camera;
 pub mod command;
 pub mod data;
+pub mod file_dialog;
 pub mod job;
 pub mod panels;
 pub mod render;

@@ -22,6 +22,7 @@ pub fn app_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     egui::Panel::bottom("sinew-timeline").show(ui, |ui| out.extend(timeline_ui(ui, ctx)));
     egui::CentralPanel::default().show(ui, |ui| out.extend(viewport_ui(ui, ctx)));
     out.extend(notifications_ui(ui.ctx(), ctx));
+    out.extend(crate::file_dialog::dialog_ui(ui.ctx(), ctx));
     out.extend(discard_prompt(ui.ctx(), ctx));
     out
 }
@@ -96,6 +97,9 @@ pub fn file_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         let (path, entered) = path_field(ui, "Path", "", 320.0);
         if ui.button("Open").on_hover_text("A motion (.json, .bvh, .mot/.sto, walk, kick_front, kick_side) or a model (.osim, .json, gait2392); or drop a file on the window; Enter opens too").clicked() || entered {
             out.push(Command::Open(path));
+        }
+        if ui.button("Browse…").on_hover_text("Choose a file in a folder (Ctrl+O)").clicked() {
+            out.push(Command::Browse(Some(crate::file_dialog::start_dir(&ctx.state.motion_name))));
         }
         ui.separator();
         if let Some(input) = &ctx.state.input {

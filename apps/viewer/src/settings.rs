@@ -280,7 +280,12 @@ pub struct Settings {
     pub view: ViewSettings,
     /// Playback.
     pub playback: Playback,
+    /// Files opened, newest last (at most [`MAX_RECENT`]).
+    pub recent: Vec<String>,
 }
+
+/// How many recent files are kept.
+pub const MAX_RECENT: usize = 10;
 
 /// A saved session: what was opened and the conditions, enough to reproduce a result.
 /// Unknown fields (here and in the conditions and job settings) are errors.

@@ -61,6 +61,8 @@ pub struct Runtime {
     pub pending_discard: Option<PendingOpen>,
     /// The shown result has been exported (nothing is lost if it goes).
     pub result_exported: bool,
+    /// The file dialog, when open.
+    pub file_dialog: Option<crate::file_dialog::FileDialog>,
     repaint: Option<egui::Context>,
 }
 
@@ -87,6 +89,7 @@ impl Runtime {
             edit_base: None,
             pending_discard: None,
             result_exported: false,
+            file_dialog: None,
             repaint,
         }
     }

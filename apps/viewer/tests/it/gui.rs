@@ -250,3 +250,45 @@ fn doc_screenshot() {
     std::fs::create_dir_all(out.parent().unwrap()).unwrap();
     image.save(&out).unwrap();
 }
+
+/// The file dialog: Browse…, into a folder, a file chosen and opened; it is a recent file
+/// then; Up goes back; Close closes.
+#[test]
+fn open_through_the_file_dialog() {
+    let dir = std::env::temp_dir().join(format!("sinew-viewer-dialog-{}", std::process::id()));
+    let clips = dir.join("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    std::fs::write(dir.join("notes.txt"), "not listed").unwrap();
+    let mut h = harness([1100.0, 700.0]);
+    h.run_steps(2);
+    let mot = clips.join("walk_copy.mot");
+    h.state_mut().apply(sinew_viewer::command::Command::Export(sinew_viewer::data::ExportKind::Mot, mot.clone()));
+    h.state_mut().apply(sinew_viewer::command::Command::Browse(Some(dir.clone())));
+    h.run();
+    assert!(h.query_by_label_contains("notes.txt").is_none(), "only folders and files the viewer opens");
+    h.get_by_label("[clips]").click();
+    h.run();
+    assert_eq!(h.state().state.file_dialog.as_ref().unwrap().dir, clips);
+    h.get_by_label_contains("walk_copy.mot   (").click();
+    h.run();
+    h.get_by_label("Open selected").click();
+    h.run();
+    let app = h.state();
+    assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
+    assert_eq!(app.state.motion_name, mot.display().to_string());
+    assert!(app.state.file_dialog.is_none(), "the dialog closed");
+    let canonical = std::fs::canonicalize(&mot).unwrap().display().to_string();
+    assert_eq!(app.settings.recent.last(), Some(&canonical));
+    // Again (it starts in the open file's folder): Up, the recent file listed, Close.
+    h.get_by_label("Browse…").click();
+    h.run();
+    assert_eq!(h.state().state.file_dialog.as_ref().unwrap().dir, clips);
+    h.get_by_label("Up").click();
+    h.run();
+    assert_eq!(h.state().state.file_dialog.as_ref().unwrap().dir, dir);
+    h.get_by_label(&canonical);
+    h.get_by_label("Close").click();
+    h.run();
+    assert!(h.state().state.file_dialog.is_none());
+    std::fs::remove_dir_all(&dir).ok();
+}
