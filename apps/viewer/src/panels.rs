@@ -420,7 +420,11 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
             .collect()
     };
     let j_log: Vec<[f64; 2]> = j.iter().filter(|p| p[1] > 0.0).map(|p| [p[0], p[1].log10()]).collect();
-    Plot::new("plot-j").height(h).show(ui, |p| p.line(Line::new("J", j_log)));
+    Plot::new("plot-j")
+        .height(h)
+        .x_axis_label("iteration")
+        .y_axis_label("log10 J [N²·m²·s]")
+        .show(ui, |p| p.line(Line::new("J", j_log)));
 
     // Joint angle, original against transformed.
     let mut view = ctx.settings.view.clone();
@@ -446,22 +450,35 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     };
     let original = ctx.state.input_track.as_deref().map(series).unwrap_or_default();
     let transformed = result.map(|r| series(&r.track)).unwrap_or_default();
-    Plot::new("plot-joint").height(h).legend(Legend::default()).show(ui, |p| {
-        p.line(Line::new("original", original));
-        if !transformed.is_empty() {
-            p.line(Line::new("transformed", transformed));
-        }
+    let rotational = ctx.state.input_track.as_ref().and_then(|t| {
+        let c = t.model.coordinate_id(&view.plot_coordinate)?;
+        Some(t.model.coordinates()[c.index()].motion_type == sinew::model::spec::MotionType::Rotational)
     });
+    let unit = if rotational == Some(false) { "[m]" } else { "[deg]" };
+    Plot::new("plot-joint")
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("time [s]")
+        .y_axis_label(format!("{} {unit}", view.plot_coordinate))
+        .show(ui, |p| {
+            p.line(Line::new("original", original));
+            if !transformed.is_empty() {
+                p.line(Line::new("transformed", transformed));
+            }
+        });
 
     // The gait diagram, once there is a result: stance bars per foot, original against result.
     if let Some(r) = result {
         gait_diagram(ui, &r.gait);
     }
 
-    ui.strong("muscle activations (rows: muscles, time ->)");
-    if let Some(tex) = &ctx.state.heatmap {
+    ui.strong("muscle activations (rows: muscles, time ->; hover for names and values)");
+    if let (Some(tex), Some(r)) = (&ctx.state.heatmap, result) {
         let w = ui.available_width();
-        ui.add(egui::Image::new((tex.id(), egui::vec2(w, 92.0))));
+        let resp = ui.add(egui::Image::new((tex.id(), egui::vec2(w, 92.0))).sense(Sense::hover()));
+        if let Some(text) = resp.hover_pos().and_then(|pos| heatmap_value(&r.track, resp.rect, pos)) {
+            resp.on_hover_text_at_pointer(text);
+        }
     } else {
         ui.label("press Transform to compute activations");
     }
@@ -477,10 +494,15 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
             )
         })
         .unwrap_or_default();
-    Plot::new("plot-residuals").height(h).legend(Legend::default()).show(ui, |p| {
-        p.line(Line::new("|tau_ext| [N·m]", tau));
-        p.line(Line::new("|s|", s));
-    });
+    Plot::new("plot-residuals")
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("time [s]")
+        .y_axis_label("N·m or N")
+        .show(ui, |p| {
+            p.line(Line::new("|tau_ext| [N·m]", tau));
+            p.line(Line::new("|s| [N·m, N]", s));
+        });
 
     // Shown only when it applies: a result with repetitions.
     let reps: Vec<[f64; 2]> = result
@@ -500,7 +522,7 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         .unwrap_or_default();
     if !reps.is_empty() {
         ui.strong("kick height per repetition [m]");
-        Plot::new("plot-reps").height(h).show(ui, |p| {
+        Plot::new("plot-reps").height(h).x_axis_label("repetition").y_axis_label("highest ankle [m]").show(ui, |p| {
             p.line(Line::new("ankle peak", reps.clone()));
             p.points(Points::new("repetitions", reps).radius(3.0));
         });
@@ -512,24 +534,45 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
     out
 }
 
+/// What the heat map shows under `pos` in `rect`: the muscle (row), the time (column) and
+/// its activation.
+#[must_use]
+pub fn heatmap_value(track: &crate::data::Track, rect: egui::Rect, pos: egui::Pos2) -> Option<String> {
+    let acts = track.activations.as_ref()?;
+    let nm = track.model.nmuscles();
+    let nf = track.time.len();
+    if nm == 0 || nf == 0 || !rect.contains(pos) {
+        return None;
+    }
+    let fx = ((pos.x - rect.left()) / rect.width()).clamp(0.0, 0.999_999);
+    let fy = ((pos.y - rect.top()) / rect.height()).clamp(0.0, 0.999_999);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+    let (f, m) = (((fx * nf as f32) as usize).min(nf - 1), ((fy * nm as f32) as usize).min(nm - 1));
+    let a = acts.get(f)?.get(m)?;
+    Some(format!("{} at {:.2} s: activation {a:.2}", track.model.muscles()[m].name, track.time[f]))
+}
+
 /// Stance bars per foot (from foot heights and speeds): rows, top to bottom, right foot
 /// original and result, left foot original and result; time in seconds.
 fn gait_diagram(ui: &mut egui::Ui, gait: &[[Vec<(f64, f64)>; 2]; 2]) {
     ui.strong("gait diagram: stance per foot [s] (rows: R original, R result, L original, L result)");
     let colours = [Color32::from_rgb(140, 170, 220), Color32::from_rgb(240, 150, 60)];
     let names = ["original", "result"];
-    Plot::new("plot-gait").height(70.0).legend(Legend::default()).show_y(false).show(ui, |p| {
-        for foot in 0..2 {
-            for (k, name) in names.iter().enumerate() {
-                // Right foot on top: rows 3 and 2, left 1 and 0.
-                #[allow(clippy::cast_precision_loss)]
-                let y = (3 - 2 * foot - k) as f64;
-                for (t0, t1) in &gait[k][foot] {
-                    p.line(Line::new(*name, vec![[*t0, y], [*t1, y]]).color(colours[k]).width(6.0));
+    Plot::new("plot-gait").height(70.0).legend(Legend::default()).show_y(false).x_axis_label("time [s]").show(
+        ui,
+        |p| {
+            for foot in 0..2 {
+                for (k, name) in names.iter().enumerate() {
+                    // Right foot on top: rows 3 and 2, left 1 and 0.
+                    #[allow(clippy::cast_precision_loss)]
+                    let y = (3 - 2 * foot - k) as f64;
+                    for (t0, t1) in &gait[k][foot] {
+                        p.line(Line::new(*name, vec![[*t0, y], [*t1, y]]).color(colours[k]).width(6.0));
+                    }
                 }
             }
-        }
-    });
+        },
+    );
 }
 
 /// The activation colour scale (0 ... 1).

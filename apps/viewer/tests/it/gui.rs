@@ -93,6 +93,15 @@ fn strength_slider_then_transform_shows_a_result() {
     assert!(result.gait.iter().all(|motion| motion.iter().all(|foot| !foot.is_empty())), "{:?}", result.gait);
     h.get_by_label_contains("gait diagram");
     h.get_by_label_contains(&format!("result: {}", text.chars().take(20).collect::<String>()));
+    // The heat map names the muscle and the value under the pointer: top left is the first
+    // muscle at the first frame, bottom right the last at the last.
+    let rect = egui::Rect::from_min_size(egui::pos2(10.0, 10.0), egui::vec2(300.0, 92.0));
+    let first = sinew_viewer::panels::heatmap_value(&result.track, rect, egui::pos2(10.5, 10.5)).unwrap();
+    let name0 = &result.track.model.muscles()[0].name;
+    assert!(first.starts_with(&format!("{name0} at 0.00 s: activation ")), "{first}");
+    let last = sinew_viewer::panels::heatmap_value(&result.track, rect, egui::pos2(309.9, 101.9)).unwrap();
+    assert!(last.starts_with(&result.track.model.muscles()[91].name), "{last}");
+    assert!(sinew_viewer::panels::heatmap_value(&result.track, rect, egui::pos2(400.0, 50.0)).is_none());
 
     // Opening another motion (typed, then Enter) would discard the unexported result: a prompt
     // asks first. Keeping it keeps the result and the motion.
