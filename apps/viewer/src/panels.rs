@@ -455,12 +455,28 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         Some(t.model.coordinates()[c.index()].motion_type == sinew::model::spec::MotionType::Rotational)
     });
     let unit = if rotational == Some(false) { "[m]" } else { "[deg]" };
+    // The stretches where the result moves away from the original: more than 5° (or 2 cm).
+    let threshold = if rotational == Some(false) { 0.02 } else { 5.0 };
+    let changed = changed_stretches(&original, &transformed, threshold);
+    let (lo, hi) = original
+        .iter()
+        .chain(&transformed)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[1]), hi.max(p[1])));
     Plot::new("plot-joint")
         .height(h)
         .legend(Legend::default())
         .x_axis_label("time [s]")
         .y_axis_label(format!("{} {unit}", view.plot_coordinate))
         .show(ui, |p| {
+            let name = format!("changed > {threshold} {}", unit.trim_matches(['[', ']']));
+            for (t0, t1) in &changed {
+                let band = vec![[*t0, lo], [*t1, lo], [*t1, hi], [*t0, hi]];
+                p.polygon(
+                    egui_plot::Polygon::new(name.as_str(), band)
+                        .fill_color(Color32::from_rgba_unmultiplied(240, 150, 60, 40))
+                        .stroke(egui::Stroke::NONE),
+                );
+            }
             p.line(Line::new("original", original));
             if !transformed.is_empty() {
                 p.line(Line::new("transformed", transformed));
@@ -530,6 +546,39 @@ pub fn plots_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
 
     if view != ctx.settings.view {
         out.push(Command::SetView(view));
+    }
+    out
+}
+
+/// The time stretches `[t0, t1]` where `changed` differs from `original` (linearly
+/// interpolated at `changed`'s times) by more than `threshold`; both are `[t, y]` samples in
+/// time order.
+#[must_use]
+pub fn changed_stretches(original: &[[f64; 2]], changed: &[[f64; 2]], threshold: f64) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    if original.len() < 2 {
+        return out;
+    }
+    let mut open: Option<f64> = None;
+    let mut last = f64::NAN;
+    for &[t, y] in changed {
+        let k = original.partition_point(|p| p[0] < t).clamp(1, original.len() - 1);
+        let ([ta, ya], [tb, yb]) = (original[k - 1], original[k]);
+        let inside = t >= original[0][0] && t <= original[original.len() - 1][0];
+        let w = if tb > ta { ((t - ta) / (tb - ta)).clamp(0.0, 1.0) } else { 0.0 };
+        let differs = inside && (y - (ya + w * (yb - ya))).abs() > threshold;
+        match (differs, open) {
+            (true, None) => open = Some(t),
+            (false, Some(t0)) => {
+                out.push((t0, last));
+                open = None;
+            }
+            _ => {}
+        }
+        last = t;
+    }
+    if let Some(t0) = open {
+        out.push((t0, last));
     }
     out
 }

@@ -147,3 +147,23 @@ fn exports_default_to_the_input_s_folder() {
     let p = std::path::Path::new("/data/clips/run.bvh");
     assert_eq!(sinew_viewer::panels::export_base(&p.display().to_string()), "/data/clips/run_sinew");
 }
+
+/// The joint-angle plot's highlighted stretches: where the result leaves the original by more
+/// than the threshold, in the result's times.
+#[test]
+fn changed_stretches_find_where_the_result_leaves_the_original() {
+    let original: Vec<[f64; 2]> = (0..=100).map(|k| [f64::from(k) * 0.01, 0.0]).collect();
+    // Off by 10 between 0.2 and 0.4 s and after 0.9 s, sampled at other times.
+    let changed: Vec<[f64; 2]> = (0..=66)
+        .map(|k| {
+            let t = f64::from(k) * 0.015;
+            [t, if (0.2..=0.4).contains(&t) || t > 0.9 { 10.0 } else { 1.0 }]
+        })
+        .collect();
+    let s = sinew_viewer::panels::changed_stretches(&original, &changed, 5.0);
+    assert_eq!(s.len(), 2, "{s:?}");
+    assert!((s[0].0 - 0.21).abs() < 0.016 && (s[0].1 - 0.39).abs() < 0.016, "{s:?}");
+    assert!(s[1].0 > 0.9 && (s[1].1 - 0.99).abs() < 1e-9, "{s:?}");
+    assert!(sinew_viewer::panels::changed_stretches(&original, &changed, 20.0).is_empty());
+    assert!(sinew_viewer::panels::changed_stretches(&[], &changed, 1.0).is_empty());
+}
