@@ -297,15 +297,47 @@ pub fn prepare_source(
         open.window = span;
     }
     let opened = crate::input::map_source(source, &base, &job.model, &open).map_err(motion_err)?;
-    let model = opened.spec.compile().map_err(|source| JobError::Compile { name: job.motion.clone(), source })?;
-    let mut options = job.settings.options();
-    let times = sample_times(opened.motion.duration, rate);
-    let plan = plan_contacts(&model, &opened.motion, &times, &job.settings.contact);
-    options.contact = plan.thresholds;
     let (offset, inner) = match (window, span) {
         (Some((t0, t1)), Some((a, _))) => (a, Some((t0 - a, (t1 - a).min(opened.motion.duration)))),
         _ => (0.0, None),
     };
+    finish(job, base, opened, offset, inner)
+}
+
+/// [`prepare`] for a motion already opened in memory (e.g. from arrays): `job.motion` only
+/// names it; its window is cut from `opened` with the padding, as a Sinew motion's is.
+pub fn prepare_opened(
+    job: &TransformJob,
+    base: sinew_model::ModelSpec,
+    opened: OpenedMotion,
+) -> Result<Prepared, JobError> {
+    job.settings.validate()?;
+    job.conditions.validate()?;
+    if !(job.window_padding.is_finite() && job.window_padding >= 0.0) {
+        return Err(JobError::Setting { field: "window_padding", value: job.window_padding, expected: "≥ 0 s" });
+    }
+    let motion_err = |source| JobError::Motion { name: job.motion.clone(), source };
+    let Some([t0, t1]) = job.window else { return finish(job, base, opened, 0.0, None) };
+    let (a, b) = crate::transform::padded_span(opened.motion.duration, (t0, t1), job.window_padding, job.settings.rate)
+        .map_err(JobError::Transform)?;
+    let motion = crate::input::crop(&opened.motion, a, b).map_err(motion_err)?;
+    let inner = Some((t0 - a, (t1 - a).min(motion.duration)));
+    finish(job, base, OpenedMotion { motion, ..opened }, a, inner)
+}
+
+/// The contact plan and the options of an opened motion.
+fn finish(
+    job: &TransformJob,
+    base: sinew_model::ModelSpec,
+    opened: OpenedMotion,
+    offset: f64,
+    inner: Option<(f64, f64)>,
+) -> Result<Prepared, JobError> {
+    let model = opened.spec.compile().map_err(|source| JobError::Compile { name: job.motion.clone(), source })?;
+    let mut options = job.settings.options();
+    let times = sample_times(opened.motion.duration, job.settings.rate);
+    let plan = plan_contacts(&model, &opened.motion, &times, &job.settings.contact);
+    options.contact = plan.thresholds;
     Ok(Prepared { job: job.clone(), base, opened, offset, inner, plan, options })
 }
 

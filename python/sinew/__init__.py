@@ -6,6 +6,7 @@
     result = sinew.transform(motion, conditions={"strength": {"right_leg": 0.2}}, window=(0, 1.6))
     result.save("limp.mot"); result.report           # dict, as the CLI's --report
     so = sinew.static_optimization(motion)           # numpy arrays: forces, activations, residuals
+    mine = sinew.motion_from_arrays(times, q, model=model)  # numpy in: times [s], q [T x nq]
 
 Everything runs in Rust (the extension module ``sinew._native``) through the same entry points
 as the ``sinew`` command line, so results equal the CLI's for the same inputs. Computation
@@ -20,6 +21,7 @@ from ._native import (
     SinewError,
     __version__,
     load_model,
+    motion_from_arrays,
     open_motion,
     static_optimization,
     transform,
@@ -35,6 +37,7 @@ __all__ = [
     "__version__",
     "batch",
     "load_model",
+    "motion_from_arrays",
     "open_motion",
     "static_optimization",
     "transform",

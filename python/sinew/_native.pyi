@@ -64,6 +64,9 @@ def load_model(name: str) -> Model: ...
 def open_motion(
     name: str, model: Union[Model, str, None] = None, window: Optional[Tuple[float, float]] = None
 ) -> Motion: ...
+def motion_from_arrays(
+    times: npt.ArrayLike, q: npt.ArrayLike, model: Union[Model, str, None] = None, name: str = "arrays"
+) -> Motion: ...
 def transform(
     motion: Motion,
     conditions: Optional[Dict[str, Any]] = None,

@@ -124,3 +124,26 @@ def test_static_optimization_returns_arrays_with_names():
     # A weak right soleus carries less.
     weak = sinew.static_optimization(motion, strength={"soleus_r": 0.3}, rate=60.0)
     assert weak["forces"][:, so["force_names"].index("soleus_r")].max() < soleus.max()
+
+
+def test_a_motion_from_numpy_arrays_transforms_like_the_file_it_came_from():
+    walk = sinew.open_motion("walk")
+    t, q = walk.sample(100.0)
+    mine = sinew.motion_from_arrays(t, q, name="my_walk")
+    assert abs(mine.duration - walk.duration) < 1e-9 and mine.coordinates == walk.coordinates
+    t2, q2 = mine.sample(100.0)
+    assert np.max(np.abs(q2 - q)) < 0.01  # the refit follows the samples (rad, m)
+    settings = {"rate": 30, "iterations": 20}
+    a = sinew.transform(walk, window=(0.2, 1.0), settings=settings)
+    b = sinew.transform(mine, window=(0.2, 1.0), settings=settings)
+    _, qa = a.sample(50.0)
+    _, qb = b.sample(50.0)
+    knee = walk.coordinates.index("knee_angle_r")
+    n = min(len(qa), len(qb))
+    assert np.degrees(np.max(np.abs(qa[:n, knee] - qb[:n, knee]))) < 3.0
+    so = sinew.static_optimization(mine, rate=60.0)
+    assert so["forces"].shape[0] > 100 and np.all(np.isfinite(so["forces"]))
+    with pytest.raises(sinew.SinewError, match="shape"):
+        sinew.motion_from_arrays(t, q[:, :5])
+    with pytest.raises(sinew.SinewError, match="increasing"):
+        sinew.motion_from_arrays(t[::-1].copy(), q)

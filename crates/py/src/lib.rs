@@ -9,7 +9,7 @@
 
 use std::sync::Arc;
 
-use numpy::{PyArray1, PyArray2};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -93,6 +93,8 @@ fn load_model(py: Python<'_>, name: &str) -> PyResult<Model> {
 #[pyclass(module = "sinew._native", frozen)]
 struct Motion {
     source: String,
+    /// Made from arrays (no file to open again): transformed from `opened` itself.
+    in_memory: bool,
     model_name: String,
     window: Option<(f64, f64)>,
     opened: sinew::input::OpenedMotion,
@@ -212,7 +214,51 @@ fn open_motion(
             Ok::<_, String>((opened, compiled))
         })
         .map_err(err)?;
-    Ok(Motion { source: name.to_owned(), model_name, window, opened, model: Arc::new(compiled) })
+    Ok(Motion { source: name.to_owned(), in_memory: false, window, model_name, opened, model: Arc::new(compiled) })
+}
+
+/// A motion from numpy arrays: `times` [s, increasing] and `q` [T × nq] (the model's
+/// coordinates in its order, rad or m), fitted with the B-spline as an imported `.mot` is.
+#[pyfunction]
+#[pyo3(signature = (times, q, model = None, name = "arrays"))]
+fn motion_from_arrays(
+    py: Python<'_>,
+    times: PyReadonlyArray1<'_, f64>,
+    q: PyReadonlyArray2<'_, f64>,
+    model: Option<&Bound<'_, PyAny>>,
+    name: &str,
+) -> PyResult<Motion> {
+    let model_name = model_name(model)?;
+    let t: Vec<f64> = times.as_array().iter().copied().collect();
+    let shape = q.shape();
+    let rows: Vec<Vec<f64>> = q.as_array().rows().into_iter().map(|r| r.to_vec()).collect();
+    let (opened, compiled) = py
+        .detach(|| {
+            let spec = sinew::load_model(&model_name).map_err(|e| format!("loading model `{model_name}`: {e}"))?;
+            let compiled = spec.compile().map_err(|e| format!("compiling model `{model_name}`: {e}"))?;
+            if shape[0] != t.len() || shape[1] != compiled.nq() {
+                return Err(format!(
+                    "q has shape {shape:?}: expected ({}, {}) (one row per time, one column per coordinate of {model_name})",
+                    t.len(),
+                    compiled.nq()
+                ));
+            }
+            if t.len() < 4 || t.windows(2).any(|w| w[1] <= w[0]) || t.iter().chain(rows.iter().flatten()).any(|x| !x.is_finite()) {
+                return Err("times must be finite and increasing (at least 4), q finite".to_owned());
+            }
+            let t0 = t[0];
+            let time: Vec<f64> = t.iter().map(|x| x - t0).collect();
+            let fit = sinew::input::OpenOptions::default().fit;
+            let (mut file, motion) = sinew::input::motion_file::MotionFile::from_samples(&compiled, &time, &rows, &fit)
+                .map_err(|e| format!("fitting the arrays: {e}"))?;
+            file.name = name.to_owned();
+            file.source = format!("{name} (arrays)");
+            file.model.clone_from(&model_name);
+            let opened = sinew::input::OpenedMotion { file, spec, motion, bvh: None };
+            Ok::<_, String>((opened, compiled))
+        })
+        .map_err(err)?;
+    Ok(Motion { source: name.to_owned(), in_memory: true, window: None, model_name, opened, model: Arc::new(compiled) })
 }
 
 /// A transformation's result (`sinew.transform`).
@@ -324,13 +370,28 @@ fn transform(
     if let Some(p) = window_padding {
         job.window_padding = p;
     }
-    run_job(py, &job, progress)
+    let opened = motion.in_memory.then(|| motion.opened.clone());
+    run_job(py, &job, opened, progress)
 }
 
-fn run_job(py: Python<'_>, job: &sinew::job::TransformJob, progress: Option<Py<PyAny>>) -> PyResult<TransformResult> {
+/// Runs `job` (opened from its motion's name, or `opened` when the motion lives in memory).
+fn run_job(
+    py: Python<'_>,
+    job: &sinew::job::TransformJob,
+    opened: Option<sinew::input::OpenedMotion>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<TransformResult> {
     let mut callback_error: Option<PyErr> = None;
     let outcome = py.detach(|| {
-        let prepared = sinew::job::prepare(job, None).map_err(err)?;
+        let prepared = match opened {
+            Some(o) => {
+                let base =
+                    sinew::load_model(&job.model).map_err(|e| err(format!("loading model `{}`: {e}", job.model)))?;
+                sinew::job::prepare_opened(job, base, o)
+            }
+            None => sinew::job::prepare(job, None),
+        }
+        .map_err(err)?;
         let mut observer = |p: &sinew::transform::Progress| {
             Python::attach(|py| {
                 // Ctrl-C in the interpreter stops the optimization.
@@ -374,7 +435,7 @@ fn run_job(py: Python<'_>, job: &sinew::job::TransformJob, progress: Option<Py<P
 #[pyo3(signature = (job_json, progress = None))]
 fn transform_job(py: Python<'_>, job_json: &str, progress: Option<Py<PyAny>>) -> PyResult<TransformResult> {
     let job: sinew::job::TransformJob = serde_json::from_str(job_json).map_err(|e| err(format!("job: {e}")))?;
-    run_job(py, &job, progress)
+    run_job(py, &job, None, progress)
 }
 
 /// Static optimization over a motion (sampled at `rate` Hz, default the motion's own rate up to
@@ -502,6 +563,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<TransformResult>()?;
     m.add_function(wrap_pyfunction!(load_model, m)?)?;
     m.add_function(wrap_pyfunction!(open_motion, m)?)?;
+    m.add_function(wrap_pyfunction!(motion_from_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(transform, m)?)?;
     m.add_function(wrap_pyfunction!(transform_job, m)?)?;
     m.add_function(wrap_pyfunction!(static_optimization, m)?)?;
