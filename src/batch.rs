@@ -443,14 +443,7 @@ pub fn run_item(item: &Item, dir: &Path, force: bool, threads: usize) -> Record 
     let outcome = match computed {
         Ok(Ok(o)) => o,
         Ok(Err(e)) => return failed(e),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned()))
-                .unwrap_or_else(|| "unknown panic".into());
-            return failed(format!("internal error: {what}"));
-        }
+        Err(panic) => return failed(format!("internal error: {}", crate::job::panic_message(panic.as_ref()))),
     };
     let report = &outcome.transformed.report;
     let failures = crate::job::failures(&report.passes, false);

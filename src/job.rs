@@ -276,11 +276,7 @@ pub fn prepare_source(
     source: &Source,
     bvh: Option<BvhImportOptions>,
 ) -> Result<Prepared, JobError> {
-    job.settings.validate()?;
-    job.conditions.validate()?;
-    if !(job.window_padding.is_finite() && job.window_padding >= 0.0) {
-        return Err(JobError::Setting { field: "window_padding", value: job.window_padding, expected: "≥ 0 s" });
-    }
+    check(job)?;
     let motion_err = |source| JobError::Motion { name: job.motion.clone(), source };
     let base = crate::load_model(&job.model).map_err(|source| JobError::Model { name: job.model.clone(), source })?;
     let window = job.window.map(|[a, b]| (a, b));
@@ -311,11 +307,7 @@ pub fn prepare_opened(
     base: sinew_model::ModelSpec,
     opened: OpenedMotion,
 ) -> Result<Prepared, JobError> {
-    job.settings.validate()?;
-    job.conditions.validate()?;
-    if !(job.window_padding.is_finite() && job.window_padding >= 0.0) {
-        return Err(JobError::Setting { field: "window_padding", value: job.window_padding, expected: "≥ 0 s" });
-    }
+    check(job)?;
     let motion_err = |source| JobError::Motion { name: job.motion.clone(), source };
     let Some([t0, t1]) = job.window else { return finish(job, base, opened, 0.0, None) };
     let (a, b) = crate::transform::padded_span(opened.motion.duration, (t0, t1), job.window_padding, job.settings.rate)
@@ -323,6 +315,26 @@ pub fn prepare_opened(
     let motion = crate::input::crop(&opened.motion, a, b).map_err(motion_err)?;
     let inner = Some((t0 - a, (t1 - a).min(motion.duration)));
     finish(job, base, OpenedMotion { motion, ..opened }, a, inner)
+}
+
+/// The job's settings, conditions and padding in range.
+fn check(job: &TransformJob) -> Result<(), JobError> {
+    job.settings.validate()?;
+    job.conditions.validate()?;
+    if !(job.window_padding.is_finite() && job.window_padding >= 0.0) {
+        return Err(JobError::Setting { field: "window_padding", value: job.window_padding, expected: "≥ 0 s" });
+    }
+    Ok(())
+}
+
+/// What a panic carried, as text (for a failure message instead of a crash).
+#[must_use]
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| payload.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+        .unwrap_or_else(|| "unknown panic".into())
 }
 
 /// The contact plan and the options of an opened motion.

@@ -75,3 +75,20 @@ fn issue_14_errors_print_the_message_chain_without_a_backtrace() {
         .unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).lines().count() > 3);
 }
+
+/// Issue 14: a `.bvh` output that cannot be written (a window, no clip) is refused before the
+/// optimization runs.
+#[test]
+fn a_bvh_output_that_cannot_be_written_is_refused_before_computing() {
+    let out = std::env::temp_dir().join(format!("sinew-never-{}.bvh", std::process::id()));
+    for (args, expect) in
+        [(vec!["--motion", "walk", "--window", "0,1"], "no --window"), (vec!["--motion", "walk"], "needs --bvh")]
+    {
+        let o = sinew().arg("transform").args(&args).arg("--out").arg(&out).output().unwrap();
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        // Refused before the first pass ran (it would have printed its figures).
+        assert!(err.contains(expect) && !err.contains("first pass"), "{err}");
+        assert!(!out.exists());
+    }
+}

@@ -205,14 +205,10 @@ fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: 
     let msg = match result {
         Ok(Ok(outcome)) => JobMsg::Done(Box::new(outcome)),
         Ok(Err(e)) => JobMsg::Failed(e),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned()))
-                .unwrap_or_else(|| "unknown panic".into());
-            JobMsg::Failed(format!("the transformation stopped with an internal error: {what}"))
-        }
+        Err(panic) => JobMsg::Failed(format!(
+            "the transformation stopped with an internal error: {}",
+            sinew::job::panic_message(panic.as_ref())
+        )),
     };
     // The final message waits for room (the UI drains the channel every frame).
     let _ = tx.send(msg);

@@ -136,6 +136,19 @@ pub fn run(args: TransformArgs) -> Result<()> {
         window_padding: args.window_padding,
         settings: settings(&args)?,
     };
+    // A `.bvh` output carries the edit back onto the clip's own skeleton: said before computing.
+    if sinew::output::Format::of(&args.out)? == sinew::output::Format::Bvh {
+        anyhow::ensure!(
+            job.window.is_none() && job.conditions.height_factor == 1.0,
+            "--out {}: `.bvh` output needs the whole motion on the clip's body (no --window, no --scale-height)",
+            args.out.display()
+        );
+        anyhow::ensure!(
+            args.bvh.is_some() || args.motion.to_ascii_lowercase().ends_with(".bvh"),
+            "--out {}: `.bvh` output needs --bvh ORIGINAL.bvh (the clip the motion came from)",
+            args.out.display()
+        );
+    }
     let source = sinew::input::read_source(&args.motion)?;
     let bvh = match &source {
         sinew::input::Source::Bvh(clip, _) => Some(args.clip.options(clip)?),
@@ -153,7 +166,7 @@ pub fn run(args: TransformArgs) -> Result<()> {
             None => eprintln!("{}: {m}", args.motion),
         }
     }
-    let (base, opened, cond, options) = (&prepared.base, &prepared.opened, &job.conditions, &prepared.options);
+    let (cond, options) = (&job.conditions, &prepared.options);
     let bar = progress_bar(1 + cond.repetitions.as_ref().map_or(1, |r| r.count));
     let mut obs = |p: &sinew::transform::Progress| {
         bar.set_position(p.pass as u64);
@@ -208,7 +221,9 @@ pub fn run(args: TransformArgs) -> Result<()> {
             failures.join("; ")
         );
     }
-    write_result(&args, base, opened, cond, &result)?;
+    let outcome = sinew::job::Outcome { prepared, transformed: result };
+    write_result(&args, &outcome)?;
+    let r = &outcome.transformed.report;
     eprintln!("-> {}", args.out.display());
     if let Some(p) = &args.report {
         write_atomic(p, (serde_json::to_string_pretty(r)? + "\n").as_bytes())?;
@@ -315,66 +330,23 @@ fn settings(args: &TransformArgs) -> Result<sinew::job::JobSettings> {
     })
 }
 
-/// Writes the transformed motion in the format of `--out`.
-fn write_result(
-    args: &TransformArgs,
-    base: &sinew::model::ModelSpec,
-    opened: &sinew::input::OpenedMotion,
-    cond: &sinew::transform::Conditions,
-    result: &sinew::transform::Transformed,
-) -> Result<()> {
-    let file = &opened.file;
-    let name = format!("{} (transformed)", file.name);
-    // Provenance of a `.json`: the file's scale set times the height factor (per body axis).
-    let mut provenance = file.clone();
-    provenance.source = format!("sinew transform of {}", file.source);
-    for f in &mut provenance.scale.default_factors {
-        *f *= cond.height_factor;
+/// Writes the transformed motion in the format of `--out` (`.bvh`: onto the clip of `--bvh`,
+/// or of the input itself, imported again with the same flags).
+fn write_result(args: &TransformArgs, outcome: &sinew::job::Outcome) -> Result<()> {
+    let (base, opened) = (&outcome.prepared.base, &outcome.prepared.opened);
+    if sinew::output::Format::of(&args.out)? != sinew::output::Format::Bvh {
+        return Ok(outcome.save(&args.out, None)?);
     }
-    for (_, f) in &mut provenance.scale.body_factors {
-        for x in f.iter_mut() {
-            *x *= cond.height_factor;
-        }
-    }
-    if cond.mass.is_some() {
-        provenance.scale.final_mass = cond.mass;
-    }
-    // `.bvh`: the clip the motion came from (`--bvh`, or the input itself), imported again.
-    let format = sinew::output::Format::of(&args.out)?;
-    let clip_path = match (&args.bvh, format) {
-        (Some(p), _) => Some(p.clone()),
-        (None, sinew::output::Format::Bvh) if args.motion.to_ascii_lowercase().ends_with(".bvh") => {
-            Some(PathBuf::from(&args.motion))
-        }
-        (None, sinew::output::Format::Bvh) => {
-            anyhow::bail!("`.bvh` output needs --bvh ORIGINAL.bvh (the clip the motion came from)")
-        }
-        _ => None,
+    let clip_path = match &args.bvh {
+        Some(p) => p.clone(),
+        None if args.motion.to_ascii_lowercase().ends_with(".bvh") => PathBuf::from(&args.motion),
+        None => anyhow::bail!("`.bvh` output needs --bvh ORIGINAL.bvh (the clip the motion came from)"),
     };
-    if format == sinew::output::Format::Bvh {
-        anyhow::ensure!(
-            args.window.is_none() && cond.height_factor == 1.0,
-            "`.bvh` output needs the whole motion on the clip's body (no --window, no --scale-height)"
-        );
-    }
-    let clip = clip_path.as_ref().map(|p| sinew::io::bvh::read_bvh(p)).transpose()?;
-    let import = match (&clip, &opened.bvh) {
-        (Some(_), Some(imp)) if args.bvh.is_none() => Some(imp.clone()),
-        (Some(c), _) => Some(crate::export::import_like(c, base, &opened.file, &args.clip)?),
-        _ => None,
+    let clip = sinew::io::bvh::read_bvh(&clip_path)?;
+    let import = match &opened.bvh {
+        Some(imp) if args.bvh.is_none() => imp.clone(),
+        _ => crate::export::import_like(&clip, base, &opened.file, &args.clip)?,
     };
-    let rig = match (&clip, &import) {
-        (Some(c), Some(i)) => Some(sinew::output::Rig { clip: c, import: i }),
-        _ => None,
-    };
-    let export = sinew::output::Export {
-        model: &result.model,
-        motion: &result.motion,
-        name: &name,
-        rate: file.sample_rate.min(120.0),
-        provenance: Some(&provenance),
-        rig,
-    };
-    sinew::output::export_motion(&args.out, &export)?;
+    outcome.save(&args.out, Some(sinew::output::Rig { clip: &clip, import: &import }))?;
     Ok(())
 }
