@@ -10,7 +10,7 @@ use crate::command::{Command, ViewCtx};
 pub const OPENABLE: &[&str] = &["json", "bvh", "mot", "sto", "osim"];
 
 /// Most entries listed in one folder (the rest are counted, not shown).
-const MAX_ENTRIES: usize = 2000;
+pub const MAX_ENTRIES: usize = 2000;
 
 /// One listed entry.
 #[derive(Debug, Clone, PartialEq)]
