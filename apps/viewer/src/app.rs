@@ -529,6 +529,11 @@ pub fn heatmap_image(track: &Track) -> egui::ColorImage {
     egui::ColorImage::new([nf, nm], pixels)
 }
 
+/// Footprint colours: original (blue, as the ghost) and result (orange), right foot a shade
+/// darker than the left.
+const FOOTPRINT: [[[f32; 4]; 2]; 2] =
+    [[[0.35, 0.5, 0.8, 1.0], [0.5, 0.65, 0.95, 1.0]], [[0.85, 0.45, 0.1, 1.0], [0.98, 0.62, 0.25, 1.0]]];
+
 /// Fills `out` with the frame at `time`: grid, the shown body with its muscles, the ghost of
 /// the original motion, the balance overlay. Returns the camera target \[m\].
 pub fn build_frame(
@@ -565,13 +570,20 @@ pub fn build_frame(
     if let (Some(result), Some(input), Some(scene)) = (&state.result, &state.input_track, ghost)
         && view.ghost != GhostMode::Off
     {
-        let _ = result;
         let tg = time * input.duration() / track.duration().max(1e-9);
         let mut qg = vec![0.0; input.model.nq()];
         let (mut vg, mut ag) = (qg.clone(), qg.clone());
         input.motion.eval(tg.clamp(0.0, input.duration()), &mut qg, &mut vg, &mut ag);
         let offset = if view.ghost == GhostMode::Beside { Vector3::new(0.0, 0.0, -1.0) } else { Vector3::zeros() };
         scene.add(out, &qg, None, offset, true);
+        if view.footprints {
+            // The original's footprints under the ghost, the result's under the body.
+            for (k, shift) in [(0, offset), (1, Vector3::zeros())] {
+                for fp in &result.footprints[k] {
+                    out.footprint(fp.heel + shift, fp.toe + shift, 0.09, FOOTPRINT[k][fp.foot]);
+                }
+            }
+        }
     }
     if (view.balance || view.forces)
         && let Some(o) = track.overlay.get(f)

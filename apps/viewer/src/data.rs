@@ -363,3 +363,41 @@ pub fn forces_csv(model: &Model, time: &[f64], forces: &[Vec<f64>]) -> String {
     }
     s
 }
+
+/// A footprint on the ground: where a foot stood during one stance (at its middle) \[m, ground\].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// 0 right, 1 left.
+    pub foot: usize,
+    /// The heel (`calcn_*` origin) on the ground.
+    pub heel: Vector3<f64>,
+    /// The toes (`toes_*` origin) on the ground.
+    pub toe: Vector3<f64>,
+}
+
+/// The footprints of `motion` on `model`, one per stance span of each foot (`spans[0]` right,
+/// `spans[1]` left, from `sinew::transform::stance_spans`): the heel and toe bodies at the
+/// span's middle, projected on the ground. None for a model without `calcn_*`/`toes_*`.
+#[must_use]
+pub fn footprints(model: &Model, motion: &Motion, spans: &[Vec<(f64, f64)>; 2]) -> Vec<Footprint> {
+    let mut out = Vec::new();
+    let mut data = sinew::model::Data::new(model);
+    let nq = model.nq();
+    let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+    for (foot, side) in ["r", "l"].iter().enumerate() {
+        let (Some(heel), Some(toe)) = (model.body_id(&format!("calcn_{side}")), model.body_id(&format!("toes_{side}")))
+        else {
+            continue;
+        };
+        for (t0, t1) in &spans[foot] {
+            motion.eval((0.5 * (t0 + t1)).clamp(0.0, motion.duration), &mut q, &mut v, &mut a);
+            sinew::model::forward_kinematics(model, &mut data, &q);
+            let ground = |b: sinew::model::BodyId| {
+                let p = data.world_from_body[b.index()].translation.vector;
+                Vector3::new(p.x, 0.0, p.z)
+            };
+            out.push(Footprint { foot, heel: ground(heel), toe: ground(toe) });
+        }
+    }
+    out
+}

@@ -51,6 +51,9 @@ pub struct Outcome {
     /// window of it) and on the result, measured from foot heights and speeds
     /// (`sinew::transform::stance_spans`, the job's contact thresholds) \[s\].
     pub gait: [[Vec<(f64, f64)>; 2]; 2],
+    /// Footprints of the original (the transformed window of it) and of the result, one per
+    /// stance span of the gait diagram (`crate::data::footprints`).
+    pub footprints: [Vec<crate::data::Footprint>; 2],
 }
 
 /// What the worker sends.
@@ -193,6 +196,10 @@ fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: 
             sinew::transform::stance_spans(&model, &original, &options.contact, rate),
             sinew::transform::stance_spans(&transformed.model, &transformed.motion, &options.contact, rate),
         ];
+        let footprints = [
+            crate::data::footprints(&model, &original, &gait[0]),
+            crate::data::footprints(&transformed.model, &transformed.motion, &gait[1]),
+        ];
         Ok::<_, String>(Outcome {
             transformed,
             track,
@@ -200,6 +207,7 @@ fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: 
             belt,
             contact_warnings,
             gait,
+            footprints,
         })
     }));
     let msg = match result {

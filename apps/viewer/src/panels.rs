@@ -659,6 +659,7 @@ pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         ui.checkbox(&mut view.muscles, "muscles");
         ui.checkbox(&mut view.balance, "balance");
         ui.checkbox(&mut view.forces, "forces");
+        ui.checkbox(&mut view.footprints, "footprints");
         ui.checkbox(&mut view.follow, "follow");
         egui::ComboBox::from_label("original")
             .selected_text(match view.ghost {

@@ -86,6 +86,21 @@ impl SceneBuffers {
         }
     }
 
+    /// A footprint: a flat quad on the ground from `heel` to `toe`, `width` wide \[m\], seen
+    /// from above and below.
+    pub fn footprint(&mut self, heel: Vector3<f64>, toe: Vector3<f64>, width: f64, color: [f32; 4]) {
+        let lift = Vector3::new(0.0, 0.003, 0.0);
+        let along = toe - heel;
+        let side = Vector3::new(-along.z, 0.0, along.x).try_normalize(1e-9).unwrap_or_else(Vector3::z) * (0.5 * width);
+        let (back, front) = (heel - 0.03 * along.normalize() + lift, toe + 0.04 * along.normalize() + lift);
+        let c = [back - side, back + side, front + side, front - side];
+        for n in [Vector3::y(), -Vector3::y()] {
+            let (a, b) = if n.y > 0.0 { (1, 3) } else { (3, 1) };
+            tri(&mut self.opaque, [c[0], c[a], c[2]], n, color);
+            tri(&mut self.opaque, [c[0], c[2], c[b]], n, color);
+        }
+    }
+
     /// A small octahedron marker at `p` of half-size `r` (unlit).
     pub fn marker(&mut self, p: Vector3<f64>, r: f64, color: [f32; 4]) {
         let axes = [Vector3::x() * r, Vector3::y() * r, Vector3::z() * r];

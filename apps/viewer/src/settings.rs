@@ -234,6 +234,8 @@ pub struct ViewSettings {
     pub balance: bool,
     /// Draw force arrows.
     pub forces: bool,
+    /// Draw the footprints of the original and the result (once there is a result).
+    pub footprints: bool,
     /// The joint angle plotted.
     pub plot_coordinate: String,
 }
@@ -247,6 +249,7 @@ impl Default for ViewSettings {
             muscles: true,
             balance: true,
             forces: true,
+            footprints: true,
             plot_coordinate: "knee_angle_r".into(),
         }
     }

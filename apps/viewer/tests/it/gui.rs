@@ -93,6 +93,18 @@ fn strength_slider_then_transform_shows_a_result() {
     assert!(result.gait.iter().all(|motion| motion.iter().all(|foot| !foot.is_empty())), "{:?}", result.gait);
     h.get_by_label_contains("gait diagram");
     h.get_by_label_contains(&format!("result: {}", text.chars().take(20).collect::<String>()));
+    // Footprints: one per stance span, on the ground, toes ahead of the heel (the walk goes
+    // along +x), the right foot on the right (+z).
+    for k in 0..2 {
+        let fps = &result.footprints[k];
+        assert_eq!(fps.len(), result.gait[k][0].len() + result.gait[k][1].len(), "{fps:?}");
+        assert!(fps.iter().all(|f| f.heel.y == 0.0 && f.toe.x > f.heel.x), "{fps:?}");
+        let mean_z = |foot: usize| {
+            let z: Vec<f64> = fps.iter().filter(|f| f.foot == foot).map(|f| f.heel.z).collect();
+            z.iter().sum::<f64>() / z.len() as f64
+        };
+        assert!(mean_z(0) > mean_z(1), "{fps:?}");
+    }
     // The heat map names the muscle and the value under the pointer: top left is the first
     // muscle at the first frame, bottom right the last at the last.
     let rect = egui::Rect::from_min_size(egui::pos2(10.0, 10.0), egui::vec2(300.0, 92.0));
