@@ -529,6 +529,9 @@ pub fn heatmap_image(track: &Track) -> egui::ColorImage {
     egui::ColorImage::new([nf, nm], pixels)
 }
 
+/// A joint this far from the original \[deg\] is drawn fully in the difference colour.
+pub const DIFFERENCE_FULL: f64 = 15.0;
+
 /// Footprint colours: original (blue, as the ghost) and result (orange), right foot a shade
 /// darker than the left.
 const FOOTPRINT: [[[f32; 4]; 2]; 2] =
@@ -555,9 +558,25 @@ pub fn build_frame(
     track.motion.eval(time.clamp(0.0, track.duration()), &mut q, &mut v, &mut a);
     let f = track.frame_at(time);
     let mut root = Vector3::zeros();
+    // The original at the same phase (for the ghost and the difference colouring).
+    let original = state.result.as_ref().zip(state.input_track.as_ref()).map(|(result, input)| {
+        // The same phase of the transformed part of the input (the result's duration may differ).
+        let (w0, w1) = result.window.unwrap_or((0.0, input.duration()));
+        let tg = w0 + time * (w1 - w0) / track.duration().max(1e-9);
+        let mut qg = vec![0.0; input.model.nq()];
+        let (mut vg, mut ag) = (qg.clone(), qg.clone());
+        input.motion.eval(tg.clamp(0.0, input.duration()), &mut qg, &mut vg, &mut ag);
+        qg
+    });
     if let Some(scene) = main
         && Arc::ptr_eq(scene.model(), &track.model)
     {
+        match &original {
+            Some(qg) if view.difference && qg.len() == q.len() => {
+                scene.tint_by_difference(&q, qg, DIFFERENCE_FULL.to_radians());
+            }
+            _ => scene.set_tint(&[]),
+        }
         let acts = track.activations.as_ref().and_then(|a| a.get(f)).map(Vec::as_slice);
         scene.add(out, &q, acts, Vector3::zeros(), false);
         if !view.muscles {
@@ -567,15 +586,11 @@ pub fn build_frame(
         root = scene.root_position();
     }
     // The original motion as a ghost (only when a result is shown).
-    if let (Some(result), Some(input), Some(scene)) = (&state.result, &state.input_track, ghost)
+    if let (Some(result), Some(qg), Some(scene)) = (&state.result, &original, ghost)
         && view.ghost != GhostMode::Off
     {
-        let tg = time * input.duration() / track.duration().max(1e-9);
-        let mut qg = vec![0.0; input.model.nq()];
-        let (mut vg, mut ag) = (qg.clone(), qg.clone());
-        input.motion.eval(tg.clamp(0.0, input.duration()), &mut qg, &mut vg, &mut ag);
         let offset = if view.ghost == GhostMode::Beside { Vector3::new(0.0, 0.0, -1.0) } else { Vector3::zeros() };
-        scene.add(out, &qg, None, offset, true);
+        scene.add(out, qg, None, offset, true);
         if view.footprints {
             // The original's footprints under the ghost, the result's under the body.
             for (k, shift) in [(0, offset), (1, Vector3::zeros())] {

@@ -54,6 +54,8 @@ pub struct Outcome {
     /// Footprints of the original (the transformed window of it) and of the result, one per
     /// stance span of the gait diagram (`crate::data::footprints`).
     pub footprints: [Vec<crate::data::Footprint>; 2],
+    /// The part of the input that was transformed \[s, input time\] (`None`: all of it).
+    pub window: Option<(f64, f64)>,
 }
 
 /// What the worker sends.
@@ -208,6 +210,7 @@ fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: 
             contact_warnings,
             gait,
             footprints,
+            window: input.window,
         })
     }));
     let msg = match result {

@@ -659,7 +659,7 @@ pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         ui.checkbox(&mut view.muscles, "muscles");
         ui.checkbox(&mut view.balance, "balance");
         ui.checkbox(&mut view.forces, "forces");
-        ui.checkbox(&mut view.footprints, "footprints");
+
         ui.checkbox(&mut view.follow, "follow");
         egui::ComboBox::from_label("original")
             .selected_text(match view.ghost {
@@ -685,6 +685,10 @@ pub fn viewport_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
                 view.camera.pitch = pitch;
             }
         }
+        ui.separator();
+        ui.checkbox(&mut view.footprints, "footprints");
+        ui.checkbox(&mut view.difference, "difference")
+            .on_hover_text("The result's bones turn pink where their joints differ from the original (full at 15°)");
     });
     let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
     let d = response.drag_delta();

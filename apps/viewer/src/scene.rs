@@ -145,6 +145,8 @@ pub fn activation_color(a: f64) -> [f32; 4] {
 
 /// Bone colour.
 pub const BONE: [f32; 4] = [0.86, 0.84, 0.78, 1.0];
+/// A bone that moves differently from the original (the difference colouring) at full tint.
+pub const DIFFERENCE: [f32; 4] = [0.95, 0.25, 0.6, 1.0];
 /// Ghost (original motion) colour, translucent.
 pub const GHOST: [f32; 4] = [0.55, 0.75, 1.0, 0.28];
 /// Ground-reaction arrow colour.
@@ -189,6 +191,7 @@ pub struct SkeletonScene {
     data: Data,
     v: Vec<f64>,
     bones: Vec<BoneMesh>,
+    tint: Vec<f32>,
 }
 
 impl SkeletonScene {
@@ -203,7 +206,42 @@ impl SkeletonScene {
             .map(|b| if b == 0 { BoneMesh::default() } else { bone_mesh(&model, &data, b) })
             .collect();
         let v = vec![0.0; model.nv()];
-        Self { model, data, v, bones }
+        let tint = vec![0.0; model.bodies().len()];
+        Self { model, data, v, bones, tint }
+    }
+
+    /// Tints each body by how far its joint's rotations at `q` are from `reference` (both
+    /// `nq`, the same model): the largest difference of the joint's rotational coordinates over
+    /// `full` \[rad\], capped at 1 (translations are left out). No allocation.
+    pub fn tint_by_difference(&mut self, q: &[f64], reference: &[f64], full: f64) {
+        let model = &*self.model;
+        self.tint.iter_mut().for_each(|t| *t = 0.0);
+        for joint in model.joints() {
+            let mut w: f64 = 0.0;
+            for c in joint.q_start..joint.q_start + joint.nq {
+                if model.coordinates()[c].motion_type == sinew::model::spec::MotionType::Rotational {
+                    w = w.max((q[c] - reference[c]).abs() / full);
+                }
+            }
+            #[allow(clippy::cast_possible_truncation)]
+            let w = w.min(1.0) as f32;
+            self.tint[joint.child.index()] = w;
+        }
+    }
+
+    /// The tint per body (0 to 1) of the next [`SkeletonScene::add`].
+    #[must_use]
+    pub fn tint(&self) -> &[f32] {
+        &self.tint
+    }
+
+    /// How much each body's bone is tinted toward [`DIFFERENCE`] in the next (non-ghost)
+    /// [`SkeletonScene::add`], 0 to 1 per body (zeros: the bone colour). Shorter slices leave
+    /// the rest untinted.
+    pub fn set_tint(&mut self, tint: &[f32]) {
+        for (t, v) in self.tint.iter_mut().zip(tint.iter().chain(std::iter::repeat(&0.0))) {
+            *t = v.clamp(0.0, 1.0);
+        }
     }
 
     /// The model.
@@ -240,8 +278,13 @@ impl SkeletonScene {
         }
         // Bones.
         let target = if ghost { &mut out.translucent } else { &mut out.opaque };
-        let color = if ghost { GHOST } else { BONE };
         for (b, mesh) in self.bones.iter().enumerate().skip(1) {
+            let color = if ghost {
+                GHOST
+            } else {
+                let w = self.tint[b];
+                std::array::from_fn(|i| BONE[i] * (1.0 - w) + DIFFERENCE[i] * w)
+            };
             let pose = &self.data.world_from_body[b];
             let r = pose.rotation.matrix();
             let t = pose.translation.vector + offset;

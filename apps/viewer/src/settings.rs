@@ -236,6 +236,8 @@ pub struct ViewSettings {
     pub forces: bool,
     /// Draw the footprints of the original and the result (once there is a result).
     pub footprints: bool,
+    /// Tint the result's bones by how far their joints are from the original's.
+    pub difference: bool,
     /// The joint angle plotted.
     pub plot_coordinate: String,
 }
@@ -250,6 +252,7 @@ impl Default for ViewSettings {
             balance: true,
             forces: true,
             footprints: true,
+            difference: true,
             plot_coordinate: "knee_angle_r".into(),
         }
     }

@@ -167,3 +167,26 @@ fn changed_stretches_find_where_the_result_leaves_the_original() {
     assert!(sinew_viewer::panels::changed_stretches(&original, &changed, 20.0).is_empty());
     assert!(sinew_viewer::panels::changed_stretches(&[], &changed, 1.0).is_empty());
 }
+
+/// The difference colouring: a bone is tinted by its joint's largest rotation difference from
+/// the original, full at the given angle; translations do not count.
+#[test]
+fn bones_are_tinted_by_their_joint_s_difference() {
+    let model = std::sync::Arc::new(sinew::gait2392().compile().unwrap());
+    let mut scene = sinew_viewer::scene::SkeletonScene::new(model.clone());
+    let reference = model.default_q();
+    let mut q = reference.clone();
+    let knee = model.coordinate_id("knee_angle_r").unwrap().index();
+    let tx = model.coordinate_id("pelvis_tx").unwrap().index();
+    q[knee] += 10f64.to_radians();
+    q[tx] += 0.5;
+    scene.tint_by_difference(q.as_slice(), reference.as_slice(), 15f64.to_radians());
+    let tibia = model.body_id("tibia_r").unwrap().index();
+    for (b, t) in scene.tint().iter().enumerate() {
+        let expect = if b == tibia { 10.0 / 15.0 } else { 0.0 };
+        assert!((f64::from(*t) - expect).abs() < 1e-6, "body {b}: {t}");
+    }
+    q[knee] += 30f64.to_radians();
+    scene.tint_by_difference(q.as_slice(), reference.as_slice(), 15f64.to_radians());
+    assert_eq!(scene.tint()[tibia], 1.0);
+}
