@@ -26,13 +26,20 @@ fn scene(c: &mut Criterion) {
             black_box(out.len())
         });
     });
-    // The worst case the window draws: result with activations, ghost beside, overlay, grid.
+    // The worst case the window draws: result with activations and the difference colouring,
+    // ghost beside, overlay, eight footprints, grid.
     let mut ghost = SkeletonScene::new(track.model.clone());
     let overlay = track.overlay[track.overlay.len() / 2].clone();
+    let q_original = track.q[track.q.len() / 4].clone();
     c.bench_function("full_frame_with_ghost", |b| {
         b.iter(|| {
             out.clear();
+            skeleton.tint_by_difference(black_box(&q), &q_original, 15f64.to_radians());
             skeleton.add(&mut out, black_box(&q), Some(&activations), Vector3::zeros(), false);
+            for k in 0..8 {
+                let heel = Vector3::new(0.35 * f64::from(k), 0.0, 0.1);
+                out.footprint(heel, heel + Vector3::new(0.2, 0.0, 0.0), 0.09, [0.9, 0.5, 0.1, 1.0]);
+            }
             ghost.add(&mut out, black_box(&q), None, Vector3::new(0.0, 0.0, 1.0), true);
             sinew_viewer::scene::add_overlay(&mut out, &overlay, Vector3::zeros());
             sinew_viewer::scene::add_grid(&mut out, -2.0, 6.0);
