@@ -286,6 +286,15 @@ impl MotionFile {
 /// Credit line of the CMU clips.
 pub const CMU_CREDIT: &str = "Motion data from the CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu), created with funding from NSF EIA-0196217.";
 
+/// The names of the embedded motions ([`embedded`]).
+pub const EMBEDDED: &[&str] = &["walk", "kick_front", "kick_side"];
+
+/// Whether `name` is an embedded motion's (without parsing it, unlike [`embedded`]).
+#[must_use]
+pub fn is_embedded(name: &str) -> bool {
+    EMBEDDED.contains(&name)
+}
+
 /// The embedded motions (converted from the CMU clips by `sinew import`; see
 /// `assets/motions/CREDITS.md`): `walk`, `kick_front`, `kick_side`.
 #[must_use]

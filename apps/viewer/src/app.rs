@@ -145,28 +145,8 @@ impl App {
                 self.settings.conditions = c;
                 self.state.redo.clear();
             }
-            Command::Undo => {
-                self.state.commit_edit(&self.settings.conditions);
-                match self.state.undo.pop() {
-                    Some(prev) => {
-                        let now = std::mem::replace(&mut self.settings.conditions, prev);
-                        self.state.redo.push(now);
-                        self.state.status = "undone: the conditions before the last change".into();
-                    }
-                    None => self.state.status = "nothing to undo".into(),
-                }
-            }
-            Command::Redo => {
-                self.state.commit_edit(&self.settings.conditions);
-                match self.state.redo.pop() {
-                    Some(next) => {
-                        let now = std::mem::replace(&mut self.settings.conditions, next);
-                        self.state.undo.push(now);
-                        self.state.status = "redone".into();
-                    }
-                    None => self.state.status = "nothing to redo".into(),
-                }
-            }
+            Command::Undo => self.step_history(false),
+            Command::Redo => self.step_history(true),
             Command::SetJob(j) => self.settings.job = j,
             Command::SetView(v) => self.settings.view = v,
             Command::SetPlayback(p) => self.settings.playback = p,
@@ -216,6 +196,25 @@ impl App {
         }
     }
 
+    /// Undo (`redo` false) or redo one change of the conditions: the current conditions go on
+    /// the other stack.
+    fn step_history(&mut self, redo: bool) {
+        self.state.commit_edit(&self.settings.conditions);
+        let (from, to) = if redo {
+            (&mut self.state.redo, &mut self.state.undo)
+        } else {
+            (&mut self.state.undo, &mut self.state.redo)
+        };
+        match from.pop() {
+            Some(c) => {
+                to.push(std::mem::replace(&mut self.settings.conditions, c));
+                self.state.status =
+                    if redo { "redone" } else { "undone: the conditions before the last change" }.into();
+            }
+            None => self.state.status = format!("nothing to {}", if redo { "redo" } else { "undo" }),
+        }
+    }
+
     /// Loads a session: its motion, model, conditions (an undoable change) and settings.
     fn load_session(&mut self, path: &Path) {
         match read_session(path) {
@@ -240,7 +239,7 @@ impl App {
             self.state.error("type a file path (or walk, kick_front, kick_side, gait2392) first");
         } else if is_model(name) {
             self.open_model(name);
-        } else if !Path::new(name).exists() && sinew::input::motion_file::embedded(name).is_none() {
+        } else if !Path::new(name).exists() && !sinew::input::motion_file::is_embedded(name) {
             self.state.error(format!("cannot open `{name}`: no such file"));
         } else {
             let model = self.state.input.as_ref().map_or("gait2392".to_owned(), |i| i.model_name.clone());
