@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from . import _native
@@ -74,6 +75,10 @@ def run(
         records = _run_dask(todo, out_dir, force, workers, client, progress)
     name = "summary" if shard is None else f"summary-{shard[0]}-of-{shard[1]}"
     _native.write_summary(out_dir, [json.dumps(r) for r in records], name)
+    # Results that failed, did not converge or are not feasible are said, never silent.
+    for r in records:
+        if r["verdict"] != "feasible":
+            warnings.warn(f"sinew batch: {r['id']}: {r['verdict']}: {r['message']}", UserWarning, stacklevel=2)
     return records
 
 

@@ -76,7 +76,9 @@ def test_progress_is_reported_and_can_cancel():
     def progress(pass_index, name, iteration, j, total):
         seen.append((pass_index, name, iteration, j, total))
 
-    result = sinew.transform(motion, settings={"rate": 30, "iterations": 5}, progress=progress)
+    # Five iterations do not converge: said as a Python warning naming the pass.
+    with pytest.warns(UserWarning, match="first pass: not converged after 5 iterations"):
+        result = sinew.transform(motion, settings={"rate": 30, "iterations": 5}, progress=progress)
     assert seen and seen[0][1] == "first pass" and all(np.isfinite(s[3]) for s in seen)
     assert max(s[2] for s in seen) == result.report["passes"][0]["iterations"]
     # Returning False cancels: the best iterate so far, status Cancelled.

@@ -82,7 +82,8 @@ def test_a_failed_item_is_recorded_and_the_batch_goes_on(tmp_path):
         {"id": "bad", "motion": str(tmp_path / "no_such.bvh")},
     ]))
     for engine in ("local", "dask"):
-        records = sinew.batch.run(manifest, tmp_path / engine, engine=engine, workers=2)
+        with pytest.warns(UserWarning, match="bad: failed"):
+            records = sinew.batch.run(manifest, tmp_path / engine, engine=engine, workers=2)
         status = {r["id"]: r["status"] for r in records}
         assert status == {"ok": "done", "bad": "failed"}, records
         assert "no_such.bvh" in (tmp_path / engine / "bad.error.txt").read_text()

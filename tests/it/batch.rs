@@ -36,6 +36,11 @@ fn issue_18_a_batch_runs_every_item_records_failures_and_resumes() {
     // other four are written.
     assert!(!o.status.success(), "{err}");
     assert!(err.contains("2 of 6 items failed"), "{err}");
+    // Eight iterations converge nothing: every computed item is said not to be.
+    assert!(
+        err.contains("warning: walk-base: not_converged") || err.contains("warning: walk-base: not_feasible"),
+        "{err}"
+    );
     let records: Vec<sinew::batch::Record> =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let ids: Vec<&str> = records.iter().map(|r| r.id.as_str()).collect();

@@ -425,6 +425,16 @@ fn run_job(
     if !failures.is_empty() && !failures.iter().all(|f| f.contains("Cancelled")) {
         return Err(err(format!("the transformation failed: {}", failures.join("; "))));
     }
+    // An unconverged or infeasible result is never silent: a Python warning each (the
+    // contact plan's too), as the command line prints them.
+    let mut said = outcome.prepared.contact_messages();
+    said.extend(sinew::job::warnings(&outcome.transformed.report.passes));
+    let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    for w in said {
+        let text = std::ffi::CString::new(format!("sinew: {}", w.trim_start_matches("warning: ")).replace('\0', " "))
+            .map_err(err)?;
+        PyErr::warn(py, category.as_any(), &text, 1)?;
+    }
     let report_json = serde_json::to_string_pretty(&outcome.transformed.report).map_err(err)?;
     Ok(TransformResult { outcome, report_json })
 }

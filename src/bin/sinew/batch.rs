@@ -80,8 +80,13 @@ pub fn run(args: BatchArgs) -> Result<()> {
         count(Failed),
         args.out.join(format!("{summary}.csv")).display()
     );
-    for r in records.iter().filter(|r| r.status == Failed) {
-        eprintln!("failed: {}: {}", r.id, r.message);
+    // Every result that is not converged and feasible is said (with the progress bar shown,
+    // the items' lines were not printed).
+    for r in records.iter().filter(|r| r.verdict != "feasible") {
+        match r.status {
+            Failed => eprintln!("failed: {}: {}", r.id, r.message),
+            _ => eprintln!("warning: {}: {}: {} (see {}.report.json)", r.id, r.verdict, r.message, r.id),
+        }
     }
     anyhow::ensure!(count(Failed) == 0, "{} of {} items failed (see {summary}.csv)", count(Failed), records.len());
     Ok(())
