@@ -8,6 +8,9 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
+#[path = "../tests/support/long_clip.rs"]
+mod long_clip;
+
 fn bench(c: &mut Criterion) {
     let file = sinew::input::motion_file::embedded("walk").unwrap();
     let model = file.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap();
@@ -45,44 +48,24 @@ fn bench(c: &mut Criterion) {
             });
         });
     }
-    // A 1.6 s window of a 30-minute `.mot` (the embedded walk repeated at 60 Hz): read, cut,
-    // filtered and fitted (issue 14: the cost follows the window, not the clip).
+    // A 1.6 s window of a 30-minute `.mot` (the embedded walk's cycle repeated at 60 Hz), as
+    // `sinew transform --window` opens it: only the window's rows (with the padding and the
+    // filter's margin) parsed, then cut, filtered and fitted (issue 14: the cost follows the
+    // window, not the clip; the rest of the file is only scanned).
     let long = std::env::temp_dir().join(format!("sinew-bench-walk-30min-{}.mot", std::process::id()));
-    write_long_walk(&long, 30.0);
+    long_clip::write_long_walk(&long, 30.0);
     let base = sinew::gait2392();
+    let mut job = sinew::job::TransformJob::new(long.to_str().unwrap());
+    job.window = Some([1000.0, 1001.6]);
     let options = sinew::input::OpenOptions { window: Some((1000.0, 1001.6)), ..Default::default() };
     g.bench_function("open_window_of_30_min_mot", |b| {
-        b.iter(|| sinew::input::open_motion(long.to_str().unwrap(), &base, "gait2392", black_box(&options)).unwrap());
+        b.iter(|| {
+            let source = sinew::job::read_source(black_box(&job)).unwrap();
+            sinew::input::map_source(&source, &base, "gait2392", &options).unwrap()
+        });
     });
     let _ = std::fs::remove_file(&long);
     g.finish();
-}
-
-/// The embedded walk repeated for `minutes` at 60 Hz as an OpenSim `.mot`.
-fn write_long_walk(path: &Path, minutes: f64) {
-    let base = sinew::gait2392();
-    let walk = sinew::input::open_motion("walk", &base, "gait2392", &Default::default()).unwrap();
-    let model = walk.spec.compile().unwrap();
-    let (time, q) = walk.motion.resample(60.0).unwrap();
-    let period = walk.motion.duration;
-    let tx = model.coordinate_id("pelvis_tx").unwrap().index();
-    let travel = q[q.len() - 1][tx] - q[0][tx];
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let n = (minutes * 3600.0) as usize;
-    let (mut all_t, mut all_q) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for k in 0..n {
-        #[allow(clippy::cast_precision_loss)]
-        let t = k as f64 / 60.0;
-        let cycle = (t / period).floor();
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let i = (((t - cycle * period) * 60.0).round() as usize).min(time.len() - 1);
-        let mut row = q[i].clone();
-        row[tx] += cycle * travel;
-        all_t.push(t);
-        all_q.push(row);
-    }
-    let storage = sinew::input::motion_file::mot_storage(&model, "long walk", &all_t, &all_q);
-    sinew::io::write_storage(&storage, path).unwrap();
 }
 
 criterion_group!(benches, bench);

@@ -4,6 +4,9 @@
 //! end (at most 10 s), and one fatigued front-kick repetition (the 50-kick experiment, at most
 //! 2 minutes, is 50 of them plus the first pass; its wall time is recorded from `sinew demo`).
 //!
+//! Issue 14's: a transform of a 1.6 s window of a 30-minute `.mot` (the embedded walk's cycle
+//! repeated, written to the temporary folder) in under a second.
+//!
 //! `cargo bench --bench spacetime` (embedded assets only).
 
 use std::hint::black_box;
@@ -13,9 +16,13 @@ use std::sync::Arc;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DVector;
 use sinew::input::crop;
+use sinew::job::TransformJob;
 use sinew::spacetime::{Control, Problem, SpacetimeOptions, World};
 use sinew::transform::{Conditions, Repetitions};
 use sinew::transform::{TransformOptions, kick_window, transform};
+
+#[path = "../tests/support/long_clip.rs"]
+mod long_clip;
 
 fn clip(name: &str) -> (sinew::model::ModelSpec, Arc<sinew::model::Model>, sinew::solver::motion::Motion) {
     let mf = sinew::input::motion_file::embedded(name).unwrap();
@@ -86,6 +93,16 @@ fn bench(c: &mut Criterion) {
             black_box(transform(&kspec, &first.first_pass, &one, &rep_options, &mut |_| Control::Continue).unwrap())
         })
     });
+    // Issue 14: `sinew transform --motion walk_30min.mot --window 1000.6,1002.2` without its
+    // output: open the window (padded) of a seamless 30-minute .mot, plan contacts, transform.
+    let long = std::env::temp_dir().join(format!("sinew-bench-walk-30min-{}.mot", std::process::id()));
+    long_clip::write_long_walk(&long, 30.0);
+    let mut job = TransformJob::new(long.to_str().unwrap());
+    job.window = Some([1000.6, 1002.2]);
+    g.bench_function("transform/window_of_30_min_mot", |b| {
+        b.iter(|| black_box(sinew::job::run(&job, &mut |_| Control::Continue).unwrap()))
+    });
+    let _ = std::fs::remove_file(&long);
     g.finish();
 }
 

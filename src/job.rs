@@ -265,9 +265,19 @@ impl Prepared {
 /// Opens the job's model and motion (only its window and padding), checks its settings and
 /// plans the contacts. `bvh`: how a `.bvh` clip is read (`None`: everything detected).
 pub fn prepare(job: &TransformJob, bvh: Option<BvhImportOptions>) -> Result<Prepared, JobError> {
-    let source = crate::input::read_source(&job.motion)
-        .map_err(|source| JobError::Motion { name: job.motion.clone(), source })?;
-    prepare_source(job, &source, bvh)
+    prepare_source(job, &read_source(job)?, bvh)
+}
+
+/// Reads the job's motion: of a long `.mot`, only the rows of its window with the padding and
+/// the filter's margin are parsed ([`crate::input::read_source_span`]).
+///
+/// # Errors
+/// [`JobError::Motion`] when it cannot be read.
+pub fn read_source(job: &TransformJob) -> Result<Source, JobError> {
+    let window = job.window.map(|[a, b]| (a, b));
+    let span = crate::input::read_span_for(window, job.window_padding, &OpenOptions::default());
+    crate::input::read_source_span(&job.motion, span)
+        .map_err(|source| JobError::Motion { name: job.motion.clone(), source })
 }
 
 /// [`prepare`] for a motion already read (`source` is the job's `motion`).
@@ -517,9 +527,6 @@ pub fn source_duration(source: &Source, bvh: &BvhImportOptions) -> f64 {
             let frames = clip.frames.len().saturating_sub(first + 1) as f64;
             frames * clip.frame_time
         }
-        Source::Mot(storage, _) => {
-            let time = storage.time();
-            time.last().copied().unwrap_or(0.0) - time.first().copied().unwrap_or(0.0)
-        }
+        Source::Mot(_, extent, _) => extent.end - extent.start,
     }
 }

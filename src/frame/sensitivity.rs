@@ -20,7 +20,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix6, Vector2, Vector3, Vector6};
 use sinew_dynamics::contact::{add_contact_force_derivative, same_joint_column_derivative};
-use sinew_dynamics::muscle_derivatives::add_muscle_speed_gradient;
+use sinew_dynamics::muscle_derivatives::{add_muscle_length_hessian, add_muscle_speed_gradient};
 use sinew_dynamics::zmp::smooth_balance_polygon_gradient;
 use sinew_model::Model;
 use sinew_solver::qp::{BoundState, QpSolution};
@@ -211,31 +211,9 @@ impl FrameProblem {
                 gn.d[(r, 2 * nv + c)] = d.dtau_da[(r, c)];
             }
         }
-        // The muscles' part of the pose Jacobian at fixed forces: −∂(A f)/∂q = Σₘ fₘ ∇²Lₘ, one
-        // Hessian-vector product per coordinate.
-        if self.x[..nm].iter().any(|f| *f != 0.0) {
-            for j in 0..nv {
-                // A coordinate no muscle spans has no column (its moment-arm row is zero).
-                if d.dynamics.kin.moment_arm.row(j).iter().all(|a| *a == 0.0) {
-                    continue;
-                }
-                gn.unit.fill(0.0);
-                gn.unit[j] = 1.0;
-                gn.column.fill(0.0);
-                add_muscle_speed_gradient(
-                    model,
-                    &d.dynamics.kin,
-                    &mut self.muscle,
-                    q,
-                    &gn.unit,
-                    &self.x[..nm],
-                    &mut gn.column,
-                );
-                for r in 0..nv {
-                    gn.d[(r, j)] += gn.column[r];
-                }
-            }
-        }
+        // The muscles' part of the pose Jacobian at fixed forces: −∂(A f)/∂q = Σₘ fₘ ∇²Lₘ,
+        // into the first nv columns of D̃ (column-major, so the first nv² entries).
+        add_muscle_length_hessian(model, &d.dynamics.kin, &mut self.muscle, q, &self.x[..nm], gn.d.as_mut_slice());
         // Muscles held at a bound that moves with the pose: r = τ − Aₘ bₘ(L, L̇) − …, so
         // ∂r/∂q = b′_L Aₘ Aₘᵀ and ∂r/∂q̇ = b′_L̇ Aₘ Aₘᵀ (∂L/∂q = ∂L̇/∂q̇ = −Aₘᵀ; the bound's
         // change through ∂L̇/∂q is left out).
@@ -384,9 +362,6 @@ pub(super) struct GaussNewton {
     /// `∇_s s²` of the ZMP balance cost (`3nv`) and the cost.
     balance: DVector<f64>,
     balance_cost: f64,
-    /// Scratch for the Hessian-vector products (`nv` each).
-    unit: Vec<f64>,
-    column: Vec<f64>,
 }
 
 impl GaussNewton {
@@ -400,8 +375,6 @@ impl GaussNewton {
             hessian: DMatrix::zeros(3 * nv, 3 * nv),
             balance: DVector::zeros(3 * nv),
             balance_cost: 0.0,
-            unit: vec![0.0; nv],
-            column: vec![0.0; nv],
         }
     }
 }

@@ -101,6 +101,20 @@ pub enum InputError {
         /// The motion's duration \[s\].
         duration: f64,
     },
+    /// A `.mot` read for one span ([`read_source_span`]) opened for a window outside it.
+    #[error("{}: only {from:.3}–{to:.3} s of the file were read, and the window [{t0}, {t1}] s needs more (read it with `read_span_for` of this window)", path.display())]
+    Unread {
+        /// The file.
+        path: PathBuf,
+        /// The window asked for \[s from the file's start\].
+        t0: f64,
+        /// Its end \[s\].
+        t1: f64,
+        /// Start of the rows read \[s from the file's start\].
+        from: f64,
+        /// Their end \[s\].
+        to: f64,
+    },
     /// The base model scaled to the motion does not compile.
     #[error("the model scaled to `{name}`: {source}")]
     Model {
@@ -119,8 +133,9 @@ pub enum Source {
     Sinew(Box<MotionFile>, String),
     /// A BVH clip.
     Bvh(Box<sinew_io::bvh::Bvh>, PathBuf),
-    /// An OpenSim `.mot`/`.sto` of the model's coordinates.
-    Mot(Box<sinew_io::Storage>, PathBuf),
+    /// An OpenSim `.mot`/`.sto` of the model's coordinates: its rows (every row, or only those
+    /// of a span: [`read_source_span`]) and where the file's rows lie in time.
+    Mot(Box<sinew_io::Storage>, sinew_io::StorageExtent, PathBuf),
 }
 
 /// A motion on its model.
@@ -143,6 +158,18 @@ pub struct OpenedMotion {
 /// [`InputError::Unknown`] for an unknown name or extension; read and parse errors naming the
 /// file.
 pub fn read_source(name: &str) -> Result<Source, InputError> {
+    read_source_span(name, None)
+}
+
+/// [`read_source`] that, for a `.mot`/`.sto`, keeps only the rows within `span` (`[from, to]`
+/// \[s\] from the file's first row; the others are checked but not parsed), so that a window
+/// of a long file costs what the window costs. `map_source` then needs a window within the
+/// span, with the low-pass filter's margin ([`OpenOptions::window`]); [`read_span_for`] gives
+/// one. Other kinds of motion are read whole.
+///
+/// # Errors
+/// As [`read_source`]; a span with no row.
+pub fn read_source_span(name: &str, span: Option<(f64, f64)>) -> Result<Source, InputError> {
     if let Some(f) = motion_file::embedded(name) {
         return Ok(Source::Sinew(Box::new(f), name.to_owned()));
     }
@@ -150,7 +177,10 @@ pub fn read_source(name: &str) -> Result<Source, InputError> {
     match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
         Some("json") => Ok(Source::Sinew(Box::new(MotionFile::read(path)?), name.to_owned())),
         Some("bvh") => Ok(Source::Bvh(Box::new(sinew_io::bvh::read_bvh(path)?), path.to_owned())),
-        Some("mot" | "sto") => Ok(Source::Mot(Box::new(sinew_io::read_storage(path)?), path.to_owned())),
+        Some("mot" | "sto") => {
+            let (storage, extent) = sinew_io::read_storage_span(path, span)?;
+            Ok(Source::Mot(Box::new(storage), extent, path.to_owned()))
+        }
         _ => Err(InputError::Unknown { name: name.to_owned() }),
     }
 }
@@ -185,21 +215,29 @@ pub fn map_source(
             opened.bvh = Some(imp);
             Ok(opened)
         }
-        Source::Mot(storage, path) => {
+        Source::Mot(storage, extent, path) => {
             let model = base.compile().map_err(|source| InputError::Model { name: stem(path), source })?;
+            let (first, last) = (extent.start, extent.end);
             let time = storage.time();
-            let (first, last) = (time.first().copied().unwrap_or(0.0), time.last().copied().unwrap_or(0.0));
+            let (kept0, kept1) = (time.first().copied().unwrap_or(first), time.last().copied().unwrap_or(first));
+            // Rows left unread for a span must not be needed.
+            let partial = storage.nrows() != extent.rows;
             let (t0, t1, cut) = match options.window {
                 Some((a, b)) => {
                     if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a && first + b <= last + 1e-9) {
                         return Err(InputError::Window { t0: a, t1: b, duration: last - first });
                     }
-                    let margin = options.lowpass_hz.map_or(0.0, |fc| (10.0 / fc).max(2.0));
-                    (
-                        Some(first + a),
-                        Some(first + b),
-                        Some(rows_between(storage, first + a - margin, first + b + margin)),
-                    )
+                    let margin = filter_margin(options);
+                    let (lo, hi) = ((first + a - margin).max(first), (first + b + margin).min(last));
+                    if partial && (lo < kept0 - 1e-9 || hi > kept1 + 1e-9) {
+                        let (from, to) = (kept0 - first, kept1 - first);
+                        return Err(InputError::Unread { path: path.clone(), t0: a, t1: b, from, to });
+                    }
+                    (Some(first + a), Some(first + b), Some(rows_between(storage, lo, hi)))
+                }
+                None if partial => {
+                    let (from, to) = (kept0 - first, kept1 - first);
+                    return Err(InputError::Unread { path: path.clone(), t0: 0.0, t1: last - first, from, to });
                 }
                 None => (None, None, None),
             };
@@ -210,6 +248,21 @@ pub fn map_source(
             from_samples(path, base, base_name, &st.time, &st.q, ScaleSet::uniform(1.0, None), options)
         }
     }
+}
+
+/// The margin a `.mot` window is filtered with on each side \[s\]: `max(2 s, 10/cutoff)`.
+fn filter_margin(options: &OpenOptions) -> f64 {
+    options.lowpass_hz.map_or(0.0, |fc| (10.0 / fc).max(2.0))
+}
+
+/// The span of a `.mot` to read ([`read_source_span`]) for `window` \[s from its start\] padded
+/// by `padding` \[s\] on each side and opened with `options` (its filter margin, and 1 s to
+/// spare); `None` without a window.
+#[must_use]
+pub fn read_span_for(window: Option<(f64, f64)>, padding: f64, options: &OpenOptions) -> Option<(f64, f64)> {
+    let (a, b) = window?;
+    let extra = padding.max(0.0) + filter_margin(options) + 1.0;
+    Some(((a - extra).max(0.0), b + extra))
 }
 
 /// The rows of `storage` with times in `[t0, t1]` (a copy of just that part).

@@ -3,8 +3,9 @@
 //!
 //! Each iteration solves `(H + μ D) δ = −g` (banded, bordered by the duration; `D` the running
 //! maximum of `diag H`, Moré's scaling), and takes the step when the objective falls by a
-//! fraction `ρ > 10⁻⁴` of the decrease the model predicts (a trial's value is computed first,
-//! its derivatives and normal equations only for a step taken); `μ` follows Nielsen's update (shrink by
+//! fraction `ρ > 10⁻⁴` of the decrease the model predicts (after a refused step a trial's value
+//! is computed first, its derivatives and normal equations only for a step taken; after a taken
+//! step the trial is evaluated whole at once); `μ` follows Nielsen's update (shrink by
 //! up to 3 on good steps, double and keep doubling on refused ones). Every step is a decrease,
 //! so the last iterate is the best.
 //!
@@ -80,6 +81,7 @@ pub(super) fn optimize(
     let mut scale = floored(&normal.diagonal());
     let (mut mu, mut nu) = (1e-3, 2.0);
     let tol = o.decrement_tolerance;
+    let mut accepted_last = false;
     loop {
         let Some(delta) = normal.solve(&g, mu, &scale) else {
             mu *= nu;
@@ -116,20 +118,27 @@ pub(super) fn optimize(
             return finish(x, terms, iterations, evaluations, Status::MaxIterations, reason, history);
         }
         let x_trial = &x + &delta;
-        // The trial's value first (no derivatives: about a sixth of a full evaluation); its
-        // gradient and normal equations only when the step is taken.
-        let mut trial = problem.evaluate(&x_trial, None);
+        // After a refused step the trial's value comes first (no derivatives: about a third
+        // of a full evaluation), its gradient and normal equations only when the step is
+        // taken; after a taken step the next is usually taken too, so it is evaluated whole.
+        let direct = accepted_last;
+        let mut trial = if direct {
+            problem.evaluate_normal(&x_trial, &mut g_trial, &mut trial_normal)
+        } else {
+            problem.evaluate(&x_trial, None)
+        };
         evaluations += 1;
         let mut rho = match &trial {
             Ok(t) if t.total.is_finite() => (terms.total - t.total) / predicted,
             _ => f64::NEG_INFINITY,
         };
-        if rho > ACCEPT {
+        if rho > ACCEPT && !direct {
             trial = problem.evaluate_normal(&x_trial, &mut g_trial, &mut trial_normal);
-            if !matches!(&trial, Ok(t) if t.total.is_finite() && g_trial.iter().all(|v| v.is_finite())) {
-                rho = f64::NEG_INFINITY;
-            }
         }
+        if rho > ACCEPT && !matches!(&trial, Ok(t) if t.total.is_finite() && g_trial.iter().all(|v| v.is_finite())) {
+            rho = f64::NEG_INFINITY;
+        }
+        accepted_last = rho > ACCEPT;
         if rho > ACCEPT {
             let Ok(t) = trial else { unreachable!("an accepted trial evaluated") };
             x = x_trial;

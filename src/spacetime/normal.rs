@@ -33,6 +33,9 @@ pub(super) struct SlotNormal {
     /// `hᵢ Bᵀ H e` (`4nq`) and `hᵢ eᵀ H e`: the duration's coupling.
     border: DVector<f64>,
     corner: f64,
+    /// Scratch: the duration's direction `e` and `H e` (`3nq` each).
+    e: Vec<f64>,
+    he: Vec<f64>,
     /// First control point the frame touches.
     first: usize,
     /// Scratch: one contact Jacobian row (`nq`).
@@ -46,6 +49,8 @@ impl SlotNormal {
             block: DMatrix::zeros(SPAN * nq, SPAN * nq),
             border: DVector::zeros(SPAN * nq),
             corner: 0.0,
+            e: vec![0.0; 3 * nq],
+            he: vec![0.0; 3 * nq],
             first: 0,
             row: vec![0.0; nq],
         }
@@ -409,50 +414,41 @@ fn chain_block(
             }
         }
     }
-    // hᵢ Bᵀ (H B): row (j, c) of Bᵀ has w^α_j at columns (α, c).
+    // hᵢ Bᵀ (H B): row (j, c) of Bᵀ has w^α_j at columns (α, c). The block is symmetric and
+    // only its lower triangle is read (`add_symmetric_block`): rows from the column down.
     let block = sn.block.as_mut_slice();
     for col in 0..span {
         let src = &hb[col * m..(col + 1) * m];
         let out = &mut block[col * span..(col + 1) * span];
-        for j in 0..SPAN {
+        for j in col / nq..SPAN {
             let (w0, w1, w2) = (hi * wts[0][j], hi * wts[1][j], hi * wts[2][j]);
-            for c in 0..nq {
+            let c0 = if j == col / nq { col % nq } else { 0 };
+            for c in c0..nq {
                 out[j * nq + c] = w0 * src[c] + w1 * src[nq + c] + w2 * src[2 * nq + c];
             }
         }
     }
-    // The duration: e = (0, −v, −2a) dT/dx / T · T = (0, −v, −2a) ρ (1 − tanh²).
-    let e = |r: usize| -> f64 {
-        if r < nq {
-            0.0
-        } else if r < 2 * nq {
-            -v[r - nq] * dtdx
-        } else {
-            -2.0 * a[r - 2 * nq] * dtdx
-        }
-    };
-    let mut corner = 0.0;
-    sn.border.fill(0.0);
-    for r in 0..3 * nq {
-        let er = e(r);
-        if er == 0.0 {
-            continue;
-        }
-        for s in 0..3 * nq {
-            corner += er * h[(r, s)] * e(s);
+    // The duration: e = (0, −v, −2a) dT/dx / T · T = (0, −v, −2a) ρ (1 − tanh²), and H e once.
+    let e = &mut sn.e;
+    for r in 0..nq {
+        e[r] = 0.0;
+        e[nq + r] = -v[r] * dtdx;
+        e[2 * nq + r] = -2.0 * a[r] * dtdx;
+    }
+    let he = &mut sn.he;
+    he.fill(0.0);
+    for t in nq..m {
+        let et = e[t];
+        if et != 0.0 {
+            for (o, h) in he.iter_mut().zip(&hs[t * m..(t + 1) * m]) {
+                *o += h * et;
+            }
         }
     }
+    let corner: f64 = e.iter().zip(he.iter()).map(|(a, b)| a * b).sum();
     for j in 0..SPAN {
         for c in 0..nq {
-            let mut s = 0.0;
-            for (alpha, wa) in wts.iter().enumerate() {
-                let r = alpha * nq + c;
-                let mut he = 0.0;
-                for t in nq..3 * nq {
-                    he += h[(r, t)] * e(t);
-                }
-                s += wa[j] * he;
-            }
+            let s: f64 = (0..3).map(|alpha| wts[alpha][j] * he[alpha * nq + c]).sum();
             sn.border[j * nq + c] = hi * s;
         }
     }

@@ -3,32 +3,8 @@
 
 use crate::common::sinew;
 
-/// The embedded walk, repeated for `minutes` at 60 Hz as an OpenSim `.mot` (the pelvis moving
-/// on by one cycle's travel each cycle).
-fn long_walk_mot(minutes: f64, path: &std::path::Path) {
-    let base = sinew::gait2392();
-    let walk = sinew::input::open_motion("walk", &base, "gait2392", &Default::default()).unwrap();
-    let model = walk.spec.compile().unwrap();
-    let (time, q) = walk.motion.resample(60.0).unwrap();
-    let period = walk.motion.duration;
-    let tx = model.coordinate_id("pelvis_tx").unwrap().index();
-    let travel = q[q.len() - 1][tx] - q[0][tx];
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let n = (minutes * 60.0 * 60.0) as usize;
-    let mut all_t = Vec::with_capacity(n);
-    let mut all_q = Vec::with_capacity(n);
-    for k in 0..n {
-        let t = k as f64 / 60.0;
-        let cycle = (t / period).floor();
-        let i = (((t - cycle * period) * 60.0).round() as usize).min(time.len() - 1);
-        let mut row = q[i].clone();
-        row[tx] += cycle * travel;
-        all_t.push(t);
-        all_q.push(row);
-    }
-    let storage = sinew::input::motion_file::mot_storage(&model, "long walk", &all_t, &all_q);
-    sinew::io::write_storage(&storage, path).unwrap();
-}
+#[path = "../support/long_clip.rs"]
+mod seamless;
 
 /// Largest resident set size the process has had \[bytes\] (`VmHWM`), if the OS reports it.
 fn peak_rss(pid: u32) -> Option<u64> {
@@ -43,7 +19,7 @@ fn issue_14_a_window_of_a_30_minute_clip_stays_small() {
     let dir = std::env::temp_dir().join(format!("sinew-long-clip-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mot = dir.join("walk_30min.mot");
-    long_walk_mot(30.0, &mot);
+    seamless::write_long_walk(&mot, 30.0);
     let out = dir.join("window.mot");
     let start = std::time::Instant::now();
     let mut child = sinew()
@@ -79,5 +55,77 @@ fn issue_14_a_window_of_a_30_minute_clip_stays_small() {
     let t = back.time();
     let d = t[t.len() - 1] - t[0];
     assert!((1.6 * (-0.5f64).exp()..=1.6 * 0.5f64.exp()).contains(&d), "{} .. {}", t[0], t[t.len() - 1]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_14_a_window_read_alone_opens_as_from_the_whole_file() {
+    // A window of a long `.mot` parses only its rows (with the padding and the filter's
+    // margin); the motion opened must be the one the whole file gives.
+    let dir = std::env::temp_dir().join(format!("sinew-span-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mot = dir.join("walk_3min.mot");
+    seamless::write_long_walk(&mot, 3.0);
+    let name = mot.to_str().unwrap();
+    let base = sinew::gait2392();
+    let mut job = sinew::job::TransformJob::new(name);
+    job.window = Some([100.6, 102.2]);
+    let partial = sinew::job::read_source(&job).unwrap();
+    let whole = sinew::input::read_source(name).unwrap();
+    let (sinew::input::Source::Mot(part, extent, _), sinew::input::Source::Mot(all, extent_all, _)) =
+        (&partial, &whole)
+    else {
+        panic!("not read as .mot");
+    };
+    assert_eq!(extent, extent_all);
+    assert!(part.nrows() * 10 < all.nrows(), "{} of {} rows parsed", part.nrows(), all.nrows());
+    let options = sinew::input::OpenOptions { window: Some((100.35, 102.45)), ..Default::default() };
+    let a = sinew::input::map_source(&partial, &base, "gait2392", &options).unwrap();
+    let b = sinew::input::map_source(&whole, &base, "gait2392", &options).unwrap();
+    assert_eq!(a.motion.control, b.motion.control);
+    assert_eq!(a.motion.duration, b.motion.duration);
+    // A window beyond the rows read is refused, not filtered over missing rows.
+    let far = sinew::input::OpenOptions { window: Some((10.0, 11.6)), ..Default::default() };
+    let e = sinew::input::map_source(&partial, &base, "gait2392", &far).unwrap_err();
+    assert!(e.to_string().contains("were read"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_14_the_long_clip_has_no_joins_larger_than_the_capture_s_own_steps() {
+    let dir = std::env::temp_dir().join(format!("sinew-joins-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mot = dir.join("walk_1min.mot");
+    seamless::write_long_walk(&mot, 1.0);
+    let model = sinew::gait2392().compile().unwrap();
+    let rotational = |label: &str| {
+        model
+            .coordinate_id(label)
+            .is_some_and(|c| model.coordinates()[c.index()].motion_type == sinew::model::spec::MotionType::Rotational)
+    };
+    let s = sinew::io::read_storage(&mot).unwrap().to_si(&rotational);
+    // The largest change between two rows (radians, metres) over every coordinate but the
+    // translations carried from cycle to cycle: over the whole minute (joins included), and in
+    // the embedded walk itself at the same rate.
+    let carried = ["pelvis_tx", "pelvis_tz"].map(|n| model.coordinate_id(n).unwrap().index());
+    let mut all: f64 = 0.0;
+    for (label, col) in s.labels().iter().zip(s.columns()) {
+        if carried.contains(&model.coordinate_id(label).unwrap().index()) {
+            continue;
+        }
+        for i in 1..col.len() {
+            all = all.max((col[i] - col[i - 1]).abs());
+        }
+    }
+    let walk = sinew::input::open_motion("walk", &sinew::gait2392(), "gait2392", &Default::default()).unwrap();
+    let (_, q) = walk.motion.resample(seamless::RATE).unwrap();
+    let mut own: f64 = 0.0;
+    for i in 1..q.len() {
+        for c in (0..q[i].len()).filter(|c| !carried.contains(c)) {
+            own = own.max((q[i][c] - q[i - 1][c]).abs());
+        }
+    }
+    println!("largest row-to-row change: {all:.4} over a minute of the long clip, {own:.4} in the walk");
+    assert!(all <= own * 1.0001, "a join jumps {all} (the capture's largest step is {own})");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -146,7 +146,7 @@ pub fn open_input(motion: &str, model_spec: &ModelSpec, model_name: &str) -> Res
 fn source_name(source: &Source) -> String {
     match source {
         Source::Sinew(_, name) => name.clone(),
-        Source::Bvh(_, path) | Source::Mot(_, path) => path.display().to_string(),
+        Source::Bvh(_, path) | Source::Mot(_, _, path) => path.display().to_string(),
     }
 }
 

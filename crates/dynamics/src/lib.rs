@@ -29,7 +29,7 @@ pub mod zmp;
 pub use contact::{ContactPointState, ContactThresholds, FrictionCone};
 pub use derivatives::{DerivativeData, rnea_derivatives};
 pub use loads::{Band, ElasticBand, Environment, PointLoad};
-pub use muscle_derivatives::{MuscleDerivativeData, add_muscle_speed_gradient};
+pub use muscle_derivatives::{MuscleDerivativeData, add_muscle_length_hessian, add_muscle_speed_gradient};
 pub use rnea::{Data, Momentum, momentum, rnea};
 pub use spatial::{Force, Inertia, Motion};
 pub use zmp::{Balance, SupportPolygon, balance, zmp};

@@ -31,6 +31,10 @@ pub struct MuscleDerivativeData {
     moving_slot: Vec<usize>,
     /// The moving points' location-function derivatives at `q`.
     moving: Vec<MovingPoint>,
+    /// Per coordinate: the muscles that cross it ([`Model::crossed_coordinates`]), ascending.
+    crossing: Vec<Vec<usize>>,
+    /// Scratch: a unit generalized velocity (`nv`).
+    unit: Vec<f64>,
 }
 
 const NOT_MOVING: usize = usize::MAX;
@@ -74,7 +78,15 @@ impl MuscleDerivativeData {
                 moving.push(MovingPoint { point: i, ..MovingPoint::default() });
             }
         }
+        let mut crossing = vec![Vec::new(); model.nq()];
+        for m in 0..model.nmuscles() {
+            for c in model.crossed_coordinates(sinew_model::MuscleId(m)) {
+                crossing[c.index()].push(m);
+            }
+        }
         Self {
+            crossing,
+            unit: vec![0.0; model.nv()],
             nq: model.nq(),
             nm: model.nmuscles(),
             body_velocity: vec![Motion::ZERO; model.nbodies()],
@@ -83,6 +95,16 @@ impl MuscleDerivativeData {
             moving_slot,
             moving,
         }
+    }
+
+    /// The muscles that cross coordinate `c` (ascending): the only ones whose lengths, and so
+    /// whose length derivatives, depend on `q_c`.
+    ///
+    /// # Panics
+    /// If `c` is not a coordinate of the model.
+    #[must_use]
+    pub fn muscles_crossing(&self, c: usize) -> &[usize] {
+        &self.crossing[c]
     }
 }
 
@@ -106,57 +128,156 @@ pub fn add_muscle_speed_gradient(
     w: &[f64],
     out: &mut [f64],
 ) {
+    prepare(model, kin, data, q, u, w, out);
+    let data = &*data;
+    for (m, &wm) in w.iter().enumerate() {
+        add_muscle(model, kin, data, u, wm, m, out);
+    }
+}
+
+/// `Σ_m w_m ∇²_q L_m(q)`, the weighted Hessian of the musculotendon lengths, added into `out`
+/// (`nv × nv`, column-major: column `j` at `out[j·nv ..]`; units of `w` · m per rad², rad·m or
+/// m²). Column `j` is [`add_muscle_speed_gradient`] for the unit velocity of coordinate `j`,
+/// over the muscles that cross `j` only (every other muscle's length is independent of `q_j`);
+/// the pose-only parts are computed once. Exact and allocation-free.
+///
+/// `kin` must hold [`sinew_model::muscle_kinematics`] at `q`. Conditional points keep their
+/// current activity.
+///
+/// # Panics
+/// On wrong lengths of `q`, `w` or `out` (at least `nv²`), or a `data` built for another model.
+pub fn add_muscle_length_hessian(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &mut MuscleDerivativeData,
+    q: &[f64],
+    w: &[f64],
+    out: &mut [f64],
+) {
     let nv = model.nv();
+    check(model, data, q, w, nv);
+    assert!(out.len() >= nv * nv, "out has the wrong length");
+    prepare_pose(model, data, q);
+    let mut unit = std::mem::take(&mut data.unit);
+    unit.resize(nv, 0.0);
+    for j in 0..nv {
+        if data.crossing[j].iter().all(|&m| w[m] == 0.0) {
+            continue;
+        }
+        unit[j] = 1.0;
+        prepare_velocity(model, kin, data, &unit);
+        let column = &mut out[j * nv..(j + 1) * nv];
+        let data = &*data;
+        for &m in &data.crossing[j] {
+            add_muscle(model, kin, data, &unit, w[m], m, column);
+        }
+        unit[j] = 0.0;
+    }
+    data.unit = unit;
+}
+
+/// Checks the lengths of `q` and `w` and that `data` belongs to `model`.
+fn check(model: &Model, data: &MuscleDerivativeData, q: &[f64], w: &[f64], nv: usize) {
     assert!(data.nq == model.nq() && data.nm == model.nmuscles(), "MuscleDerivativeData was built for another model");
-    assert!(q.len() == nv && u.len() == nv && out.len() == nv, "q, u or out has the wrong length");
+    assert!(q.len() == nv, "q has the wrong length");
     assert_eq!(w.len(), model.nmuscles(), "w has the wrong length");
-    // Body velocities for u.
-    for joint in model.joints() {
-        let mut v = data.body_velocity[joint.parent.index()];
-        for c in joint.q_start..joint.q_start + joint.nq {
-            v += column(kin, c) * u[c];
-        }
-        data.body_velocity[joint.child.index()] = v;
-    }
-    // Column rates of the crossed joints' coordinates.
-    for &j in &data.crossed_joints {
-        joint_column_rates(model, kin, j, u, &mut data.column_rate);
-        let vp = data.body_velocity[model.joints()[j].parent.index()];
-        let joint = &model.joints()[j];
-        for c in joint.q_start..joint.q_start + joint.nq {
-            data.column_rate[c] += vp.cross_motion(&column(kin, c));
-        }
-    }
-    // Location-function derivatives of the moving points.
+}
+
+/// Fills the scratch for `q`, `u`: the moving points' derivatives, then the velocity parts.
+fn prepare(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &mut MuscleDerivativeData,
+    q: &[f64],
+    u: &[f64],
+    w: &[f64],
+    out: &[f64],
+) {
+    let nv = model.nv();
+    check(model, data, q, w, nv);
+    assert!(u.len() == nv && out.len() == nv, "u or out has the wrong length");
+    prepare_pose(model, data, q);
+    prepare_velocity(model, kin, data, u);
+}
+
+/// The moving points' location-function derivatives at `q`.
+fn prepare_pose(model: &Model, data: &mut MuscleDerivativeData, q: &[f64]) {
     for mp in &mut data.moving {
-        let point = &model.path_points()[mp.point];
-        let PointKind::Moving(comps) = &point.kind else { unreachable!("slots hold moving points") };
-        let mut rate = Vector3::zeros();
+        let PointKind::Moving(comps) = &model.path_points()[mp.point].kind else {
+            unreachable!("slots hold moving points")
+        };
         for (k, (c, f)) in comps.iter().enumerate() {
             let (_, d1, d2) = f.eval(q[c.index()]);
             mp.coords[k] = c.index();
             mp.d1[k] = d1;
             mp.d2[k] = d2;
-            rate[k] = d1 * u[c.index()];
         }
-        mp.local_velocity = kin.world_from_body[point.body.index()].rotation * rate;
     }
-    let data = &*data;
-    for (m, muscle) in model.muscles().iter().enumerate() {
-        let wm = w[m];
-        if wm == 0.0 {
+}
+
+/// Body velocities, column rates of the crossed joints and the moving points' local velocities
+/// for the generalized velocity `u` (zero entries cost little).
+fn prepare_velocity(model: &Model, kin: &sinew_model::Data, data: &mut MuscleDerivativeData, u: &[f64]) {
+    for joint in model.joints() {
+        let mut v = data.body_velocity[joint.parent.index()];
+        for c in joint.q_start..joint.q_start + joint.nq {
+            if u[c] != 0.0 {
+                v += column(kin, c) * u[c];
+            }
+        }
+        data.body_velocity[joint.child.index()] = v;
+    }
+    for &j in &data.crossed_joints {
+        let joint = &model.joints()[j];
+        let coords = joint.q_start..joint.q_start + joint.nq;
+        if coords.clone().any(|c| u[c] != 0.0) {
+            joint_column_rates(model, kin, j, u, &mut data.column_rate);
+        } else {
+            data.column_rate[coords.clone()].fill(Motion::ZERO);
+        }
+        let vp = data.body_velocity[joint.parent.index()];
+        if vp != Motion::ZERO {
+            for c in coords {
+                data.column_rate[c] += vp.cross_motion(&column(kin, c));
+            }
+        }
+    }
+    for mp in &mut data.moving {
+        let mut rate = Vector3::zeros();
+        for k in 0..3 {
+            rate[k] = mp.d1[k] * u[mp.coords[k]];
+        }
+        mp.local_velocity = if rate == Vector3::zeros() {
+            rate
+        } else {
+            kin.world_from_body[model.path_points()[mp.point].body.index()].rotation * rate
+        };
+    }
+}
+
+/// Adds muscle `m`'s `wm · ∇_q L̇_m` (its active segments) to `out`.
+#[inline]
+fn add_muscle(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &MuscleDerivativeData,
+    u: &[f64],
+    wm: f64,
+    m: usize,
+    out: &mut [f64],
+) {
+    if wm == 0.0 {
+        return;
+    }
+    let mut prev = None;
+    for i in model.muscles()[m].points.clone() {
+        if !kin.point_active[i] {
             continue;
         }
-        let mut prev = None;
-        for i in muscle.points.clone() {
-            if !kin.point_active[i] {
-                continue;
-            }
-            if let Some(i1) = prev {
-                add_segment(model, kin, data, u, wm, i1, i, out);
-            }
-            prev = Some(i);
+        if let Some(i1) = prev {
+            add_segment(model, kin, data, u, wm, i1, i, out);
         }
+        prev = Some(i);
     }
 }
 
@@ -376,6 +497,41 @@ mod tests {
             assert!(err <= 1e-6, "pose {trial}: relative error {err:e}");
         }
         println!("gait2392 muscle speed gradient: max relative error vs central differences {worst:.2e}");
+    }
+
+    #[test]
+    fn the_length_hessian_is_the_speed_gradient_of_each_unit_velocity_and_symmetric() {
+        // Column j of Σ w ∇²L (crossing muscles only) against the speed gradient of all
+        // muscles for u = e_j: a muscle left out because it does not cross j must contribute
+        // nothing, so the two agree to rounding; and the Hessian is symmetric.
+        let model = sinew_io::gait2392().compile().unwrap();
+        let nv = model.nv();
+        let mut rng = Rng(11);
+        let mut kin = sinew_model::Data::new(&model);
+        let mut data = MuscleDerivativeData::new(&model);
+        let (mut worst_col, mut worst_sym, mut scale) = (0.0_f64, 0.0_f64, 0.0_f64);
+        for _ in 0..4 {
+            let q = random_pose(&model, &mut rng);
+            let w: Vec<f64> = (0..model.nmuscles()).map(|_| rng.uniform(0.0, 1000.0)).collect();
+            muscle_kinematics(&model, &mut kin, &q, &vec![0.0; nv]);
+            let mut h = vec![0.5; nv * nv];
+            add_muscle_length_hessian(&model, &kin, &mut data, &q, &w, &mut h);
+            h.iter_mut().for_each(|x| *x -= 0.5);
+            for j in 0..nv {
+                let mut u = vec![0.0; nv];
+                u[j] = 1.0;
+                let mut col = vec![0.0; nv];
+                add_muscle_speed_gradient(&model, &kin, &mut data, &q, &u, &w, &mut col);
+                for i in 0..nv {
+                    scale = scale.max(col[i].abs());
+                    worst_col = worst_col.max((h[j * nv + i] - col[i]).abs());
+                    worst_sym = worst_sym.max((h[j * nv + i] - h[i * nv + j]).abs());
+                }
+            }
+        }
+        assert!(scale > 1.0, "a vacuous check: largest entry {scale}");
+        assert!(worst_col <= 1e-9 * scale, "columns differ by {worst_col:e} (largest entry {scale:e})");
+        assert!(worst_sym <= 1e-9 * scale, "not symmetric by {worst_sym:e} (largest entry {scale:e})");
     }
 
     #[test]

@@ -31,7 +31,7 @@ pub use error::ImportError;
 pub use external_loads::{AppliedLoad, ExternalLoads, read_external_loads};
 pub use json::{model_from_json, model_to_json, read_model_json, write_model_json};
 pub use osim::{OsimImport, parse_osim, read_osim};
-pub use storage::{Storage, read_storage, write_storage};
+pub use storage::{Storage, StorageExtent, read_storage, read_storage_span, write_storage};
 
 use std::io::Read as _;
 use std::path::Path;

@@ -285,6 +285,32 @@ pub fn read_storage(path: &Path) -> Result<Storage, ImportError> {
     parse_storage(&text, path)
 }
 
+/// Where a file's rows lie in time, whichever of them were kept.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StorageExtent {
+    /// Time of the file's first row \[s\].
+    pub start: f64,
+    /// Time of its last row \[s\].
+    pub end: f64,
+    /// Number of data rows in the file.
+    pub rows: usize,
+}
+
+/// Reads a `.mot` / `.sto` file keeping only the rows whose time, counted from the file's
+/// first row, lies in `span` (`[from, to]` \[s\]; `None`: every row), and the file's extent.
+///
+/// Every row is still checked for its time (a number, strictly increasing) and its number of
+/// values; the values of rows outside the span are not parsed (nor used), so a long file costs
+/// little more than reading it when only a window of it is wanted. The header's `nRows` is
+/// checked against the whole file.
+///
+/// # Errors
+/// As [`read_storage`]; a span that keeps no row is [`ImportError::Motion`].
+pub fn read_storage_span(path: &Path, span: Option<(f64, f64)>) -> Result<(Storage, StorageExtent), ImportError> {
+    let text = crate::read_text(path, crate::MAX_INPUT_BYTES)?;
+    parse_storage_span(&text, path, span)
+}
+
 /// Header keys the writer generates from the data.
 const GENERATED_KEYS: [&str; 4] = ["version", "nRows", "nColumns", "inDegrees"];
 
@@ -301,6 +327,18 @@ type CellError<'e> = dyn Fn(usize, Option<&str>, String) -> ImportError + 'e;
 /// times that do not strictly increase, no data rows, an `nRows` / `nColumns` that disagrees
 /// with the data, an `inDegrees` other than yes/no, or a `DataType` other than `double`.
 pub fn parse_storage(text: &str, path: &Path) -> Result<Storage, ImportError> {
+    parse_storage_span(text, path, None).map(|(storage, _)| storage)
+}
+
+/// [`parse_storage`] keeping only the rows of `span` (see [`read_storage_span`]).
+///
+/// # Errors
+/// As [`parse_storage`]; a span that keeps no row.
+pub fn parse_storage_span(
+    text: &str,
+    path: &Path,
+    span: Option<(f64, f64)>,
+) -> Result<(Storage, StorageExtent), ImportError> {
     let err = |line: usize, column: Option<&str>, message: String| ImportError::Motion {
         path: path.to_owned(),
         line,
@@ -312,19 +350,33 @@ pub fn parse_storage(text: &str, path: &Path) -> Result<Storage, ImportError> {
     let in_degrees = header.in_degrees(&err)?;
     header.check_data_type(&err)?;
     let labels = Labels::parse(&mut lines, header.last_line, &err)?;
-    let rows = Rows::parse(lines, &labels, &err)?;
+    let rows = Rows::parse(lines, &labels, span, &err)?;
     header.check_sizes(&rows, labels.all.len(), &err)?;
+    if rows.time.is_empty() {
+        let (from, to) = span.unwrap_or((0.0, 0.0));
+        return Err(err(
+            rows.last_line,
+            None,
+            format!(
+                "no row between {from} s and {to} s from the start (the file spans {} s)",
+                rows.extent.end - rows.extent.start
+            ),
+        ));
+    }
     let labels = labels.all[1..].iter().map(|l| (*l).to_owned()).collect();
     let header_pairs = header.pairs.into_iter().map(|(k, v, _)| (k, v)).collect();
-    Ok(Storage {
-        name: header.name,
-        header: header_pairs,
-        description: header.description,
-        in_degrees,
-        labels,
-        time: rows.time,
-        columns: rows.columns,
-    })
+    Ok((
+        Storage {
+            name: header.name,
+            header: header_pairs,
+            description: header.description,
+            in_degrees,
+            labels,
+            time: rows.time,
+            columns: rows.columns,
+        },
+        rows.extent,
+    ))
 }
 
 /// The header: the name line, then key=value pairs and free text up to `endheader`.
@@ -404,7 +456,7 @@ impl Header {
     /// The header's sizes, when given, agree with the data (`width` columns with time).
     fn check_sizes(&self, rows: &Rows, width: usize, err: &CellError<'_>) -> Result<(), ImportError> {
         for (key, actual, what) in
-            [("nRows", rows.time.len(), "data rows"), ("nColumns", width, "columns (including time)")]
+            [("nRows", rows.extent.rows, "data rows"), ("nColumns", width, "columns (including time)")]
         {
             if let Some((v, n)) = self.value_of(key) {
                 match v.parse::<usize>() {
@@ -481,20 +533,24 @@ impl<'a> Labels<'a> {
 
 /// The data rows, by columns.
 struct Rows {
-    /// Strictly increasing times \[s\].
+    /// Strictly increasing times \[s\] (of the rows kept).
     time: Vec<f64>,
-    /// One column per label after `time`.
+    /// One column per label after `time` (of the rows kept).
     columns: Vec<Vec<f64>>,
     /// The line of the last row.
     last_line: usize,
+    /// Every row's extent.
+    extent: StorageExtent,
 }
 
 impl Rows {
     /// Reads the non-blank lines after the labels: one finite value per label, times strictly
-    /// increasing, at least one row.
+    /// increasing, at least one row. Only rows whose time from the first row's is within `span`
+    /// are kept; the others are checked for their time and their number of values only.
     fn parse<'a>(
         lines: impl Iterator<Item = (usize, &'a str)>,
         labels: &Labels<'_>,
+        span: Option<(f64, f64)>,
         err: &CellError<'_>,
     ) -> Result<Self, ImportError> {
         let (all_labels, label_line) = (&labels.all, labels.line);
@@ -502,36 +558,44 @@ impl Rows {
         let mut time = Vec::new();
         let mut columns: Vec<Vec<f64>> = vec![Vec::new(); width - 1];
         let mut last_data_line = label_line;
+        let (mut first, mut prev, mut count_rows) = (None::<f64>, None::<f64>, 0_usize);
+        let number = |n: usize, j: usize, cell: &str| -> Result<f64, ImportError> {
+            let label = all_labels[j];
+            let v: f64 = cell.parse().map_err(|_| err(n, Some(label), format!("`{cell}` is not a number")))?;
+            if v.is_finite() { Ok(v) } else { Err(err(n, Some(label), format!("`{cell}` is NaN or infinite"))) }
+        };
         for (n, line) in lines {
             if line.trim().is_empty() {
                 continue;
             }
             last_data_line = n;
-            let mut count = 0;
-            for (j, cell) in line.split_whitespace().enumerate() {
-                count += 1;
-                if j >= width {
-                    continue;
-                }
-                let label = all_labels[j];
-                let v: f64 = cell.parse().map_err(|_| err(n, Some(label), format!("`{cell}` is not a number")))?;
-                if !v.is_finite() {
-                    return Err(err(n, Some(label), format!("`{cell}` is NaN or infinite")));
-                }
-                if j == 0 {
-                    if let Some(&prev) = time.last()
-                        && v <= prev
-                    {
-                        return Err(err(
-                            n,
-                            Some(label),
-                            format!("time {v} s does not increase after {prev} s (times must be strictly increasing)"),
-                        ));
+            let line = line.trim_start();
+            let (first_cell, rest) = line.split_at(line.find(char::is_whitespace).unwrap_or(line.len()));
+            let t = number(n, 0, first_cell)?;
+            if let Some(p) = prev
+                && t <= p
+            {
+                return Err(err(
+                    n,
+                    Some(all_labels[0]),
+                    format!("time {t} s does not increase after {p} s (times must be strictly increasing)"),
+                ));
+            }
+            prev = Some(t);
+            count_rows += 1;
+            let t0 = *first.get_or_insert(t);
+            let keep = span.is_none_or(|(from, to)| (from..=to).contains(&(t - t0)));
+            let mut count = 1;
+            if keep {
+                time.push(t);
+                for (j, cell) in rest.split_whitespace().enumerate() {
+                    count += 1;
+                    if j + 1 < width {
+                        columns[j].push(number(n, j + 1, cell)?);
                     }
-                    time.push(v);
-                } else {
-                    columns[j - 1].push(v);
                 }
+            } else {
+                count += count_cells(rest);
             }
             if count != width {
                 return Err(err(
@@ -541,11 +605,22 @@ impl Rows {
                 ));
             }
         }
-        if time.is_empty() {
+        let (Some(start), Some(end)) = (first, prev) else {
             return Err(err(label_line, None, "no data rows after the column labels".to_owned()));
-        }
-        Ok(Self { time, columns, last_line: last_data_line })
+        };
+        Ok(Self { time, columns, last_line: last_data_line, extent: StorageExtent { start, end, rows: count_rows } })
     }
+}
+
+/// The number of cells of a row's text, separated by ASCII whitespace (or other control
+/// bytes, which no number contains): the check of a row that is not parsed, a branch-free byte
+/// scan.
+fn count_cells(text: &str) -> usize {
+    let b = text.as_bytes();
+    let Some(&first) = b.first() else { return 0 };
+    // A cell starts at a byte above ' ' that follows one at or below it.
+    usize::from(first > b' ')
+        + b.iter().zip(&b[1..]).map(|(p, c)| usize::from((*p <= b' ') & (*c > b' '))).sum::<usize>()
 }
 
 /// Formats a number so that it reads back as the same `f64` (shortest round-trip form), in
@@ -645,6 +720,41 @@ mod tests {
         assert_eq!(s.nrows(), 3);
         assert_eq!(s.ncolumns(), 2);
         assert!(s.column("time").is_none());
+    }
+
+    #[test]
+    fn a_span_keeps_its_rows_and_checks_the_others() {
+        // Times from the first row (0.5 s): 0.1 s is the second row only.
+        let (s, extent) = parse_storage_span(GOOD, &p(), Some((0.05, 0.15))).unwrap();
+        assert_eq!(s.time(), [0.6]);
+        assert_eq!(s.column("knee_angle_r").unwrap(), [20.0]);
+        assert_eq!(extent, StorageExtent { start: 0.5, end: 0.7, rows: 3 });
+        let (all, extent_all) = parse_storage_span(GOOD, &p(), None).unwrap();
+        assert_eq!(all, parse_storage(GOOD, &p()).unwrap());
+        assert_eq!(extent_all, extent);
+        // Outside the span a row is checked for its time and its number of values, not parsed.
+        let short = GOOD.replace(" 0.7 30 0.3", "0.7 30");
+        let e = parse_storage_span(&short, &p(), Some((0.0, 0.05))).unwrap_err();
+        assert_eq!(location(&e).0, 12, "{e}");
+        let back = GOOD.replace(" 0.7 30 0.3", "0.55 30 0.3");
+        let e = parse_storage_span(&back, &p(), Some((0.0, 0.05))).unwrap_err();
+        assert!(e.to_string().contains("does not increase"), "{e}");
+        let bad_time = GOOD.replace(" 0.7 30 0.3", "x 30 0.3");
+        assert!(parse_storage_span(&bad_time, &p(), Some((0.0, 0.05))).is_err());
+        let bad_cell = GOOD.replace(" 0.7 30 0.3", "0.7 thirty 0.3");
+        assert_eq!(parse_storage_span(&bad_cell, &p(), Some((0.0, 0.05))).unwrap().0.time(), [0.5]);
+        assert!(parse_storage_span(&bad_cell, &p(), None).is_err());
+        // nRows counts the whole file; a span with no row is an error naming the span.
+        assert!(parse_storage_span(&GOOD.replace("nRows=3", "nRows=1"), &p(), Some((0.0, 0.05))).is_err());
+        let e = parse_storage_span(GOOD, &p(), Some((5.0, 6.0))).unwrap_err();
+        assert!(e.to_string().contains("no row between 5 s and 6 s"), "{e}");
+    }
+
+    #[test]
+    fn cells_are_counted_as_split_whitespace_counts_them() {
+        for row in ["", " ", "1", "1 2", "\t1\t\t2 ", "1e-3  -2.5\t+7 \r", "a b c d"] {
+            assert_eq!(count_cells(row), row.split_whitespace().count(), "{row:?}");
+        }
     }
 
     #[test]

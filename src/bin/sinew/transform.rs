@@ -149,7 +149,7 @@ pub fn run(args: TransformArgs) -> Result<()> {
             args.out.display()
         );
     }
-    let source = sinew::input::read_source(&args.motion)?;
+    let source = sinew::job::read_source(&job)?;
     let bvh = match &source {
         sinew::input::Source::Bvh(clip, _) => Some(args.clip.options(clip)?),
         _ => None,
