@@ -137,12 +137,14 @@ impl Problem {
         let (availability, planted) = stance_edges(&plan, edge);
         let nq = model.nq();
         let so = options.frame_options(&world);
+        // One workspace built, the others copied (its model tables are the same per frame).
+        let template = FrameProblem::new(&model, so);
         let frames = (0..n_frames)
             .map(|_| FrameSlot {
                 q: vec![0.0; nq],
                 v: vec![0.0; nq],
                 a: vec![0.0; nq],
-                problem: FrameProblem::new(&model, so.clone()),
+                problem: template.clone(),
                 normal: None,
             })
             .collect();

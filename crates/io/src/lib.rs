@@ -54,6 +54,24 @@ pub const MAX_INPUT_BYTES: u64 = 512 * 1024 * 1024;
 /// and the limit), [`ImportError::Io`] if it cannot be read or is not UTF-8.
 pub fn read_text(path: &Path, limit: u64) -> Result<String, ImportError> {
     let io = |source: std::io::Error| ImportError::Io { path: path.to_owned(), source };
+    let (file, len) = open_checked(path, limit)?;
+    #[allow(clippy::cast_possible_truncation)]
+    let mut bytes = Vec::with_capacity(len.min(limit) as usize);
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
+    let read = bytes.len() as u64;
+    if read > limit {
+        return Err(ImportError::TooLarge { path: path.to_owned(), size: read, limit });
+    }
+    String::from_utf8(bytes).map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))
+}
+
+/// Opens `path` for reading after the checks of [`read_text`] (a regular file of at most
+/// `limit` bytes, checked before and after opening); returns the file and its length.
+///
+/// # Errors
+/// As [`read_text`], except the UTF-8 check (nothing is read yet).
+pub(crate) fn open_checked(path: &Path, limit: u64) -> Result<(std::fs::File, u64), ImportError> {
+    let io = |source: std::io::Error| ImportError::Io { path: path.to_owned(), source };
     let check = |meta: &std::fs::Metadata| -> Result<(), ImportError> {
         if !meta.is_file() {
             return Err(ImportError::NotAFile { path: path.to_owned(), kind: file_kind(&meta.file_type()) });
@@ -68,14 +86,7 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, ImportError> {
     let file = std::fs::File::open(path).map_err(io)?;
     let meta = file.metadata().map_err(io)?;
     check(&meta)?;
-    #[allow(clippy::cast_possible_truncation)]
-    let mut bytes = Vec::with_capacity(meta.len().min(limit) as usize);
-    file.take(limit.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
-    let read = bytes.len() as u64;
-    if read > limit {
-        return Err(ImportError::TooLarge { path: path.to_owned(), size: read, limit });
-    }
-    String::from_utf8(bytes).map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))
+    Ok((file, meta.len()))
 }
 
 /// What a non-regular file is, for [`ImportError::NotAFile`].
