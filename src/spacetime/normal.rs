@@ -259,7 +259,7 @@ impl Problem {
         for slot in frames {
             let Some(sn) = slot.normal.as_deref() else { continue };
             let base = sn.first * nq;
-            normal.band.add_symmetric_block(base, sn.block.as_slice(), SPAN * nq);
+            normal.band.add_symmetric_block_upper(base, sn.block.as_slice(), SPAN * nq);
             for a in 0..SPAN * nq {
                 normal.border[base + a] += sn.border[a];
             }
@@ -415,15 +415,15 @@ fn chain_block(
         }
     }
     // hᵢ Bᵀ (H B): row (j, c) of Bᵀ has w^α_j at columns (α, c). The block is symmetric and
-    // only its lower triangle is read (`add_symmetric_block`): rows from the column down.
+    // only its upper triangle is read (`add_symmetric_block_upper`): rows down to the column.
     let block = sn.block.as_mut_slice();
     for col in 0..span {
         let src = &hb[col * m..(col + 1) * m];
         let out = &mut block[col * span..(col + 1) * span];
-        for j in col / nq..SPAN {
+        for j in 0..=col / nq {
             let (w0, w1, w2) = (hi * wts[0][j], hi * wts[1][j], hi * wts[2][j]);
-            let c0 = if j == col / nq { col % nq } else { 0 };
-            for c in c0..nq {
+            let c1 = if j == col / nq { col % nq + 1 } else { nq };
+            for c in 0..c1 {
                 out[j * nq + c] = w0 * src[c] + w1 * src[nq + c] + w2 * src[2 * nq + c];
             }
         }

@@ -58,6 +58,26 @@ impl SymmetricBanded {
         self.band[i * (self.kd + 1) + (i - j)] += v;
     }
 
+    /// [`SymmetricBanded::add_symmetric_block`] from the upper triangle of the column-major
+    /// `block` (`block[a·m + b]` for `b ≤ a`, i.e. the lower triangle of a row-major block):
+    /// both the block and the band are then read and written contiguously.
+    ///
+    /// # Panics
+    /// If the block is not square, leaves the matrix or is wider than the band.
+    pub fn add_symmetric_block_upper(&mut self, base: usize, block: &[f64], m: usize) {
+        assert!(block.len() == m * m && base + m <= self.n && m <= self.kd + 1, "block does not fit the band");
+        let w = self.kd + 1;
+        for a in 0..m {
+            let row = (base + a) * w;
+            // band[row + d] for d = a − b: b = a − d, so the band's run 0..=a reads the
+            // block's row a backwards.
+            let src = &block[a * m..a * m + a + 1];
+            for (dst, v) in self.band[row..=row + a].iter_mut().zip(src.iter().rev()) {
+                *dst += v;
+            }
+        }
+    }
+
     /// `A[base + a][base + b] += block[(a, b)]` for the lower triangle of a dense symmetric
     /// `block` (column-major, `m × m`, `m − 1 ≤ kd`) placed on the diagonal at `base`.
     ///
@@ -248,5 +268,21 @@ mod tests {
         let mut nan = SymmetricBanded::zeros(2, 1);
         nan.add(0, 0, f64::NAN);
         assert!(!nan.factor());
+    }
+
+    #[test]
+    fn a_block_added_from_either_triangle_is_the_same() {
+        let (n, kd, m, base) = (9, 4, 4, 3);
+        // A symmetric block with distinct entries.
+        let block: Vec<f64> = (0..m * m).map(|k| ((k / m).max(k % m) * 10 + (k / m).min(k % m)) as f64).collect();
+        let (mut a, mut b) = (SymmetricBanded::zeros(n, kd), SymmetricBanded::zeros(n, kd));
+        a.add_symmetric_block(base, &block, m);
+        b.add_symmetric_block_upper(base, &block, m);
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(a.get(i, j), b.get(i, j), "({i}, {j})");
+            }
+        }
+        assert_eq!(b.get(base + 3, base + 1), 31.0);
     }
 }
