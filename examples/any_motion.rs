@@ -4,9 +4,11 @@
 //! change of the centre of mass's height excursion \[m\] and of the trunk's swing \[deg\],
 //! iterations and time per pass.
 //!
-//!     cargo run --release --example any_motion [-- [--contact-edge=S] CASE ...]     # CASE: jump, turn, walk, run, treadmill, kick, uphill
+//!     cargo run --release --example any_motion [-- [--contact-edge=S] [--stance-replans=N] CASE ...]     # CASE: jump, turn, walk, run, treadmill, kick, uphill
 //!
 //! `--contact-edge=S` sets the stance edges' half-width \[s\] (`TransformOptions::contact_edge`).
+//! `--stance-replans=N` re-plans the stance edges from the residual up to N times
+//! (`TransformOptions::stance_replans`).
 //!
 //! Reads `../shared/data` (the uphill walk is embedded); the cases, windows and targets are in
 //! `tests/support/any_motion_cases.rs`, shared with `tests/it/any_motion.rs`. Prints every
@@ -21,6 +23,8 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let edge: Option<f64> =
         args.iter().find_map(|a| a.strip_prefix("--contact-edge=")).map(|v| v.parse().expect("--contact-edge=SECONDS"));
+    let replans: Option<usize> =
+        args.iter().find_map(|a| a.strip_prefix("--stance-replans=")).map(|v| v.parse().expect("--stance-replans=N"));
     let wanted: Vec<String> = args.into_iter().filter(|a| !a.starts_with("--")).collect();
     let pick = |c: Case| wanted.is_empty() || wanted.iter().any(|w| w == c.key());
     let data = cases::data_dir();
@@ -35,6 +39,9 @@ fn main() {
         let outcome = cases::prepare_with(case, &data, |o| {
             if let Some(e) = edge {
                 o.contact_edge = e;
+            }
+            if let Some(n) = replans {
+                o.stance_replans = n;
             }
         })
         .and_then(|p| cases::run(&p));

@@ -89,11 +89,17 @@ pub struct JobSettings {
     pub boundary_weight: Option<f64>,
     /// Stance edges \[s\] (0: the contact plan alone).
     pub contact_edge: Option<f64>,
+    /// Re-plans of the stance edges from the residual, at most 20 (0: off;
+    /// [`TransformOptions::stance_replans`]).
+    pub stance_replans: usize,
     /// The balance term of `J`.
     pub balance: BalanceTerm,
     /// Which contact points may push: height \[m\], belt-relative speed \[m/s\], treadmill.
     pub contact: ContactSettings,
 }
+
+/// Most re-plans of the stance edges a job may ask for ([`JobSettings::stance_replans`]).
+pub const MAX_STANCE_REPLANS: usize = 20;
 
 impl Default for JobSettings {
     fn default() -> Self {
@@ -103,6 +109,7 @@ impl Default for JobSettings {
             tracking_weight: None,
             boundary_weight: None,
             contact_edge: None,
+            stance_replans: 0,
             balance: BalanceTerm::RootResidual,
             contact: ContactSettings::default(),
         }
@@ -120,6 +127,10 @@ impl JobSettings {
         if self.iterations > 100_000 {
             #[allow(clippy::cast_precision_loss)]
             return bad("settings.iterations", self.iterations as f64, "at most 100000");
+        }
+        if self.stance_replans > MAX_STANCE_REPLANS {
+            #[allow(clippy::cast_precision_loss)]
+            return bad("settings.stance_replans", self.stance_replans as f64, "at most 20");
         }
         for (field, w) in [
             ("settings.tracking_weight", self.tracking_weight),
@@ -150,6 +161,7 @@ impl JobSettings {
         if let Some(e) = self.contact_edge {
             options.contact_edge = e;
         }
+        options.stance_replans = self.stance_replans;
         if let Some(w) = self.tracking_weight {
             options.weights.tracking = w;
         }

@@ -127,13 +127,7 @@ impl Problem {
             None => detect_plan(&model, reference, &samples.times, &options.thresholds),
         };
         let plant_height = planted_heights(&model, &samples.q);
-        let edge = if options.balance == super::options::BalanceTerm::Zmp {
-            0
-        } else {
-            #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            let frames = (options.contact_edge * (n_frames - 1) as f64 / reference.duration).round() as usize;
-            frames
-        };
+        let edge = stance_edge_frames(&options, n_frames, reference.duration);
         let (availability, planted) = stance_edges(&plan, edge);
         let nq = model.nq();
         let so = options.frame_options(&world);
@@ -253,6 +247,38 @@ impl Problem {
     #[must_use]
     pub fn plan(&self) -> &[Vec<bool>] {
         &self.plan
+    }
+
+    /// Plants each `(frame, point)` of `extra` (indices into [`Problem::plan`]): the stance it
+    /// borders grows by that frame, and the point is held at the planted height of the stance
+    /// frame beside it. Returns the plan as it was, for [`Problem::restore_stance`].
+    pub fn extend_stance(&mut self, extra: &[(usize, usize)]) -> StanceBackup {
+        let backup = StanceBackup { plan: self.plan.clone(), plant_height: self.plant_height.clone() };
+        let nf = self.plan.len();
+        for &(i, k) in extra {
+            let beside = [i.wrapping_sub(1), i + 1].into_iter().find(|&j| j < nf && backup.plan[j][k]);
+            if let Some(j) = beside {
+                self.plant_height[i][k] = backup.plant_height[j][k];
+            }
+        }
+        for &(i, k) in extra {
+            self.plan[i][k] = true;
+        }
+        self.replan_availability();
+        backup
+    }
+
+    /// Puts back the plan an [`Problem::extend_stance`] changed.
+    pub fn restore_stance(&mut self, backup: StanceBackup) {
+        self.plan = backup.plan;
+        self.plant_height = backup.plant_height;
+        self.replan_availability();
+    }
+
+    /// The availability and planted frames from the plan and the stance-edge option.
+    fn replan_availability(&mut self) {
+        let edge = stance_edge_frames(&self.options, self.plan.len(), self.duration0);
+        (self.availability, self.planted) = stance_edges(&self.plan, edge);
     }
 
     /// The motion encoded by `x`.
@@ -483,6 +509,24 @@ fn limits(model: &Model) -> Vec<[f64; 2]> {
             }
         })
         .collect()
+}
+
+/// A plan as it was before [`Problem::extend_stance`].
+#[derive(Debug, Clone)]
+pub struct StanceBackup {
+    plan: Vec<Vec<bool>>,
+    plant_height: Vec<Vec<f64>>,
+}
+
+/// The stance edges' half-width in frames (none under the ZMP balance term).
+fn stance_edge_frames(options: &SpacetimeOptions, n_frames: usize, duration: f64) -> usize {
+    if options.balance == super::options::BalanceTerm::Zmp {
+        0
+    } else {
+        #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let frames = (options.contact_edge * (n_frames - 1) as f64 / duration).round() as usize;
+        frames
+    }
 }
 
 /// The availability of each point at each frame from the plan: on where planted, off where

@@ -14,6 +14,7 @@
 pub mod conditions;
 mod fatigue;
 pub mod fidelity;
+pub mod replan;
 mod report;
 mod signature;
 mod window;
@@ -66,6 +67,10 @@ pub struct TransformOptions {
     /// Half-width of the stance edges \[s\] ([`SpacetimeOptions::contact_edge`]): near a change
     /// of the plan a contact point may push as much as it is low. Default 0: the plan alone.
     pub contact_edge: f64,
+    /// Re-plans of the first pass's stance edges from its residual, at most ([`replan`]):
+    /// frames beside a stance where the residual stays high and the foot is low become stance.
+    /// Default 0 (off); 5 lowers the CMU jump's residual RMS from 6.1 to 2.5 N·m.
+    pub stance_replans: usize,
 }
 
 impl Default for TransformOptions {
@@ -82,6 +87,7 @@ impl Default for TransformOptions {
             initial_fatigue: None,
             contact: sinew_dynamics::ContactThresholds::default(),
             contact_edge: 0.0,
+            stance_replans: 0,
         }
     }
 }
@@ -244,7 +250,7 @@ fn first_pass(
     observer: &mut dyn FnMut(&Progress) -> Control,
 ) -> Result<FirstPass, TransformError> {
     let opts = problem_options(model0, options, options.first_pass_iterations);
-    let problem = Problem::new(model0.clone(), World::default_for(model0), motion, opts.clone())?;
+    let mut problem = Problem::new(model0.clone(), World::default_for(model0), motion, opts.clone())?;
     if options.skip_first_pass {
         let x = problem.start().clone();
         let (_, frames) = problem.frame_results(&x)?;
@@ -254,6 +260,11 @@ fn first_pass(
     let mut obs = |it: &Iterate| observer(&Progress { pass: 0, name, passes: n_passes, iterate: it });
     let sol = optimize(&problem, problem.start(), &mut obs)?;
     let (_, frames) = problem.frame_results(&sol.x)?;
+    let (sol, frames) = if options.stance_replans > 0 {
+        replan::replan_stance(&mut problem, sol, frames, options.stance_replans, &mut obs)?
+    } else {
+        (sol, frames)
+    };
     let sig = signature(model0, &sol.motion, &opts)?;
     passes.push(pass_report(name, &sol, sig, 1.0, 1.0, &frames, model0, problem.duration0()));
     Ok(FirstPass {

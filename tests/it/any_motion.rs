@@ -77,3 +77,48 @@ fn any_motion_front_kick() {
 fn any_motion_uphill() {
     check(Case::Uphill);
 }
+
+/// `TransformOptions::stance_replans` (issue 13's stance-edge lead): on the front kick the
+/// residual sits partly at stance edges; two re-plans lower it (measured 2.75 → 2.39 N·m RMS)
+/// and the pass stays converged, the motion the capture.
+#[test]
+fn issue_13_stance_replans_lower_the_kick_s_residual_and_it_stays_converged() {
+    let case = Case::FrontKick;
+    for file in case.files() {
+        if shared(file, "stance re-planning on the front kick").is_none() {
+            return;
+        }
+    }
+    let data = cases::data_dir();
+    let base = cases::run(&cases::prepare(case, &data).unwrap()).unwrap();
+    let replanned =
+        cases::run(&cases::prepare_with(case, &data, |o| o.stance_replans = 2).unwrap_or_else(|e| panic!("{e}")))
+            .unwrap_or_else(|e| panic!("{e}"));
+    let (a, b) = (&base.passes[0], &replanned.passes[0]);
+    println!("front kick: residual RMS {:.3} → {:.3} with 2 re-plans ({})", a.residual_rms, b.residual_rms, b.reason);
+    assert!(b.residual_rms < 0.95 * a.residual_rms, "{} → {}", a.residual_rms, b.residual_rms);
+    assert_eq!(b.status, sinew::spacetime::Status::Converged, "{}", b.reason);
+    assert!(b.reason.contains("stance re-planned"), "{}", b.reason);
+    // Still the capture: every target but the residual's holds as before.
+    let others = |o: &cases::Outcome| o.failures().into_iter().filter(|f| !f.contains("residual")).collect::<Vec<_>>();
+    assert_eq!(others(&replanned), others(&base), "{replanned}");
+}
+
+/// Where no frame beside a stance keeps a residual above the feasibility level (the embedded
+/// walk), re-planning changes nothing.
+#[test]
+fn issue_13_stance_replans_leave_a_feasible_walk_alone() {
+    let walk = sinew::input::open_motion("walk", &sinew::gait2392(), "gait2392", &Default::default()).unwrap();
+    let window = sinew::input::crop(&walk.motion, 0.0, 1.2).unwrap();
+    let run = |n: usize| {
+        let options = sinew::transform::TransformOptions { stance_replans: n, ..Default::default() };
+        sinew::transform::transform(&walk.spec, &window, &Default::default(), &options, &mut |_| {
+            sinew::spacetime::Control::Continue
+        })
+        .unwrap()
+    };
+    let (plain, replanned) = (run(0), run(3));
+    assert_eq!(plain.motion.control, replanned.motion.control);
+    assert_eq!(plain.report.passes[0].reason, replanned.report.passes[0].reason);
+    assert_eq!(plain.report.passes[0].iterations, replanned.report.passes[0].iterations);
+}
