@@ -310,7 +310,9 @@ pub fn read_storage_span(path: &Path, span: Option<(f64, f64)>) -> Result<(Stora
     let (file, _) = crate::open_checked(path, crate::MAX_INPUT_BYTES)?;
     // Streamed: the header and the labels first, then a row at a time (a long file never sits
     // in memory whole).
-    let mut reader = StreamLines::new(std::io::BufReader::with_capacity(1 << 18, file), path);
+    // Never more than the input limit (and one byte to tell), even from a file that grows.
+    let bounded = std::io::Read::take(file, crate::MAX_INPUT_BYTES + 1);
+    let mut reader = StreamLines::new(std::io::BufReader::with_capacity(1 << 18, bounded), path);
     let mut head = String::new();
     let mut ended = false;
     while let Some((_, line)) = reader.next_line()? {
