@@ -6,6 +6,16 @@ use crate::common::sinew;
 #[path = "../support/long_clip.rs"]
 mod seamless;
 
+/// The seamless long walk of `minutes` written into a fresh temporary folder named by `tag`:
+/// `(folder, file)`.
+fn long_walk(tag: &str, minutes: f64) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("sinew-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mot = dir.join(format!("walk_{minutes}min.mot"));
+    seamless::write_long_walk(&mot, minutes);
+    (dir, mot)
+}
+
 /// Largest resident set size the process has had \[bytes\] (`VmHWM`), if the OS reports it.
 fn peak_rss(pid: u32) -> Option<u64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -16,10 +26,7 @@ fn peak_rss(pid: u32) -> Option<u64> {
 
 #[test]
 fn issue_14_a_window_of_a_30_minute_clip_stays_small() {
-    let dir = std::env::temp_dir().join(format!("sinew-long-clip-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mot = dir.join("walk_30min.mot");
-    seamless::write_long_walk(&mot, 30.0);
+    let (dir, mot) = long_walk("long-clip", 30.0);
     let out = dir.join("window.mot");
     let start = std::time::Instant::now();
     let mut child = sinew()
@@ -62,10 +69,7 @@ fn issue_14_a_window_of_a_30_minute_clip_stays_small() {
 fn issue_14_a_window_read_alone_opens_as_from_the_whole_file() {
     // A window of a long `.mot` parses only its rows (with the padding and the filter's
     // margin); the motion opened must be the one the whole file gives.
-    let dir = std::env::temp_dir().join(format!("sinew-span-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mot = dir.join("walk_3min.mot");
-    seamless::write_long_walk(&mot, 3.0);
+    let (dir, mot) = long_walk("span", 3.0);
     let name = mot.to_str().unwrap();
     let base = sinew::gait2392();
     let mut job = sinew::job::TransformJob::new(name);
@@ -93,10 +97,7 @@ fn issue_14_a_window_read_alone_opens_as_from_the_whole_file() {
 
 #[test]
 fn issue_14_the_long_clip_has_no_joins_larger_than_the_capture_s_own_steps() {
-    let dir = std::env::temp_dir().join(format!("sinew-joins-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mot = dir.join("walk_1min.mot");
-    seamless::write_long_walk(&mot, 1.0);
+    let (dir, mot) = long_walk("joins", 1.0);
     let model = sinew::gait2392().compile().unwrap();
     let rotational = |label: &str| {
         model

@@ -128,7 +128,11 @@ pub fn add_muscle_speed_gradient(
     w: &[f64],
     out: &mut [f64],
 ) {
-    prepare(model, kin, data, q, u, w, out);
+    let nv = model.nv();
+    check(model, data, q, w, nv);
+    assert!(u.len() == nv && out.len() == nv, "u or out has the wrong length");
+    prepare_pose(model, data, q);
+    prepare_velocity(model, kin, data, u);
     let data = &*data;
     for (m, &wm) in w.iter().enumerate() {
         add_muscle(model, kin, data, u, wm, m, out);
@@ -158,8 +162,8 @@ pub fn add_muscle_length_hessian(
     check(model, data, q, w, nv);
     assert!(out.len() >= nv * nv, "out has the wrong length");
     prepare_pose(model, data, q);
+    // Taken out of `data` for the loop (prepare_velocity borrows `data` mutably).
     let mut unit = std::mem::take(&mut data.unit);
-    unit.resize(nv, 0.0);
     for j in 0..nv {
         if data.crossing[j].iter().all(|&m| w[m] == 0.0) {
             continue;
@@ -181,23 +185,6 @@ fn check(model: &Model, data: &MuscleDerivativeData, q: &[f64], w: &[f64], nv: u
     assert!(data.nq == model.nq() && data.nm == model.nmuscles(), "MuscleDerivativeData was built for another model");
     assert!(q.len() == nv, "q has the wrong length");
     assert_eq!(w.len(), model.nmuscles(), "w has the wrong length");
-}
-
-/// Fills the scratch for `q`, `u`: the moving points' derivatives, then the velocity parts.
-fn prepare(
-    model: &Model,
-    kin: &sinew_model::Data,
-    data: &mut MuscleDerivativeData,
-    q: &[f64],
-    u: &[f64],
-    w: &[f64],
-    out: &[f64],
-) {
-    let nv = model.nv();
-    check(model, data, q, w, nv);
-    assert!(u.len() == nv && out.len() == nv, "u or out has the wrong length");
-    prepare_pose(model, data, q);
-    prepare_velocity(model, kin, data, u);
 }
 
 /// The moving points' location-function derivatives at `q`.

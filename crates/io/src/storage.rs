@@ -323,17 +323,8 @@ pub fn read_storage_span(path: &Path, span: Option<(f64, f64)>) -> Result<(Stora
         }
         ended |= line.trim().eq_ignore_ascii_case("endheader");
     }
-    let err = |line: usize, column: Option<&str>, message: String| ImportError::Motion {
-        path: path.to_owned(),
-        line,
-        column: column.map(str::to_owned),
-        message,
-    };
-    let mut lines = head.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
-    let header = Header::parse(&mut lines, &err)?;
-    let in_degrees = header.in_degrees(&err)?;
-    header.check_data_type(&err)?;
-    let labels = Labels::parse(&mut lines, header.last_line, &err)?;
+    let err = motion_error(path);
+    let (header, in_degrees, labels) = parse_head(&mut numbered_lines(&head), &err)?;
     let mut failure = None;
     let rows = std::iter::from_fn(|| match reader.next_line() {
         Ok(Some((n, line))) => Some((n, line.to_owned())),
@@ -425,19 +416,38 @@ pub fn parse_storage_span(
     path: &Path,
     span: Option<(f64, f64)>,
 ) -> Result<(Storage, StorageExtent), ImportError> {
-    let err = |line: usize, column: Option<&str>, message: String| ImportError::Motion {
+    let err = motion_error(path);
+    let mut lines = numbered_lines(text);
+    let (header, in_degrees, labels) = parse_head(&mut lines, &err)?;
+    let rows = Rows::parse(lines, &labels, span, &err)?;
+    finish_storage(header, in_degrees, &labels, rows, span, &err)
+}
+
+/// How a message at a line (and column) of `path` becomes an [`ImportError::Motion`].
+fn motion_error(path: &Path) -> impl Fn(usize, Option<&str>, String) -> ImportError + '_ {
+    move |line, column, message| ImportError::Motion {
         path: path.to_owned(),
         line,
         column: column.map(str::to_owned),
         message,
-    };
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
-    let header = Header::parse(&mut lines, &err)?;
-    let in_degrees = header.in_degrees(&err)?;
-    header.check_data_type(&err)?;
-    let labels = Labels::parse(&mut lines, header.last_line, &err)?;
-    let rows = Rows::parse(lines, &labels, span, &err)?;
-    finish_storage(header, in_degrees, &labels, rows, span, &err)
+    }
+}
+
+/// The lines of `text` numbered from 1, without their line ends.
+fn numbered_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
+}
+
+/// The header (checked: angle unit, data type) and the column labels.
+fn parse_head<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    err: &CellError<'_>,
+) -> Result<(Header, bool, Labels<'a>), ImportError> {
+    let header = Header::parse(lines, err)?;
+    let in_degrees = header.in_degrees(err)?;
+    header.check_data_type(err)?;
+    let labels = Labels::parse(lines, header.last_line, err)?;
+    Ok((header, in_degrees, labels))
 }
 
 /// The checks after the rows (sizes against the header, a span that kept a row) and the
