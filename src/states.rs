@@ -102,8 +102,14 @@ pub fn motion_states(
     t0: Option<f64>,
     t1: Option<f64>,
 ) -> Result<MotionStates, StatesError> {
-    let missing: Vec<String> =
-        model.coordinates().iter().filter(|c| motion.column(&c.name).is_none()).map(|c| c.name.clone()).collect();
+    // A coupled coordinate follows its independent one whether or not the file has its column.
+    let missing: Vec<String> = model
+        .coordinates()
+        .iter()
+        .enumerate()
+        .filter(|(k, c)| motion.column(&c.name).is_none() && model.coupler_of(*k).is_none())
+        .map(|(_, c)| c.name.clone())
+        .collect();
     if !missing.is_empty() {
         return Err(StatesError::MissingCoordinates { path: path.to_owned(), missing });
     }
@@ -115,14 +121,29 @@ pub fn motion_states(
     let filtered = filter_coordinates(motion, &rotational, lowpass_hz, start, end)
         .map_err(|source| StatesError::Signal { path: path.to_owned(), source })?;
     let nf = filtered.time.len();
-    let columns: Vec<usize> =
-        model.coordinates().iter().map(|c| filtered.index(&c.name).expect("checked above")).collect();
-    let frame = |data: &Vec<Vec<f64>>, f: usize| columns.iter().map(|&k| data[k][f]).collect::<Vec<f64>>();
+    let columns: Vec<usize> = model
+        .coordinates()
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let name = model.coupler_of(k).map_or(&c.name, |cp| &model.coordinates()[cp.independent.index()].name);
+            filtered.index(name).expect("checked above")
+        })
+        .collect();
+    let frame = |data: &Vec<Vec<f64>>, f: usize, values: bool| {
+        let mut out = columns.iter().map(|&k| data[k][f]).collect::<Vec<f64>>();
+        if values {
+            model.enforce_couplers(&mut out);
+        } else {
+            model.enforce_coupler_rates(&mut out);
+        }
+        out
+    };
     Ok(MotionStates {
         time: filtered.time.clone(),
-        q: (0..nf).map(|f| frame(&filtered.q, f)).collect(),
-        v: (0..nf).map(|f| frame(&filtered.qdot, f)).collect(),
-        a: (0..nf).map(|f| frame(&filtered.qddot, f)).collect(),
+        q: (0..nf).map(|f| frame(&filtered.q, f, true)).collect(),
+        v: (0..nf).map(|f| frame(&filtered.qdot, f, false)).collect(),
+        a: (0..nf).map(|f| frame(&filtered.qddot, f, false)).collect(),
     })
 }
 

@@ -219,7 +219,8 @@ pub struct FrameSolution {
     /// Generalized force of each of the model's actuators ([`Model::actuators`]) \[N·m or N\].
     pub actuators: Vec<f64>,
     /// Generalized force each locked coordinate's lock supplies, one per coordinate (zero on
-    /// unlocked ones) \[N·m or N\].
+    /// unlocked ones), and at a coupler's dependent coordinate its constraint force `λ` (the
+    /// independent coordinate receives `−slope λ`) \[N·m or N\].
     pub locks: Vec<f64>,
     /// Activations `(f − f_min)/(f_max − f_min)` (0 where the two are equal), `nm`.
     pub activations: Vec<f64>,
@@ -391,6 +392,9 @@ impl FrameProblem {
         for (k, column) in actuator_columns(model).enumerate() {
             let j = base + k;
             qp.c[(column.coordinate, j)] = 1.0;
+            if let Some((other, entry)) = column.coupled {
+                qp.c[(other, j)] = entry;
+            }
             qp.lower[j] = column.lower;
             qp.upper[j] = column.upper;
             qp.regularization[j] = column.cost * options.effort_weight;
@@ -715,12 +719,15 @@ impl FrameProblem {
     }
 }
 
-/// One unit column of the per-frame problem beside the muscles and contacts: an actuator's, or
-/// a locked coordinate's lock.
+/// One column of the per-frame problem beside the muscles and contacts: an actuator's, a locked
+/// coordinate's lock, or a coupler's constraint force.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActuatorColumn {
-    /// The coordinate it acts on.
+    /// The coordinate it acts on (a coupler's: its dependent coordinate, entry 1).
     pub coordinate: usize,
+    /// A coupler's second entry: its independent coordinate and `−slope` (the constraint
+    /// `q_d − slope q_i = const` pushes both: the column is `e_d − slope e_i`).
+    pub coupled: Option<(usize, f64)>,
     /// The actuator (`None`: a lock).
     pub actuator: Option<usize>,
     /// Bounds on its generalized force \[N·m or N\].
@@ -733,13 +740,15 @@ pub struct ActuatorColumn {
 }
 
 /// The columns the per-frame problem adds for the model's actuators (each drives its
-/// coordinate with `u·F0`, `u` within its control bounds, at the effort `ε u²`) and for its
+/// coordinate with `u·F0`, `u` within its control bounds, at the effort `ε u²`), for its
 /// locked coordinates (OpenSim's `locked`: the lock supplies whatever generalized force the
-/// coordinate needs, free of cost, so a locked coordinate never leaves a residual), in that
-/// order.
+/// coordinate needs, free of cost, so a locked coordinate never leaves a residual) and for its
+/// couplers (the constraint force `λ (e_d − slope e_i)`, unbounded and free: a dependent
+/// coordinate is no degree of freedom), in that order.
 pub fn actuator_columns(model: &Model) -> impl Iterator<Item = ActuatorColumn> + '_ {
     let actuators = model.actuators().iter().enumerate().map(|(a, act)| ActuatorColumn {
         coordinate: act.coordinate.0,
+        coupled: None,
         actuator: Some(a),
         lower: act.control[0] * act.optimal_force,
         upper: act.control[1] * act.optimal_force,
@@ -749,13 +758,22 @@ pub fn actuator_columns(model: &Model) -> impl Iterator<Item = ActuatorColumn> +
         model.coordinates().iter().enumerate().filter(|(c, co)| co.locked && !model.is_root_coordinate(*c)).map(
             |(c, _)| ActuatorColumn {
                 coordinate: c,
+                coupled: None,
                 actuator: None,
                 lower: f64::NEG_INFINITY,
                 upper: f64::INFINITY,
                 cost: 0.0,
             },
         );
-    actuators.chain(locks)
+    let couplers = model.couplers().iter().map(|k| ActuatorColumn {
+        coordinate: k.dependent.0,
+        coupled: Some((k.independent.0, -k.slope)),
+        actuator: None,
+        lower: f64::NEG_INFINITY,
+        upper: f64::INFINITY,
+        cost: 0.0,
+    });
+    actuators.chain(locks).chain(couplers)
 }
 
 /// Which foot a contact point belongs to by its name (`*_r` right = 0, `*_l` left = 1).

@@ -171,6 +171,16 @@ impl IkSolver {
             row += 3;
         }
         debug_assert_eq!(row, self.res.len());
+        if with_jacobian {
+            // A coupled coordinate follows its independent one: its column folds onto that one's.
+            for k in model.couplers() {
+                let (d, i) = (k.dependent.index(), k.independent.index());
+                for r in 0..row {
+                    let jd = std::mem::take(&mut self.jac[(r, d)]);
+                    self.jac[(r, i)] += k.slope * jd;
+                }
+            }
+        }
         // The regularization's rows are diagonal: added to the normal equations directly.
         let mut reg = 0.0;
         for c in 0..model.nq() {
@@ -198,6 +208,7 @@ impl IkSolver {
             "targets do not match"
         );
         let n = model.nv();
+        model.enforce_couplers(q);
         let mut cost = self.evaluate(model, q, positions, rotations, true);
         let mut mu = 1e-6;
         let mut iterations = 0;
@@ -232,6 +243,7 @@ impl IkSolver {
                     let x = q[k] + self.delta[k];
                     self.trial[k] = self.bounds[k].map_or(x, |[lo, hi]| x.clamp(lo, hi));
                 }
+                model.enforce_couplers(&mut self.trial);
                 // The trial's residuals and Jacobian: kept if accepted (the normal equations of
                 // the current point are already formed, so a rejection loses nothing).
                 let trial = std::mem::take(&mut self.trial);

@@ -37,6 +37,17 @@ pub fn model_info(model: &Model) -> String {
             if c.locked { "  locked" } else { "" }
         );
     }
+    for k in model.couplers() {
+        let _ = writeln!(
+            s,
+            "  coupler {}: {} = {} · {} + {}",
+            k.name,
+            model.coordinates()[k.dependent.index()].name,
+            k.slope,
+            model.coordinates()[k.independent.index()].name,
+            k.intercept
+        );
+    }
     let _ = writeln!(s, "muscles: {}", model.nmuscles());
     let names: Vec<&str> = model.muscles().iter().map(|m| m.name.as_str()).collect();
     for chunk in names.chunks(8) {

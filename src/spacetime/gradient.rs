@@ -40,6 +40,14 @@ impl Problem {
                 dt_sum += gv * dv + ga * da;
             }
         }
+        // A coupled coordinate's control points are `slope` times its independent one's.
+        for k in self.model.couplers() {
+            let (d, i) = (k.dependent.index(), k.independent.index());
+            for r in 0..n {
+                let gd = std::mem::take(&mut g[d * n + r]);
+                g[i * n + r] += k.slope * gd;
+            }
+        }
         if self.options.optimize_duration {
             let w_tempo = self.options.weights.tempo;
             let d_total_dt = -2.0 * slide_t / t + dt_sum + 2.0 * w_tempo * log_ratio / t;

@@ -243,6 +243,7 @@ impl Problem {
                 add_outer(&mut h, jac, 3 * k + axis, wk, nq, &mut row);
             }
         }
+        fold_couplers_square(model, &mut h, 3);
         let th = x_t.tanh();
         let dtdx = DURATION_RANGE * (1.0 - th * th);
         let sn = slot.normal.get_or_insert_with(|| Box::new(SlotNormal::new(nq)));
@@ -325,6 +326,7 @@ impl Problem {
             if !any {
                 continue;
             }
+            fold_couplers_cross(&self.model, &mut cross, &mut u0, &mut u1);
             let (s0, s1) = (motion.weights(self.phases[i]), motion.weights(self.phases[i + 1]));
             for j in 0..SPAN {
                 for kk in 0..SPAN {
@@ -357,6 +359,49 @@ impl Problem {
                     }
                 }
             }
+        }
+    }
+}
+
+/// `Pᵀ H P` for a coupled state: `H` is `blocks·nq` square (the state `(q, q̇, q̈)` for three
+/// blocks), and in each block a dependent coordinate is `slope` times its independent one, so
+/// its row and column fold onto the independent one's and become zero.
+fn fold_couplers_square(model: &sinew_model::Model, h: &mut DMatrix<f64>, blocks: usize) {
+    let nq = model.nq();
+    let m = h.nrows();
+    for k in model.couplers() {
+        for b in 0..blocks {
+            let (d, i) = (b * nq + k.dependent.index(), b * nq + k.independent.index());
+            for r in 0..m {
+                let hd = std::mem::take(&mut h[(r, d)]);
+                h[(r, i)] += k.slope * hd;
+            }
+            for c in 0..m {
+                let hd = std::mem::take(&mut h[(d, c)]);
+                h[(i, c)] += k.slope * hd;
+            }
+        }
+    }
+}
+
+/// The slide term's cross block (`cross[b·nq + a]`, `a` the first frame's coordinate, `b` the
+/// second's) and its two border vectors folded through the couplers (see
+/// [`fold_couplers_square`]).
+fn fold_couplers_cross(model: &sinew_model::Model, cross: &mut [f64], u0: &mut [f64], u1: &mut [f64]) {
+    let nq = model.nq();
+    for k in model.couplers() {
+        let (d, i) = (k.dependent.index(), k.independent.index());
+        for b in 0..nq {
+            let x = std::mem::take(&mut cross[b * nq + d]);
+            cross[b * nq + i] += k.slope * x;
+        }
+        for a in 0..nq {
+            let x = std::mem::take(&mut cross[d * nq + a]);
+            cross[i * nq + a] += k.slope * x;
+        }
+        for u in [&mut *u0, &mut *u1] {
+            let x = std::mem::take(&mut u[d]);
+            u[i] += k.slope * x;
         }
     }
 }

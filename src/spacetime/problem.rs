@@ -287,7 +287,16 @@ impl Problem {
     /// A non-finite `x`.
     pub fn motion(&self, x: &DVector<f64>) -> Result<Motion, SpacetimeError> {
         let nq = self.model.nq();
-        let control = DMatrix::from_column_slice(self.n_control, nq, &x.as_slice()[..self.n_control * nq]);
+        let mut control = DMatrix::from_column_slice(self.n_control, nq, &x.as_slice()[..self.n_control * nq]);
+        // A coupled coordinate's control points follow its independent one's (B-spline weights
+        // sum to one, so the curve is the same affine function of the other curve); its own
+        // variables are unused.
+        for k in self.model.couplers() {
+            let (d, i) = (k.dependent.index(), k.independent.index());
+            for r in 0..self.n_control {
+                control[(r, d)] = k.slope * control[(r, i)] + k.intercept;
+            }
+        }
         let duration = if self.options.optimize_duration {
             self.duration0 * (DURATION_RANGE * x[self.n_control * nq].tanh()).exp()
         } else {

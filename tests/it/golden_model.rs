@@ -126,6 +126,9 @@ pub(crate) fn check_kinematics(
     let mut rm = Residual::new(&format!("{kin_file} moment_arm [m]"), moment_arm_tol);
     let mut current = String::new();
     let mut crossed_rows = 0;
+    // OpenSim's moment arm about a coupled coordinate's independent one includes the dependent
+    // one's (its MomentArmSolver projects the unit speed onto the constraint): the column folded.
+    let mut arms = vec![vec![0.0; model.nv()]; model.nmuscles()];
     for (r, row) in t.rows.iter().enumerate() {
         if row[pid] != current {
             current = row[pid].clone();
@@ -133,6 +136,10 @@ pub(crate) fn check_kinematics(
             let zero = vec![0.0; model.nv()];
             let v = speeds.as_ref().map_or(&zero, |s| &s.iter().find(|(id, _)| *id == current).expect("speed").1);
             muscle_kinematics(model, &mut data, q, v);
+            for (m, arm) in arms.iter_mut().enumerate() {
+                arm.copy_from_slice(data.moment_arm.column(m).as_slice());
+                model.fold_couplers(arm);
+            }
         }
         let m = model.muscle_id(&row[mcol]).unwrap_or_else(|| panic!("muscle {}", row[mcol]));
         let theirs = t.number(r, vcol).unwrap();
@@ -142,9 +149,9 @@ pub(crate) fn check_kinematics(
             "mt_speed" => rs.add(data.mt_speed[m.index()], theirs, at),
             "moment_arm" => {
                 let c = model.coordinate_id(&row[ccol]).unwrap();
-                assert!(model.crossed_coordinates(m).contains(&c), "{} does not cross {}", row[mcol], row[ccol]);
+                assert!(folded_crossed(model, m).contains(&c), "{} does not cross {}", row[mcol], row[ccol]);
                 crossed_rows += 1;
-                rm.add(data.moment_arm[(c.index(), m.index())], theirs, at);
+                rm.add(arms[m.index()][c.index()], theirs, at);
             }
             other => panic!("unknown quantity {other}"),
         }
@@ -155,8 +162,20 @@ pub(crate) fn check_kinematics(
     }
     rm.check();
     // Every crossed pair OpenSim lists is one we list, and the count agrees.
-    let ours: usize = (0..model.nmuscles()).map(|m| model.crossed_coordinates(sinew::model::MuscleId(m)).len()).sum();
+    let ours: usize = (0..model.nmuscles()).map(|m| folded_crossed(model, sinew::model::MuscleId(m)).len()).sum();
     assert_eq!(ours * poses.len(), crossed_rows, "crossed (muscle, coordinate) pairs differ from OpenSim's");
+}
+
+/// The coordinates a muscle crosses, a coupled one replaced by its independent one.
+fn folded_crossed(model: &Model, m: sinew::model::MuscleId) -> Vec<sinew::model::CoordinateId> {
+    let mut out: Vec<_> = model
+        .crossed_coordinates(m)
+        .into_iter()
+        .map(|c| model.coupler_of(c.index()).map_or(c, |k| k.independent))
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
 }
 
 #[test]

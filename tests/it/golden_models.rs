@@ -57,6 +57,76 @@ fn gait10dof18musc_random_states_match_opensim_inverse_dynamics() {
     check_tau(&model, &s, "golden_id_tau_gait10dof18musc.csv", 1e-11, 5e-13);
 }
 
+fn leg6dof9musc() -> Option<ModelSpec> {
+    let path = shared("opensim/models/leg6dof9musc.osim", "leg6dof9musc golden")?;
+    let import = sinew::io::read_osim(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(import.notes.iter().any(|n| n.contains("knee_angle_pat_r follow")), "{:?}", import.notes);
+    Some(import.spec)
+}
+
+/// leg6dof9musc (Delp, Reinbolt, Seth; CC BY 3.0): its patella's angle follows the knee's
+/// through a `CoordinateCouplerConstraint`. Moment arms about the knee are OpenSim's, which
+/// include the dependent coordinate's (none of its nine muscles reaches the patella).
+#[test]
+fn leg6dof9musc_coupled_patella_loads_and_matches_opensim_kinematics() {
+    let Some(spec) = leg6dof9musc() else { return };
+    let model = spec.compile().unwrap();
+    assert_eq!((model.nq(), model.nmuscles(), model.couplers().len()), (7, 9, 1));
+    let k = &model.couplers()[0];
+    assert_eq!(model.coordinates()[k.dependent.index()].name, "knee_angle_pat_r");
+    assert_eq!((k.slope, k.intercept), (1.0, 0.0));
+    // The dependent coordinate gets no actuator of its own: the constraint supplies its force.
+    assert!(model.actuators().iter().all(|a| a.coordinate != k.dependent), "{:?}", model.actuators());
+    check_functions(&spec, "golden_functions_leg6dof9musc.csv", [1e-15, 3e-15, 2e-14]);
+    check_bodies(&model, "golden_poses_leg6dof9musc.csv", "golden_bodies_leg6dof9musc.csv");
+    check_kinematics(
+        &model,
+        "golden_poses_leg6dof9musc.csv",
+        Some("golden_speeds_leg6dof9musc.csv"),
+        "golden_kinematics_leg6dof9musc.csv",
+        3e-13,
+    );
+}
+
+/// OpenSim's inverse dynamics ignores constraints (the residual of every mobility, the
+/// dependent one's included) at states that satisfy the coupler.
+#[test]
+fn leg6dof9musc_random_states_match_opensim_inverse_dynamics() {
+    let Some(spec) = leg6dof9musc() else { return };
+    let model = spec.compile().unwrap();
+    let mut s = states(&model, "golden_id_states_leg6dof9musc.csv");
+    add_gravity(&mut s, "golden_id_gravity_leg6dof9musc.csv");
+    check_tau(&model, &s, "golden_id_tau_leg6dof9musc.csv", 1e-11, 5e-13);
+}
+
+/// A coupler whose function is not affine, and a constraint of another type, are refused with
+/// the file, line and element named (Sinew eliminates a coupled coordinate exactly only when the
+/// coupling is affine).
+#[test]
+fn a_non_linear_coupler_and_other_constraints_are_refused_by_name() {
+    let Some(path) = shared("opensim/models/leg6dof9musc.osim", "coupler errors") else { return };
+    let text = std::fs::read_to_string(&path).unwrap();
+    let (head, tail) = text.split_at(text.find("<ConstraintSet").unwrap());
+    let tail = tail
+        .replacen("<LinearFunction>", "<SimmSpline><x>0 1 2</x><y>0 1 3</y>", 1)
+        .replacen("<coefficients> 1 0</coefficients>", "", 1)
+        .replacen("</LinearFunction>", "</SimmSpline>", 1);
+    let spline = format!("{head}{tail}");
+    assert_ne!(spline, text, "the coupler's function was not found");
+    let err = sinew::io::parse_osim(&spline, std::path::Path::new("bad.osim")).unwrap_err().to_string();
+    assert!(err.contains("bad.osim") && err.contains("pat_angle_r") && err.contains("non-linear"), "{err}");
+    let other = text.replacen("<CoordinateCouplerConstraint ", "<PointOnLineConstraint ", 1).replacen(
+        "</CoordinateCouplerConstraint>",
+        "</PointOnLineConstraint>",
+        1,
+    );
+    let err = sinew::io::parse_osim(&other, std::path::Path::new("bad.osim")).unwrap_err().to_string();
+    assert!(err.contains("PointOnLineConstraint") && err.contains("CoordinateCouplerConstraint"), "{err}");
+    let off = text.replacen("<isEnforced>true</isEnforced>", "<isEnforced>false</isEnforced>", 1);
+    let import = sinew::io::parse_osim(&off, std::path::Path::new("off.osim")).unwrap();
+    assert!(import.spec.couplers.is_empty() && import.notes.iter().any(|n| n.contains("not enforced")));
+}
+
 /// OpenSim's fixed-layout joints, each once in a chain with random offset frames
 /// (`tools/golden/gen_joints_golden.py` builds the models with OpenSim's API and commits them):
 /// body poses at random coordinates. Ball and free joints' coordinates are body-fixed X-Y-Z

@@ -434,3 +434,82 @@ fn actuators_and_locks_take_their_torque_and_keep_the_gradient_exact() {
     );
     assert!(worst < 3e-9, "gradient error {worst:.3e}");
 }
+
+/// Issue 16: a coupled coordinate (OpenSim's `CoordinateCouplerConstraint`, here the right
+/// subtalar angle made to follow the ankle's, `q_s = 0.5 q_a + 0.02`) is no degree of freedom:
+/// the result keeps the coupling exactly, the gradient still matches central differences, the
+/// Gauss–Newton curvature still matches the gradient's change, and the per-frame problem's
+/// constraint column leaves the residual orthogonal to it.
+#[test]
+fn issue_16_a_coupled_coordinate_follows_its_independent_one_with_exact_derivatives() {
+    let mf = sinew::input::motion_file::embedded("walk").unwrap();
+    let mut spec = mf.scaled_model(&sinew::gait2392()).unwrap();
+    spec.couplers.push(sinew::model::spec::CouplerSpec {
+        name: "subtalar_follows_ankle".into(),
+        dependent: "subtalar_angle_r".into(),
+        independent: "ankle_angle_r".into(),
+        slope: 0.5,
+        intercept: 0.02,
+    });
+    let model = Arc::new(spec.compile().unwrap());
+    let plain = Arc::new(mf.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap());
+    // No actuator is added for the dependent coordinate (the constraint supplies its force).
+    assert_eq!(model.actuators().len(), plain.actuators().len());
+    let motion = crop(&mf.motion_for(&plain, Path::new("walk")).unwrap(), 0.2, 0.7).unwrap();
+    let (d, i) = (
+        model.coordinate_id("subtalar_angle_r").unwrap().index(),
+        model.coordinate_id("ankle_angle_r").unwrap().index(),
+    );
+    let problem = Problem::new(model.clone(), World::default_for(&model), &motion, options(&model, 40.0)).unwrap();
+    let x0 = problem.start().clone();
+    let x1 = x0.map_with_location(|k, _, v| v + 0.01 * ((k as f64) * 0.37).sin());
+    for x in [&x0, &x1] {
+        let e = gradient_error(&problem, x, 5);
+        println!("coupled spacetime gradient: max relative error {e:.2e}");
+        assert!(e < 3e-9, "gradient error {e:.3e}");
+    }
+    let sol = optimize(&problem, problem.start(), &mut |_: &Iterate| Control::Continue).unwrap();
+    println!("coupled walk: {:?} after {} iterations, J {:.3e}", sol.status, sol.iterations, sol.after.j);
+    assert_eq!(sol.status, Status::Converged, "{}", sol.reason);
+    let result = problem.motion(&sol.x).unwrap();
+    let nq = model.nq();
+    let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+    for k in 0..=20 {
+        result.eval(result.duration * f64::from(k) / 20.0, &mut q, &mut v, &mut a);
+        assert!((q[d] - (0.5 * q[i] + 0.02)).abs() < 1e-12, "q: {} vs {}", q[d], q[i]);
+        assert!((v[d] - 0.5 * v[i]).abs() < 1e-10 && (a[d] - 0.5 * a[i]).abs() < 1e-8);
+    }
+    let (_, frames) = problem.frame_results(&sol.x).unwrap();
+    // The constraint column is free: the residual is orthogonal to it (`r_d = slope r_i` at
+    // unit row weights), so `J` counts the reduced residual `r_i + slope r_d` once. Up to the
+    // QP's regularization floor times the constraint force (measured 1.0e-6 N·m).
+    let worst = frames.residuals.iter().map(|r| (r[d] - 0.5 * r[i]).abs()).fold(0.0, f64::max);
+    let largest = frames.residuals.iter().map(|r| r[i].abs()).fold(0.0, f64::max);
+    println!("coupled walk: largest ankle residual {largest:.3e} N·m, off the column's normal by {worst:.3e}");
+    assert!(largest > 1e-4 && worst < 1e-5, "{worst:.3e}");
+    // Curvature along random directions of the free variables.
+    let n = sol.x.len();
+    let mut normal = problem.normal_equations();
+    let mut g = DVector::zeros(n);
+    problem.evaluate_normal(&sol.x, &mut g, &mut normal).unwrap();
+    let nc = (n - 1) / nq;
+    assert!((d * nc..(d + 1) * nc).all(|k| g[k] == 0.0), "the dependent coordinate's variables are unused");
+    let diag = normal.diagonal();
+    for k in 0..3 {
+        let dir = DVector::from_fn(n, |j, _| {
+            if (d * nc..(d + 1) * nc).contains(&j) {
+                0.0
+            } else {
+                ((j * 7 + k * 13) as f64 * 0.61).sin() / diag[j].max(1e-12).sqrt()
+            }
+        });
+        let curvature = normal.quadratic_form(&dir);
+        let eps = 1e-5 / dir.amax();
+        let (mut gp, mut gm) = (DVector::zeros(n), DVector::zeros(n));
+        problem.evaluate(&(&sol.x + &dir * eps), Some(&mut gp)).unwrap();
+        problem.evaluate(&(&sol.x - &dir * eps), Some(&mut gm)).unwrap();
+        let fd = (gp - gm).dot(&dir) / (2.0 * eps);
+        println!("coupled direction {k}: dᵀHd {curvature:.4e}, finite difference {fd:.4e}");
+        assert!(fd > 0.0 && (curvature / fd - 1.0).abs() < 0.05, "direction {k}: ratio {}", curvature / fd);
+    }
+}

@@ -35,6 +35,10 @@ MODELS = {
     "subject01": "subject01_walk1/subject01_simbody.osim",
     # Issue 16: PinJoint and WeldJoint, Millard2012EquilibriumMuscle (planar, 10 dof).
     "gait10dof18musc": "models/gait10dof18musc.osim",
+    # Issue 16: a CoordinateCouplerConstraint (the patella's angle follows the knee's). The ID
+    # solver ignores constraints (Simbody's calcResidualForceIgnoringConstraints): the dependent
+    # coordinate's row is the generalized force its own mobility needs.
+    "leg6dof9musc": "models/leg6dof9musc.osim",
 }
 SEED = 7
 N_STATES = 10
@@ -171,6 +175,27 @@ def draw_state(rng, coords):
     return np.array(q), np.array(qd), np.array(qdd)
 
 
+def apply_couplers(model, coords, q, qd, qdd):
+    """Each enforced coupler's dependent coordinate from its independent one, in place:
+    q_d = s f(q_i), u_d = s f' u_i, u̇_d = s (f'' u_i² + f' u̇_i)."""
+    cnames = [c.getName() for c in coords]
+    cs = model.getConstraintSet()
+    d1, d2 = osim.StdVectorInt([0]), osim.StdVectorInt([0, 0])
+    for k in range(cs.getSize()):
+        c = osim.CoordinateCouplerConstraint.safeDownCast(cs.get(k))
+        if c is None or not c.get_isEnforced():
+            continue
+        names = c.getIndependentCoordinateNames()
+        assert names.getSize() == 1
+        i, d = cnames.index(names.get(0)), cnames.index(c.getDependentCoordinateName())
+        s = float(c.getPropertyByName("scale_factor").toString())
+        f, x = c.getFunction(), osim.Vector(1, float(q[i]))
+        f1, f2 = f.calcDerivative(d1, x), f.calcDerivative(d2, x)
+        q[d] = s * f.calcValue(x)
+        qd[d] = s * f1 * qd[i]
+        qdd[d] = s * (f2 * qd[i] ** 2 + f1 * qdd[i])
+
+
 def prescribed_force_check(model_path, q, qd, qdd, forces):
     """Independent check of the external-force application: a model without
     any ForceSet, with the external forces as PrescribedForces (global force,
@@ -216,6 +241,7 @@ def random_states(tag, model_path, outdir, written):
 
     for sid in range(N_STATES):
         q, qd, qdd = draw_state(rng, coords)
+        apply_couplers(model, coords, q, qd, qdd)
         grav = GRAVITY_TILTED if sid in TILTED_STATES else GRAVITY
         m, s = models[grav]
         assert tuple(vec3(m.getGravity())) == grav

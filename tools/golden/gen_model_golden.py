@@ -33,6 +33,8 @@ MODELS = {
     "subject01": ("subject01_walk1/subject01_simbody.osim", 1),
     # Issue 16: OpenSim's PinJoint and WeldJoint, Millard2012EquilibriumMuscle (planar, 10 dof).
     "gait10dof18musc": ("models/gait10dof18musc.osim", 10),
+    # Issue 16: a CoordinateCouplerConstraint (the patella's angle follows the knee's).
+    "leg6dof9musc": ("models/leg6dof9musc.osim", 6),
 }
 # Tags whose ground_pelvis is gait2392's six-axis custom joint (23 coordinates).
 GAIT2392_FAMILY = ("generic", "subject01")
@@ -63,6 +65,36 @@ def coordinate_list(model):
 
 def is_rotational(coord):
     return coord.getMotionType() == osim.Coordinate.Rotational
+
+
+def couplers_of(model):
+    """Enforced CoordinateCouplerConstraints as (dependent, independent, scale, function)
+    with one independent coordinate each."""
+    out = []
+    cs = model.getConstraintSet()
+    for i in range(cs.getSize()):
+        c = osim.CoordinateCouplerConstraint.safeDownCast(cs.get(i))
+        if c is None:
+            raise RuntimeError("unsupported constraint %s" % cs.get(i).getName())
+        if not c.get_isEnforced():
+            continue
+        names = c.getIndependentCoordinateNames()
+        assert names.getSize() == 1, c.getName()
+        scale = float(c.getPropertyByName("scale_factor").toString())
+        out.append((c.getDependentCoordinateName(), names.get(0), scale,
+                    c.getFunction()))
+    return out
+
+
+def apply_couplers(couplers, cnames, q, u):
+    """Sets each dependent coordinate's value and speed from its independent one:
+    q_d = s f(q_i), u_d = s f'(q_i) u_i (in place)."""
+    d1 = osim.StdVectorInt([0])
+    for dep, ind, scale, f in couplers:
+        i, d = cnames.index(ind), cnames.index(dep)
+        x = osim.Vector(1, float(q[i]))
+        q[d] = scale * f.calcValue(x)
+        u[d] = scale * f.calcDerivative(d1, x) * u[i]
 
 
 def draw_poses(coords, seed):
@@ -116,7 +148,7 @@ def chain_to_root(parent, body):
     return out
 
 
-def crossed_coordinates(model, muscle, parent, coord_order):
+def crossed_coordinates(model, muscle, parent, coord_order, couplers=()):
     """Coordinates of every joint whose child body lies on the tree path
     between two bodies carrying path points (all point kinds, active or not),
     plus the coordinates driving MovingPathPoints. Returned in model order."""
@@ -149,6 +181,12 @@ def crossed_coordinates(model, muscle, parent, coord_order):
         j = parent[body][0]
         for i in range(j.numCoordinates()):
             names.add(j.get_coordinates(i).getName())
+    # A coupled coordinate is no degree of freedom: its moment arm is its independent one's
+    # (OpenSim's MomentArmSolver projects the unit speed onto the constraint).
+    for dep, ind, _, _ in couplers:
+        if dep in names:
+            names.discard(dep)
+            names.add(ind)
     return [c for c in coord_order if c in names]
 
 
@@ -276,10 +314,15 @@ def generate(tag, model_path, seed, outdir, written):
     locked = [c.getName() for c in coords if c.get_locked()]
     print("  clamped coordinates: %s, locked: %s" % (clamped, locked))
     Q, U = draw_poses(coords, seed)
+    couplers = couplers_of(model)
+    for p in range(Q.shape[0]):
+        apply_couplers(couplers, cnames, Q[p], U[p])
+    if couplers:
+        print("  couplers: %s" % ", ".join("%s <- %s" % (d, i) for d, i, _, _ in couplers))
     bodies = [model.getBodySet().get(i) for i in range(model.getBodySet().getSize())]
     muscles = [model.getMuscles().get(i) for i in range(model.getMuscles().getSize())]
     parent = body_tree(model)
-    crossed = {m.getName(): crossed_coordinates(model, m, parent, cnames) for m in muscles}
+    crossed = {m.getName(): crossed_coordinates(model, m, parent, cnames, couplers) for m in muscles}
     for m in muscles:
         for c in crossed[m.getName()]:
             if c in PELVIS_COORDS:
@@ -318,7 +361,7 @@ def generate(tag, model_path, seed, outdir, written):
         if p in (0, 1, 2):
             for m in check_noncrossed:
                 for i, c in enumerate(coords):
-                    if cnames[i] in crossed[m.getName()]:
+                    if cnames[i] in crossed[m.getName()] or any(cnames[i] == d for d, _, _, _ in couplers):
                         continue
                     worst_zero = max(worst_zero, abs(m.computeMomentArm(state, c)))
                     n_zero_checked += 1
@@ -332,10 +375,12 @@ def generate(tag, model_path, seed, outdir, written):
             i = cnames.index(cn)
             set_state(model, state, coords, Q[1], U[1])
             ma = m.computeMomentArm(state, coords[i])
-            qp = Q[1].copy(); qp[i] += h
-            set_state(model, state, coords, qp, U[1]); Lp = m.getLength(state)
-            qm = Q[1].copy(); qm[i] -= h
-            set_state(model, state, coords, qm, U[1]); Lm = m.getLength(state)
+            qp = Q[1].copy(); qp[i] += h; up = U[1].copy()
+            apply_couplers(couplers, cnames, qp, up)
+            set_state(model, state, coords, qp, up); Lp = m.getLength(state)
+            qm = Q[1].copy(); qm[i] -= h; um = U[1].copy()
+            apply_couplers(couplers, cnames, qm, um)
+            set_state(model, state, coords, qm, um); Lm = m.getLength(state)
             d = abs(ma + (Lp - Lm) / (2 * h))
             if d > worst_fd[0]:
                 worst_fd = (d, m.getName(), cn)

@@ -18,8 +18,8 @@ use std::path::{Path, PathBuf};
 
 use roxmltree::{Document, Node};
 use sinew_model::spec::{
-    ActuatorSpec, BodySpec, CoordinateSpec, GROUND, JointSpec, ModelSpec, MotionType, MovingComponent, MuscleGroupSpec,
-    MuscleSpec, OffsetFrameSpec, PathPointKind, PathPointSpec, ThelenParams, TransformAxisSpec,
+    ActuatorSpec, BodySpec, CoordinateSpec, CouplerSpec, GROUND, JointSpec, ModelSpec, MotionType, MovingComponent,
+    MuscleGroupSpec, MuscleSpec, OffsetFrameSpec, PathPointKind, PathPointSpec, ThelenParams, TransformAxisSpec,
 };
 use sinew_model::{CurveFamily, FunctionSpec};
 
@@ -232,7 +232,6 @@ impl<'a, 'input> Cx<'a, 'input> {
             self.empty_set_or(child(ground, "WrapObjectSet"), "wrap objects are not supported", &mut notes, false)?;
         }
         // Sets that change the physics must be empty; others are noted.
-        self.empty_set_or(child(model, "ConstraintSet"), "kinematic constraints are not supported", &mut notes, false)?;
         self.empty_set_or(child(model, "MarkerSet"), "markers are not used by Sinew", &mut notes, true)?;
         self.empty_set_or(
             child(model, "ContactGeometrySet"),
@@ -247,6 +246,7 @@ impl<'a, 'input> Cx<'a, 'input> {
         let bodies = self.bodies(model)?;
         let joints = self.joints(model, &bodies, &mut notes)?;
         let (muscles, groups, actuators) = self.forces(model, &bodies, &joints, &mut notes)?;
+        let couplers = self.constraints(model, &joints, &mut notes)?;
         let mut spec = ModelSpec {
             name: root.children().find(|n| n.has_tag_name("Model")).map(name_of).unwrap_or_default(),
             credits,
@@ -261,6 +261,7 @@ impl<'a, 'input> Cx<'a, 'input> {
             groups,
             contact_points: Vec::new(),
             actuators,
+            couplers,
         };
         spec.add_standard_groups();
         let driven = spec.drive_unmuscled_coordinates();
@@ -617,6 +618,7 @@ impl<'a, 'input> Cx<'a, 'input> {
                 }
                 Ok(FunctionSpec::SimmSpline { x, y })
             }
+            "PolynomialFunction" => Ok(FunctionSpec::Polynomial { coefficients: self.numbers(f, "coefficients")? }),
             "MultiplierFunction" => {
                 let scale = self.scalar(f, "scale")?;
                 let wrapper = self.required(f, "function")?;
@@ -624,7 +626,7 @@ impl<'a, 'input> Cx<'a, 'input> {
                 Ok(FunctionSpec::Multiplier { scale, function: Box::new(self.function(owner, inner)?) })
             }
             _ => Err(self.unsupported(f, &format!(
-                "unsupported function type in <{}> `{}`; Sinew supports Constant, LinearFunction, SimmSpline and MultiplierFunction",
+                "unsupported function type in <{}> `{}`; Sinew supports Constant, LinearFunction, SimmSpline, PolynomialFunction and MultiplierFunction",
                 owner.tag_name().name(),
                 name_of(owner)
             ))),
@@ -725,6 +727,88 @@ impl<'a, 'input> Cx<'a, 'input> {
             }
         }
         Ok((muscles, groups, actuators))
+    }
+
+    /// The constraint set: `CoordinateCouplerConstraint`s with one independent coordinate and
+    /// an affine coupling function become [`CouplerSpec`]s; a constraint that is not enforced
+    /// is noted and left out; any other constraint is refused.
+    fn constraints(
+        &self,
+        model: Node,
+        joints: &[JointSpec],
+        notes: &mut Vec<String>,
+    ) -> Result<Vec<CouplerSpec>, ImportError> {
+        let mut out = Vec::new();
+        let Some(objects) = child(model, "ConstraintSet").and_then(|set| child(set, "objects")) else {
+            return Ok(out);
+        };
+        let coord_exists = |name: &str| joints.iter().any(|j| j.coordinates.iter().any(|c| c.name == name));
+        for c in children(objects) {
+            if !c.has_tag_name("CoordinateCouplerConstraint") {
+                return Err(self.unsupported(
+                    c,
+                    "Sinew supports CoordinateCouplerConstraint only; other kinematic constraints are not supported",
+                ));
+            }
+            // OpenSim 4 says `isEnforced`; 3.x said `isDisabled`.
+            let enforced = self.boolean(c, "isEnforced", true)? && !self.boolean(c, "isDisabled", false)?;
+            if !enforced {
+                notes.push(format!("constraint `{}` (line {}) is not enforced: left out", name_of(c), self.line(c)));
+                continue;
+            }
+            let names_field = self.required(c, "independent_coordinate_names")?;
+            let names: Vec<&str> = text_of(names_field).split_whitespace().collect();
+            let [independent] = names.as_slice() else {
+                return Err(self.invalid(
+                    c,
+                    names_field,
+                    text_of(names_field),
+                    "Sinew supports a coupler with exactly one independent coordinate",
+                ));
+            };
+            let dependent_field = self.required(c, "dependent_coordinate_name")?;
+            let dependent = text_of(dependent_field);
+            for (field, name) in [(names_field, *independent), (dependent_field, dependent)] {
+                if !coord_exists(name) {
+                    return Err(ImportError::UnknownReference {
+                        path: self.path.clone(),
+                        line: self.line(field),
+                        element: "CoordinateCouplerConstraint".to_owned(),
+                        name: name_of(c),
+                        kind: "coordinate",
+                        target: name.to_owned(),
+                    });
+                }
+            }
+            let function = self.function_child(c, "coupled_coordinates_function")?;
+            let scale = self.scalar_or(c, "scale_factor", 1.0)?;
+            let Some((slope, intercept)) = function.as_affine() else {
+                let field = self.required(c, "coupled_coordinates_function")?;
+                return Err(self.unsupported(
+                    children(field).next().unwrap_or(field),
+                    &format!(
+                        "constraint `{}`: a non-linear coupling function is not supported (Sinew eliminates a coupled coordinate exactly for an affine one: LinearFunction, Constant, a first-order PolynomialFunction)",
+                        name_of(c)
+                    ),
+                ));
+            };
+            out.push(CouplerSpec {
+                name: name_of(c),
+                dependent: dependent.to_owned(),
+                independent: (*independent).to_owned(),
+                slope: scale * slope,
+                intercept: scale * intercept,
+            });
+        }
+        if !out.is_empty() {
+            notes.push(format!(
+                "{} coordinate coupler(s): {} follow(s) {} (no degree of freedom of its own; the per-frame problem supplies its generalized force as the constraint's)",
+                out.len(),
+                out.iter().map(|c| c.dependent.as_str()).collect::<Vec<_>>().join(", "),
+                out.iter().map(|c| c.independent.as_str()).collect::<Vec<_>>().join(", "),
+            ));
+        }
+        Ok(out)
     }
 
     /// A `CoordinateActuator`: its coordinate, optimal force and control bounds (OpenSim's

@@ -170,11 +170,18 @@ fn physics_changing_elements_are_refused_not_skipped() {
     assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "PlanarJoint"));
     let bad = GOOD.replace(
         "</JointSet>",
-        "</JointSet><ConstraintSet><objects><CoordinateCouplerConstraint name=\"c\"/></objects></ConstraintSet>",
+        "</JointSet><ConstraintSet><objects><PointConstraint name=\"c\"/></objects></ConstraintSet>",
     );
     assert!(
-        matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "CoordinateCouplerConstraint")
+        matches!(import(&bad).unwrap_err(), ImportError::Unsupported { element, .. } if element == "PointConstraint")
     );
+    // A coupler without its coordinates names the missing field.
+    let bad = GOOD.replace(
+        "</JointSet>",
+        "</JointSet><ConstraintSet><objects><CoordinateCouplerConstraint name=\"c\"/></objects></ConstraintSet>",
+    );
+    let e = import(&bad).unwrap_err();
+    assert!(e.to_string().contains("independent_coordinate_names"), "{e}");
     // Older than OpenSim 3.x's layout.
     let bad = GOOD.replace("<OpenSimDocument Version=\"40000\">", "<OpenSimDocument Version=\"20000\">");
     assert!(matches!(import(&bad).unwrap_err(), ImportError::Unsupported { .. }));

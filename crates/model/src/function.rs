@@ -36,6 +36,12 @@ pub enum FunctionSpec {
         /// Knot values.
         y: Vec<f64>,
     },
+    /// OpenSim `PolynomialFunction`: `c[0] xⁿ + c[1] xⁿ⁻¹ + … + c[n]` (highest power first, as
+    /// OpenSim orders its coefficients), at least one coefficient.
+    Polynomial {
+        /// Coefficients, highest power first.
+        coefficients: Vec<f64>,
+    },
     /// OpenSim `MultiplierFunction`: `scale * function(x)`.
     Multiplier {
         /// The factor.
@@ -53,6 +59,7 @@ impl FunctionSpec {
             FunctionSpec::Constant { .. } => true,
             FunctionSpec::Linear { slope, .. } => *slope == 0.0,
             FunctionSpec::SimmSpline { .. } => false,
+            FunctionSpec::Polynomial { coefficients } => coefficients.iter().rev().skip(1).all(|c| *c == 0.0),
             FunctionSpec::Multiplier { scale, function } => *scale == 0.0 || function.is_constant(),
         }
     }
@@ -112,10 +119,40 @@ impl FunctionSpec {
                     .map(Function::Spline)
                     .map_err(|reason| ModelError::InvalidFunction { element: element.to_owned(), reason })
             }
+            FunctionSpec::Polynomial { coefficients } => {
+                if coefficients.is_empty() {
+                    return Err(ModelError::InvalidFunction {
+                        element: element.to_owned(),
+                        reason: "a polynomial needs at least one coefficient".to_owned(),
+                    });
+                }
+                let mut scaled = Vec::with_capacity(coefficients.len());
+                for &c in coefficients {
+                    scaled.push(factor * finite("coefficients", c)?);
+                }
+                Ok(Function::Polynomial(scaled))
+            }
             FunctionSpec::Multiplier { scale, function } => {
                 let s = finite("scale", *scale)?;
                 function.compile_scaled(element, factor * s)
             }
+        }
+    }
+
+    /// The function as `slope · x + intercept` if it is affine (constant, linear, a polynomial
+    /// of degree at most one, or a multiple of one of these), else `None`.
+    #[must_use]
+    pub fn as_affine(&self) -> Option<(f64, f64)> {
+        match self {
+            FunctionSpec::Constant { value } => Some((0.0, *value)),
+            FunctionSpec::Linear { slope, intercept } => Some((*slope, *intercept)),
+            FunctionSpec::SimmSpline { .. } => None,
+            FunctionSpec::Polynomial { coefficients } => match coefficients.as_slice() {
+                [c] => Some((0.0, *c)),
+                [rest @ .., a, b] if rest.iter().all(|c| *c == 0.0) => Some((*a, *b)),
+                _ => None,
+            },
+            FunctionSpec::Multiplier { scale, function } => function.as_affine().map(|(a, b)| (scale * a, scale * b)),
         }
     }
 }
@@ -134,6 +171,22 @@ pub enum Function {
     },
     /// A SimmSpline (see the module docs).
     Spline(SimmSpline),
+    /// A polynomial, coefficients highest power first.
+    Polynomial(Vec<f64>),
+}
+
+/// A polynomial's value and first three derivatives at `x` (Horner, coefficients highest power
+/// first).
+#[inline]
+fn polynomial3(c: &[f64], x: f64) -> (f64, f64, f64, f64) {
+    let (mut p, mut d1, mut d2, mut d3) = (0.0, 0.0, 0.0, 0.0);
+    for &a in c {
+        d3 = d3 * x + 3.0 * d2;
+        d2 = d2 * x + 2.0 * d1;
+        d1 = d1 * x + p;
+        p = p * x + a;
+    }
+    (p, d1, d2, d3)
 }
 
 impl Function {
@@ -145,6 +198,10 @@ impl Function {
             Function::Constant(c) => (*c, 0.0, 0.0),
             Function::Linear { slope, intercept } => (slope * x + intercept, *slope, 0.0),
             Function::Spline(s) => s.eval(x),
+            Function::Polynomial(c) => {
+                let (p, d1, d2, _) = polynomial3(c, x);
+                (p, d1, d2)
+            }
         }
     }
 
@@ -157,6 +214,7 @@ impl Function {
             Function::Constant(c) => (*c, 0.0, 0.0, 0.0),
             Function::Linear { slope, intercept } => (slope * x + intercept, *slope, 0.0, 0.0),
             Function::Spline(s) => s.eval3(x),
+            Function::Polynomial(c) => polynomial3(c, x),
         }
     }
 
@@ -328,6 +386,26 @@ fn fmm_coefficients(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_polynomial_and_its_derivatives_match_its_expansion() {
+        // OpenSim orders coefficients highest power first: 2x³ − x² + 0.5x − 3.
+        let f = FunctionSpec::Polynomial { coefficients: vec![2.0, -1.0, 0.5, -3.0] }.compile("p").unwrap();
+        for x in [-1.3, 0.0, 0.4, 2.1] {
+            let (v, d1, d2, d3) = f.eval3(x);
+            assert!((v - (2.0 * x * x * x - x * x + 0.5 * x - 3.0)).abs() < 1e-13);
+            assert!((d1 - (6.0 * x * x - 2.0 * x + 0.5)).abs() < 1e-13);
+            assert!((d2 - (12.0 * x - 2.0)).abs() < 1e-13);
+            assert!((d3 - 12.0).abs() < 1e-13);
+        }
+        let affine = FunctionSpec::Multiplier {
+            scale: 2.0,
+            function: Box::new(FunctionSpec::Polynomial { coefficients: vec![0.0, 1.5, -0.25] }),
+        };
+        assert_eq!(affine.as_affine(), Some((3.0, -0.5)));
+        assert_eq!(FunctionSpec::Polynomial { coefficients: vec![1.0, 0.0, 0.0] }.as_affine(), None);
+        assert!(FunctionSpec::Polynomial { coefficients: vec![] }.compile("p").is_err());
+    }
 
     #[test]
     fn spline_interpolates_its_knots() {

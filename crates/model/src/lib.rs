@@ -41,7 +41,7 @@ pub use hill::{Capacity, CurveFamily, HillParams, ThelenParams};
 pub use kinematics::{
     Data, forward_kinematics, muscle_capacity, muscle_capacity_posed, muscle_kinematics, muscle_kinematics_posed,
 };
-pub use model::{Actuator, BodyId, CoordinateId, JointId, Model, MuscleId};
+pub use model::{Actuator, BodyId, CoordinateId, Coupler, JointId, Model, MuscleId};
 pub use scale::ScaleSet;
 pub use spec::ModelSpec;
 pub use strength::Strength;

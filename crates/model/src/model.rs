@@ -190,6 +190,22 @@ pub struct Actuator {
     pub control: [f64; 2],
 }
 
+/// A compiled coupler (see [`crate::spec::CouplerSpec`]):
+/// `q[dependent] = slope · q[independent] + intercept`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coupler {
+    /// Name.
+    pub name: String,
+    /// The coordinate that follows.
+    pub dependent: CoordinateId,
+    /// The coordinate it follows.
+    pub independent: CoordinateId,
+    /// `∂q_dependent/∂q_independent`.
+    pub slope: f64,
+    /// `q_dependent` at `q_independent = 0` (rad or m).
+    pub intercept: f64,
+}
+
 /// A compiled muscle group.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MuscleGroup {
@@ -216,6 +232,9 @@ pub struct Model {
     pub(crate) groups: Vec<MuscleGroup>,
     pub(crate) contact_points: Vec<ContactPoint>,
     pub(crate) actuators: Vec<Actuator>,
+    pub(crate) couplers: Vec<Coupler>,
+    /// Per coordinate: the coupler that makes it follow another, if any.
+    pub(crate) coupler_of: Vec<Option<usize>>,
     /// For bodies `(a, b)`: the joints in `ancestors(b) \ ancestors(a)`, flattened.
     pub(crate) between_start: Vec<usize>,
     pub(crate) between_joints: Vec<JointId>,
@@ -280,6 +299,40 @@ impl Model {
     #[must_use]
     pub fn actuators(&self) -> &[Actuator] {
         &self.actuators
+    }
+    /// Couplers: coordinates that follow others (patellae following knees).
+    #[must_use]
+    pub fn couplers(&self) -> &[Coupler] {
+        &self.couplers
+    }
+    /// The coupler that makes coordinate `c` follow another, if any (`c` is then no degree of
+    /// freedom of its own).
+    #[inline]
+    #[must_use]
+    pub fn coupler_of(&self, c: usize) -> Option<&Coupler> {
+        self.coupler_of.get(c).copied().flatten().map(|k| &self.couplers[k])
+    }
+    /// Sets every dependent coordinate of `q` from its independent one (values, rad or m).
+    pub fn enforce_couplers(&self, q: &mut [f64]) {
+        for c in &self.couplers {
+            q[c.dependent.0] = c.slope * q[c.independent.0] + c.intercept;
+        }
+    }
+    /// Sets every dependent entry of a rate (speeds or accelerations) from its independent one:
+    /// `slope` times it (a linear coupling has no velocity-product term).
+    pub fn enforce_coupler_rates(&self, rate: &mut [f64]) {
+        for c in &self.couplers {
+            rate[c.dependent.0] = c.slope * rate[c.independent.0];
+        }
+    }
+    /// Folds a row vector over coordinates (a gradient `∂f/∂q`, or a moment-arm column
+    /// `−∂L/∂q`) onto the independent coordinates: `g[i] += slope · g[d]`, `g[d] = 0`, the
+    /// chain rule through the couplers (OpenSim's moment arm of a coupled coordinate).
+    pub fn fold_couplers(&self, g: &mut [f64]) {
+        for c in &self.couplers {
+            let d = std::mem::take(&mut g[c.dependent.0]);
+            g[c.independent.0] += c.slope * d;
+        }
     }
     /// Number of generalized coordinates (dimension of `q`).
     #[must_use]
@@ -434,6 +487,11 @@ impl ModelSpec {
         let groups = self.compile_groups(&muscles)?;
         let contact_points = self.compile_contact_points(&bodies)?;
         let actuators = self.compile_actuators(&coordinates)?;
+        let couplers = self.compile_couplers(&coordinates, &joints)?;
+        let mut coupler_of = vec![None; coordinates.len()];
+        for (k, c) in couplers.iter().enumerate() {
+            coupler_of[c.dependent.0] = Some(k);
+        }
         let pairs = BodyPairTables::new(&bodies, &joints);
         let points = PointTables::new(&muscles, &path_points);
         Ok(Model {
@@ -447,6 +505,8 @@ impl ModelSpec {
             groups,
             contact_points,
             actuators,
+            couplers,
+            coupler_of,
             between_start: pairs.between_start,
             between_joints: pairs.between_joints,
             between_coords_start: pairs.between_coords_start,
@@ -670,6 +730,53 @@ impl ModelSpec {
             });
         }
         Ok(contact_points)
+    }
+
+    fn compile_couplers(&self, coordinates: &[Coordinate], joints: &[Joint]) -> Result<Vec<Coupler>, ModelError> {
+        let mut out: Vec<Coupler> = Vec::with_capacity(self.couplers.len());
+        let find = |element: &str, name: &str| -> Result<usize, ModelError> {
+            coordinates.iter().position(|c| c.name == name).ok_or_else(|| ModelError::UnknownReference {
+                referrer: element.to_owned(),
+                kind: "coordinate",
+                name: name.to_owned(),
+            })
+        };
+        for c in &self.couplers {
+            let element = format!("coupler `{}`", c.name);
+            let d = find(&element, &c.dependent)?;
+            let i = find(&element, &c.independent)?;
+            check_finite(&element, "slope", c.slope)?;
+            check_finite(&element, "intercept", c.intercept)?;
+            let root = |k: usize| joints[coordinates[k].joint.0].parent.0 == 0;
+            let invalid = |reason: &str| ModelError::Topology { reason: format!("{element}: {reason}") };
+            if d == i {
+                return Err(invalid("a coordinate cannot follow itself"));
+            }
+            if root(d) {
+                return Err(invalid(
+                    "the dependent coordinate belongs to the root joint (a floating base follows nothing)",
+                ));
+            }
+            if coordinates[d].locked {
+                return Err(invalid("the dependent coordinate is locked"));
+            }
+            if out.iter().any(|o| o.dependent.0 == d) {
+                return Err(invalid("the dependent coordinate already follows another coupler"));
+            }
+            if out.iter().any(|o| o.dependent.0 == i || o.independent.0 == d)
+                || self.couplers.iter().any(|o| o.dependent == c.independent)
+            {
+                return Err(invalid("couplers may not chain (a dependent coordinate followed by another)"));
+            }
+            out.push(Coupler {
+                name: c.name.clone(),
+                dependent: CoordinateId(d),
+                independent: CoordinateId(i),
+                slope: c.slope,
+                intercept: c.intercept,
+            });
+        }
+        Ok(out)
     }
 
     /// The actuators on their coordinates.

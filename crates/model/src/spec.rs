@@ -44,6 +44,31 @@ pub struct ModelSpec {
     /// e.g. the torque-driven arms of Hamner 2010 and Rajagopal 2016.
     #[serde(default)]
     pub actuators: Vec<ActuatorSpec>,
+    /// Coordinates that follow others (OpenSim's `CoordinateCouplerConstraint`s with a linear
+    /// coupling function), e.g. a patella's angle that equals the knee's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub couplers: Vec<CouplerSpec>,
+}
+
+/// A coordinate held as a linear function of another: `q_dependent = slope · q_independent +
+/// intercept` (OpenSim's `CoordinateCouplerConstraint` with a `LinearFunction`, its scale factor
+/// folded into both numbers). The dependent coordinate stays in the state (its joint moves its
+/// body), but it is no degree of freedom: speeds and accelerations follow (`slope` times the
+/// independent one's), the per-frame problem supplies its generalized force as the
+/// constraint's, and the spacetime problem moves it with the independent one (a B-spline holds
+/// a linear coupling exactly).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CouplerSpec {
+    /// Name (OpenSim's constraint name).
+    pub name: String,
+    /// The coordinate that follows.
+    pub dependent: String,
+    /// The coordinate it follows.
+    pub independent: String,
+    /// `∂q_dependent/∂q_independent` (unit of the dependent per unit of the independent), finite.
+    pub slope: f64,
+    /// `q_dependent` at `q_independent = 0` (rad or m), finite.
+    pub intercept: f64,
 }
 
 /// A rigid body.
@@ -262,8 +287,9 @@ impl ModelSpec {
     /// does not compile is left alone (its errors come from [`ModelSpec::compile`]).
     pub fn drive_unmuscled_coordinates(&mut self) -> Vec<String> {
         let Ok(model) = self.compile() else { return Vec::new() };
-        let mut spanned: Vec<bool> =
-            (0..model.nq()).map(|c| model.is_root_coordinate(c) || model.coordinates()[c].locked).collect();
+        let mut spanned: Vec<bool> = (0..model.nq())
+            .map(|c| model.is_root_coordinate(c) || model.coordinates()[c].locked || model.coupler_of(c).is_some())
+            .collect();
         for a in &self.actuators {
             if let Some(id) = model.coordinate_id(&a.coordinate) {
                 spanned[id.0] = true;

@@ -85,6 +85,7 @@ pub fn pendulum() -> ModelSpec {
         groups: vec![],
         contact_points: vec![],
         actuators: vec![],
+        couplers: vec![],
     }
 }
 
@@ -149,5 +150,6 @@ pub fn two_link_arm() -> ModelSpec {
         }],
         contact_points: vec![],
         actuators: vec![],
+        couplers: vec![],
     }
 }
