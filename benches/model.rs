@@ -1,7 +1,8 @@
 //! Muscle geometry and capacity of gait2392 for one pose (issue 2's speed target: all 92
 //! lengths, the full moment-arm matrix and f_min/f_max in at most 10 µs on one core).
 //!
-//! `cargo bench --bench model`
+//! `cargo bench --bench model` (the group `models`: the OpenSim models in `../shared`, skipped
+//! where they are absent)
 
 use std::hint::black_box;
 
@@ -62,5 +63,51 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The models people use (issue 16), read from `../shared/data/opensim/models/` when present:
+/// muscle geometry (lengths, moment arms, speeds) and the muscles' length Hessian (the
+/// spacetime problem's per-frame muscle derivative) at the default pose.
+fn larger_models(c: &mut Criterion) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/opensim/models");
+    let mut g = c.benchmark_group("models");
+    for file in [
+        "gait10dof18musc.osim",
+        "leg6dof9musc.osim",
+        "FullBodyModel_Hamner2010_v2_0.osim",
+        "Rajagopal2016.osim",
+        "RajagopalLaiUhlrich2023.osim",
+    ] {
+        let path = dir.join(file);
+        let Ok(import) = sinew::io::read_osim(&path) else {
+            eprintln!("SKIPPED models/{file}: not found under ../shared");
+            continue;
+        };
+        let model = import.spec.compile().unwrap();
+        let name = file.trim_end_matches(".osim");
+        let wraps: usize = model.muscles().iter().map(|m| m.wraps.len()).sum();
+        eprintln!(
+            "{name}: {} coordinates, {} muscles, {} path points, {wraps} path wraps",
+            model.nq(),
+            model.nmuscles(),
+            model.path_points().len()
+        );
+        let mut data = Data::new(&model);
+        let q: Vec<f64> = model.default_q().iter().copied().collect();
+        let v = vec![0.1; model.nv()];
+        g.bench_function(format!("{name}/muscle_kinematics"), |b| {
+            b.iter(|| muscle_kinematics(&model, &mut data, black_box(&q), black_box(&v)))
+        });
+        let mut deriv = sinew::dynamics::MuscleDerivativeData::new(&model);
+        let w = vec![100.0; model.nmuscles()];
+        let mut out = vec![0.0; model.nv() * model.nv()];
+        muscle_kinematics(&model, &mut data, &q, &v);
+        g.bench_function(format!("{name}/muscle_length_hessian"), |b| {
+            b.iter(|| {
+                sinew::dynamics::add_muscle_length_hessian(&model, &data, &mut deriv, black_box(&q), &w, &mut out)
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, larger_models);
 criterion_main!(benches);

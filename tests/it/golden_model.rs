@@ -97,6 +97,18 @@ pub(crate) fn check_kinematics(
     kin_file: &str,
     moment_arm_tol: f64,
 ) {
+    // Measured (generic, subject01, scaled): lengths 6.1e-16 m at most, speeds 3.7e-15 m/s.
+    check_kinematics_with(model, poses_file, speeds_file, kin_file, [1e-14, 1e-13, moment_arm_tol]);
+}
+
+/// [`check_kinematics`] with tolerances `[length m, speed m/s, moment arm m]`.
+pub(crate) fn check_kinematics_with(
+    model: &Model,
+    poses_file: &str,
+    speeds_file: Option<&str>,
+    kin_file: &str,
+    [length_tol, speed_tol, moment_arm_tol]: [f64; 3],
+) {
     let poses = poses(model, poses_file);
     let speeds = speeds_file.map(|f| {
         // Speeds share the poses' layout; missing columns are zero.
@@ -120,9 +132,8 @@ pub(crate) fn check_kinematics(
     let [pid, mcol, qcol, ccol, vcol] =
         ["pose_id", "muscle", "quantity", "coordinate", "value"].map(|c| t.require_column(c).unwrap());
     let mut data = Data::new(model);
-    // Measured (generic, subject01, scaled): lengths 6.1e-16 m at most, speeds 3.7e-15 m/s.
-    let mut rl = Residual::new(&format!("{kin_file} mt_length [m]"), 1e-14);
-    let mut rs = Residual::new(&format!("{kin_file} mt_speed [m/s]"), 1e-13);
+    let mut rl = Residual::new(&format!("{kin_file} mt_length [m]"), length_tol);
+    let mut rs = Residual::new(&format!("{kin_file} mt_speed [m/s]"), speed_tol);
     let mut rm = Residual::new(&format!("{kin_file} moment_arm [m]"), moment_arm_tol);
     let mut current = String::new();
     let mut crossed_rows = 0;

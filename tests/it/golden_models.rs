@@ -9,7 +9,7 @@ use sinew::model::spec::ModelSpec;
 
 use crate::common::shared;
 use crate::golden_id::{add_gravity, check_tau, states};
-use crate::golden_model::{check_bodies, check_functions, check_kinematics};
+use crate::golden_model::{check_bodies, check_functions, check_kinematics, check_kinematics_with};
 
 fn gait10dof18musc() -> Option<ModelSpec> {
     let path = shared("opensim/models/gait10dof18musc.osim", "gait10dof18musc golden")?;
@@ -97,6 +97,92 @@ fn leg6dof9musc_random_states_match_opensim_inverse_dynamics() {
     let mut s = states(&model, "golden_id_states_leg6dof9musc.csv");
     add_gravity(&mut s, "golden_id_gravity_leg6dof9musc.csv");
     check_tau(&model, &s, "golden_id_tau_leg6dof9musc.csv", 1e-11, 5e-13);
+}
+
+fn rajagopal(file: &str) -> Option<ModelSpec> {
+    let path = shared(&format!("opensim/models/{file}"), "Rajagopal golden")?;
+    let import = sinew::io::read_osim(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(import.notes.iter().any(|n| n.contains("wrap object(s)")), "{:?}", import.notes);
+    Some(import.spec)
+}
+
+/// Rajagopal 2016 (Rajagopal, Dembia, DeMers, Delp, Hicks, Delp 2016): 40 `WrapCylinder`s with
+/// quadrants on 42 muscle paths (four with two wraps), couplers for the patellae, 80 Millard
+/// muscles, torque-driven arms. Against OpenSim 4.6 at 10 random poses.
+#[test]
+fn rajagopal2016_wrapping_paths_match_opensim() {
+    let Some(spec) = rajagopal("Rajagopal2016.osim") else { return };
+    let model = spec.compile().unwrap();
+    assert_eq!((model.couplers().len(), model.wrap_objects().len()), (2, 40));
+    check_functions(&spec, "golden_functions_rajagopal2016.csv", [1e-15, 3e-15, 2e-14]);
+    check_bodies(&model, "golden_poses_rajagopal2016.csv", "golden_bodies_rajagopal2016.csv");
+    // Wrapped paths: a near-tangent wrap (5e-7 m of surface) is ill-conditioned; measured
+    // 1.1e-13 m (2016's addmagProx_l), moment arms 7.8e-15 m, speeds 3.4e-14 m/s.
+    check_kinematics_with(
+        &model,
+        "golden_poses_rajagopal2016.csv",
+        Some("golden_speeds_rajagopal2016.csv"),
+        "golden_kinematics_rajagopal2016.csv",
+        [1e-12, 1e-12, 1e-12],
+    );
+}
+
+/// Rajagopal 2016's inverse dynamics at random states that keep the couplers and locks (the
+/// locked subtalar, MTP and wrist coordinates at rest at their default values). OpenSim 4.6's
+/// velocity-product term for its knees (three rotations and two translations driven by one
+/// coordinate through splines) disagrees with its own mass matrix by up to 0.072 N: the
+/// fixture is OpenSim's inverse dynamics at zero speed plus the Coriolis and centrifugal forces
+/// from central differences of OpenSim's mass matrix (`tools/golden/gen_id_golden.py`), exact
+/// to the differences' error (measured 7.1e-8 N, 8.3e-9 relative).
+#[test]
+fn rajagopal2016_random_states_match_opensim_inverse_dynamics() {
+    let Some(spec) = rajagopal("Rajagopal2016.osim") else { return };
+    let model = spec.compile().unwrap();
+    let mut s = states(&model, "golden_id_states_rajagopal2016.csv");
+    add_gravity(&mut s, "golden_id_gravity_rajagopal2016.csv");
+    check_tau(&model, &s, "golden_id_tau_rajagopal2016.csv", 1e-6, 1e-7);
+}
+
+/// Rajagopal, Lai, Uhlrich 2023: 44 `WrapCylinder`s, polynomial knee functions.
+#[test]
+fn rajagopal2023_wrapping_paths_match_opensim() {
+    let Some(spec) = rajagopal("RajagopalLaiUhlrich2023.osim") else { return };
+    let model = spec.compile().unwrap();
+    assert_eq!((model.couplers().len(), model.wrap_objects().len()), (2, 44));
+    check_functions(&spec, "golden_functions_rajagopal2023.csv", [1e-15, 3e-15, 2e-14]);
+    check_bodies(&model, "golden_poses_rajagopal2023.csv", "golden_bodies_rajagopal2023.csv");
+    // Wrapped paths: a near-tangent wrap (5e-7 m of surface) is ill-conditioned; measured
+    // 1.1e-13 m (2016's addmagProx_l), moment arms 7.8e-15 m, speeds 3.4e-14 m/s.
+    check_kinematics_with(
+        &model,
+        "golden_poses_rajagopal2023.csv",
+        Some("golden_speeds_rajagopal2023.csv"),
+        "golden_kinematics_rajagopal2023.csv",
+        [1e-12, 1e-12, 1e-12],
+    );
+}
+
+/// arm26 (Holzbaur, Murray, Delp 2005 simplified; CC BY 3.0): two `WrapCylinder`s and two
+/// `WrapEllipsoid`s, the triceps long head over three wraps. Against OpenSim 4.6 at 10 random
+/// poses: lengths, speeds and moment arms, and inverse dynamics at 10 random states.
+#[test]
+fn arm26_ellipsoid_and_cylinder_wraps_match_opensim() {
+    let Some(path) = shared("opensim/models/arm26.osim", "arm26 golden") else { return };
+    let import = sinew::io::read_osim(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(import.notes.iter().any(|n| n.contains("2 ellipsoid(s)")), "{:?}", import.notes);
+    let model = import.spec.compile().unwrap();
+    assert_eq!((model.nq(), model.nmuscles(), model.wrap_objects().len()), (2, 6, 4));
+    check_bodies(&model, "golden_poses_arm26.csv", "golden_bodies_arm26.csv");
+    check_kinematics_with(
+        &model,
+        "golden_poses_arm26.csv",
+        Some("golden_speeds_arm26.csv"),
+        "golden_kinematics_arm26.csv",
+        [1e-12, 1e-12, 1e-12],
+    );
+    let mut s = states(&model, "golden_id_states_arm26.csv");
+    add_gravity(&mut s, "golden_id_gravity_arm26.csv");
+    check_tau(&model, &s, "golden_id_tau_arm26.csv", 1e-11, 5e-13);
 }
 
 /// A coupler whose function is not affine, and a constraint of another type, are refused with

@@ -513,3 +513,126 @@ fn issue_16_a_coupled_coordinate_follows_its_independent_one_with_exact_derivati
         assert!(fd > 0.0 && (curvature / fd - 1.0).abs() < 0.05, "direction {k}: ratio {}", curvature / fd);
     }
 }
+
+/// The embedded walk's model with a cylinder on the right femur that the right gastrocnemii wrap
+/// over in part of the motion (their path crosses it as the knee flexes), tangents as asked.
+fn walk_with_condyles(tangents: sinew::model::spec::WrapTangents) -> (Arc<Model>, Motion) {
+    use sinew::model::spec::{PathWrapSpec, WrapObjectSpec, WrapShapeSpec};
+    let mf = sinew::input::motion_file::embedded("walk").unwrap();
+    let mut spec = mf.scaled_model(&sinew::gait2392()).unwrap();
+    spec.wrap_objects.push(WrapObjectSpec {
+        name: "condyles_r".into(),
+        body: "femur_r".into(),
+        translation: [-0.08, -0.47, 0.0],
+        orientation: [0.0, 0.0, 0.0],
+        shape: WrapShapeSpec::Cylinder { radius: 0.015, length: 0.12 },
+        quadrant: "all".into(),
+        active: true,
+    });
+    for m in spec.muscles.iter_mut().filter(|m| m.name.ends_with("gas_r")) {
+        m.wraps.push(PathWrapSpec { object: "condyles_r".into(), range: None, method: "hybrid".into() });
+    }
+    spec.wrap_tangents = tangents;
+    let plain = mf.scaled_model(&sinew::gait2392()).unwrap().compile().unwrap();
+    let motion = crop(&mf.motion_for(&plain, Path::new("walk")).unwrap(), 0.2, 0.7).unwrap();
+    (Arc::new(spec.compile().unwrap()), motion)
+}
+
+/// Issue 16: wrapped muscle paths in the spacetime problem. With the shortest-path tangents the
+/// gradient matches central differences as on unwrapped paths (the wrapped muscles' length
+/// Hessians come from central differences of their exact moment arms); with OpenSim's tangent
+/// estimate the moment arms are not the length's derivative (as in OpenSim), which the figure
+/// printed shows.
+#[test]
+fn issue_16_wrapped_paths_keep_the_spacetime_gradient_exact() {
+    use sinew::model::spec::WrapTangents;
+    for tangents in [WrapTangents::Geodesic, WrapTangents::OpenSim] {
+        let (model, motion) = walk_with_condyles(tangents);
+        // The gastrocnemii do wrap in some of the frames.
+        let mut data = sinew::model::Data::new(&model);
+        let nq = model.nq();
+        let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+        let gas = model.muscle_id("med_gas_r").unwrap().index();
+        let mut wrapped = 0;
+        for k in 0..=30 {
+            motion.eval(motion.duration * f64::from(k) / 30.0, &mut q, &mut v, &mut a);
+            sinew::model::muscle_kinematics(&model, &mut data, &q, &v);
+            wrapped += usize::from(data.wrapped_path[gas].iter().any(|n| n.wrap.is_some()));
+        }
+        println!("{tangents:?}: med_gas_r wraps in {wrapped} of 31 samples");
+        assert!(wrapped > 3 && wrapped < 31, "{wrapped}");
+        let problem = Problem::new(model.clone(), World::default_for(&model), &motion, options(&model, 40.0)).unwrap();
+        let x0 = problem.start().clone();
+        let e = gradient_error(&problem, &x0, 5);
+        println!("{tangents:?}: spacetime gradient with wrapped gastrocnemii, max relative error {e:.2e}");
+        if tangents == WrapTangents::Geodesic {
+            assert!(e < 3e-9, "gradient error {e:.3e}");
+        }
+    }
+}
+
+/// Issue 16: where the gastrocnemius wraps, its moment arms are `−∂L/∂q` (central differences of
+/// its length) with the shortest-path tangents, and the speed gradient the spacetime problem
+/// uses (central differences of the exact moment arms for a wrapped path) matches central
+/// differences of its lengthening speed. With OpenSim's tangent estimate the first identity
+/// holds only approximately (OpenSim's own moment arms are not its length's derivative); the
+/// figure is printed.
+#[test]
+fn issue_16_wrapped_moment_arms_and_their_derivatives_match_central_differences() {
+    use sinew::model::spec::WrapTangents;
+    for tangents in [WrapTangents::Geodesic, WrapTangents::OpenSim] {
+        let (model, motion) = walk_with_condyles(tangents);
+        let nq = model.nq();
+        let gas = model.muscle_id("med_gas_r").unwrap().index();
+        let mut data = sinew::model::Data::new(&model);
+        let mut deriv = sinew::dynamics::MuscleDerivativeData::new(&model);
+        let mut w = vec![0.0; model.nmuscles()];
+        w[gas] = 1.0;
+        let (mut q, mut v, mut a) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+        let (mut worst_arm, mut worst_speed, mut worst_symmetry, mut checked) = (0.0_f64, 0.0_f64, 0.0_f64, 0);
+        for k in 0..=30 {
+            motion.eval(motion.duration * f64::from(k) / 30.0, &mut q, &mut v, &mut a);
+            sinew::model::muscle_kinematics(&model, &mut data, &q, &v);
+            if !data.wrapped_path[gas].iter().any(|n| n.wrap.is_some()) {
+                continue;
+            }
+            checked += 1;
+            let arms: Vec<f64> = data.moment_arm.column(gas).iter().copied().collect();
+            let mut grad = vec![0.0; nq];
+            sinew::dynamics::add_muscle_speed_gradient(&model, &data, &mut deriv, &q, &v, &w, &mut grad);
+            let scale = grad.iter().fold(0.0_f64, |s, x| s.max(x.abs()));
+            let mut probe = sinew::model::Data::new(&model);
+            for c in model.crossed_coordinates(sinew::model::MuscleId(gas)) {
+                let c = c.index();
+                let h = 1e-5;
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[c] += h;
+                qm[c] -= h;
+                sinew::model::muscle_kinematics(&model, &mut probe, &qp, &v);
+                let (lp, sp) = (probe.mt_length[gas], probe.mt_speed[gas]);
+                sinew::model::muscle_kinematics(&model, &mut probe, &qm, &v);
+                let (lm, sm) = (probe.mt_length[gas], probe.mt_speed[gas]);
+                worst_arm = worst_arm.max((arms[c] + (lp - lm) / (2.0 * h)).abs());
+                worst_speed = worst_speed.max((grad[c] - (sp - sm) / (2.0 * h)).abs() / scale);
+            }
+            // The Hessian's columns (directional differences of the moment arms) times `v` give
+            // the speed gradient where `∂r/∂q` is symmetric (a true gradient: shortest paths).
+            let mut hess = vec![0.0; nq * nq];
+            sinew::dynamics::add_muscle_length_hessian(&model, &data, &mut deriv, &q, &w, &mut hess);
+            for i in 0..nq {
+                let hv: f64 = (0..nq).map(|j| hess[j * nq + i] * v[j]).sum();
+                worst_symmetry = worst_symmetry.max((hv - grad[i]).abs() / scale);
+            }
+        }
+        println!(
+            "{tangents:?}: {checked} wrapped frames, moment arm vs −∂L/∂q {worst_arm:.2e} m, speed gradient vs its central \
+             difference (h = 1e-5) {worst_speed:.2e}, Hessian·v vs speed gradient {worst_symmetry:.2e} (relative)"
+        );
+        assert!(checked > 3, "{checked}");
+        assert!(worst_speed < 1e-6, "{worst_speed:.3e}");
+        if tangents == WrapTangents::Geodesic {
+            assert!(worst_arm < 1e-8, "{worst_arm:.3e}");
+            assert!(worst_symmetry < 1e-6, "{worst_symmetry:.3e}");
+        }
+    }
+}

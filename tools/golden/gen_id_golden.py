@@ -39,7 +39,18 @@ MODELS = {
     # solver ignores constraints (Simbody's calcResidualForceIgnoringConstraints): the dependent
     # coordinate's row is the generalized force its own mobility needs.
     "leg6dof9musc": "models/leg6dof9musc.osim",
+    # Issue 16: couplers, wrap objects (no effect on ID), torque actuators (disabled).
+    "rajagopal2016": "models/Rajagopal2016.osim",
+    "arm26": "models/arm26.osim",
 }
+# Models whose CustomJoints turn several rotation axes with one coordinate through splines
+# (Rajagopal's knees): OpenSim 4.6's velocity-product term there disagrees with its own mass
+# matrix (by up to 7e-3 N·m at 2.5 rad/s of knee speed). Their fixtures take OpenSim's inverse
+# dynamics at zero speed (gravity and accelerations: exact) plus the Coriolis and centrifugal
+# forces from central differences of OpenSim's mass matrix (Christoffel symbols), and the
+# generator prints how far OpenSim's own inverse dynamics is from that.
+LAGRANGE_BIAS_TAGS = ("rajagopal2016",)
+LAGRANGE_STEP = 1e-6
 SEED = 7
 N_STATES = 10
 TILTED_STATES = range(5, 10)
@@ -81,11 +92,37 @@ def load_model(path, gravity, disable_muscles=True):
         fs = model.updForceSet()
         for i in range(fs.getSize()):
             f = fs.get(i)
-            if osim.Muscle.safeDownCast(f) is None:
-                raise RuntimeError("unexpected non-muscle force %s" % f.getName())
+            if osim.Muscle.safeDownCast(f) is None and osim.Actuator.safeDownCast(f) is None:
+                raise RuntimeError("unexpected force %s (neither muscle nor actuator)" % f.getName())
             f.set_appliesForce(False)
+    # Locks are constraints, which inverse dynamics ignores; unlocked here so the mass matrix
+    # can be differenced in every coordinate (the states keep locked coordinates at rest).
+    cs = model.updCoordinateSet()
+    for i in range(cs.getSize()):
+        cs.get(i).set_locked(False)
     state = model.initSystem()
     return model, state
+
+
+def lagrange_bias(model, state, coords, uidx, q, qd):
+    """Coriolis and centrifugal generalized forces from central differences of the mass
+    matrix: tau_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) u_j u_k (model order)."""
+    n = len(coords)
+
+    def mass(qq):
+        set_state(model, state, coords, uidx, qq, np.zeros(n))
+        M = osim.Matrix()
+        model.getMatterSubsystem().calcM(state, M)
+        return np.array([[M.get(uidx[i], uidx[j]) for j in range(n)] for i in range(n)])
+
+    dM = []
+    for k in range(n):
+        qp, qm = q.copy(), q.copy()
+        qp[k] += LAGRANGE_STEP
+        qm[k] -= LAGRANGE_STEP
+        dM.append((mass(qp) - mass(qm)) / (2 * LAGRANGE_STEP))
+    mdot = sum(dM[k] * qd[k] for k in range(n))
+    return mdot @ qd - 0.5 * np.array([qd @ dM[i] @ qd for i in range(n)])
 
 
 def coords_of(model):
@@ -239,8 +276,16 @@ def random_states(tag, model_path, outdir, written):
             tau_rows.append([sid, c, tau[i]])
         grav_rows.append([sid] + list(grav))
 
+    worst_direct = 0.0
+    as_filed = osim.Model(model_path)
+    filed = as_filed.getCoordinateSet()
+    locked = {filed.get(i).getName() for i in range(filed.getSize()) if filed.get(i).get_locked()}
     for sid in range(N_STATES):
         q, qd, qdd = draw_state(rng, coords)
+        # A locked coordinate stays at its default value, at rest (as the model holds it).
+        for i, c in enumerate(coords):
+            if cnames[i] in locked:
+                q[i], qd[i], qdd[i] = c.getDefaultValue(), 0.0, 0.0
         apply_couplers(model, coords, q, qd, qdd)
         grav = GRAVITY_TILTED if sid in TILTED_STATES else GRAVITY
         m, s = models[grav]
@@ -251,8 +296,18 @@ def random_states(tag, model_path, outdir, written):
         tau = np.array(tau_in_model_order(solver.solve(s, udot), uidx))
         tau4 = np.array(tau_in_model_order(solve_with_forces(m, s, solver, udot, []), uidx))
         worst_4arg = max(worst_4arg, np.abs(tau - tau4).max())
+        if tag in LAGRANGE_BIAS_TAGS:
+            direct = tau
+            set_state(m, s, coords_of(m), uidx, q, np.zeros(len(q)))
+            tau = np.array(tau_in_model_order(solver.solve(s, udot), uidx)) + lagrange_bias(
+                m, s, coords_of(m), uidx, q, qd)
+            worst_direct = max(worst_direct, np.abs(direct - tau).max())
+            set_state(m, s, coords_of(m), uidx, q, qd)
         emit(sid, q, qd, qdd, tau, grav)
 
+    if tag in LAGRANGE_BIAS_TAGS:
+        checks.append("OpenSim's own inverse dynamics vs zero-speed ID + mass-matrix Christoffel "
+                      "forces: %.3g (its velocity-product term on spline-driven rotations)" % worst_direct)
     # Sanity 1: static pose -> pelvis translation forces = -total mass * g.
     for grav, (m, s) in models.items():
         set_state(m, s, coords_of(m), uidx, np.array([c.getDefaultValue() for c in coords]),
@@ -263,6 +318,8 @@ def random_states(tag, model_path, outdir, written):
         axes = [(cnames.index(n), k) for k, n in enumerate(("pelvis_tx", "pelvis_ty", "pelvis_tz"))
                 if n in cnames]
         it, ik = [a for a, _ in axes], [k for _, k in axes]
+        if not axes:
+            continue                  # a model fixed to ground (arm26)
         checks.append("static pelvis force vs -m*g (g=%s): %.3g N" % (
             tuple(round(x, 4) for x in grav), np.abs(tau[it] + mass * np.array(grav)[ik]).max()))
     # Sanity 2: one nonzero qddot -> tau = column of M (mapping check) vs calcM.

@@ -35,6 +35,11 @@ MODELS = {
     "gait10dof18musc": ("models/gait10dof18musc.osim", 10),
     # Issue 16: a CoordinateCouplerConstraint (the patella's angle follows the knee's).
     "leg6dof9musc": ("models/leg6dof9musc.osim", 6),
+    # Issue 16: 40 WrapCylinders (quadrants), couplers for the patellae, Millard muscles.
+    "rajagopal2016": ("models/Rajagopal2016.osim", 2016),
+    "rajagopal2023": ("models/RajagopalLaiUhlrich2023.osim", 2023),
+    # Issue 16: WrapCylinders and WrapEllipsoids (a three-wrap triceps), a welded base.
+    "arm26": ("models/arm26.osim", 26),
 }
 # Tags whose ground_pelvis is gait2392's six-axis custom joint (23 coordinates).
 GAIT2392_FAMILY = ("generic", "subject01")
@@ -316,6 +321,10 @@ def generate(tag, model_path, seed, outdir, written):
     Q, U = draw_poses(coords, seed)
     couplers = couplers_of(model)
     for p in range(Q.shape[0]):
+        # A locked coordinate stays at its default value (OpenSim refuses another).
+        for i, c in enumerate(coords):
+            if c.get_locked():
+                Q[p, i], U[p, i] = c.getDefaultValue(), 0.0
         apply_couplers(couplers, cnames, Q[p], U[p])
     if couplers:
         print("  couplers: %s" % ", ".join("%s <- %s" % (d, i) for d, i, _, _ in couplers))
@@ -373,6 +382,8 @@ def generate(tag, model_path, seed, outdir, written):
     for m in muscles:
         for cn in crossed[m.getName()]:
             i = cnames.index(cn)
+            if coords[i].get_locked():
+                continue
             set_state(model, state, coords, Q[1], U[1])
             ma = m.computeMomentArm(state, coords[i])
             qp = Q[1].copy(); qp[i] += h; up = U[1].copy()

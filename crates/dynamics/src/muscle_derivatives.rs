@@ -35,7 +35,32 @@ pub struct MuscleDerivativeData {
     crossing: Vec<Vec<usize>>,
     /// Scratch: a unit generalized velocity (`nv`).
     unit: Vec<f64>,
+    /// Per muscle: whether its path wraps (its derivatives come from [`WrappedScratch`]).
+    wrapped: Vec<bool>,
+    /// Scratch for the wrapped muscles' derivatives (`None` for a model without wraps).
+    fd: Option<Box<WrappedScratch>>,
 }
+
+/// The wrapped muscles' length Hessians come from central differences of their exact moment
+/// arms (a named shortcut: the tangent points' motion on the surface is not differentiated a
+/// second time): `H u = −(r(q + h u) − r(q − h u)) / 2h` with `q` moved by [`WRAPPED_STEP`].
+#[derive(Debug, Clone)]
+struct WrappedScratch {
+    kin: sinew_model::Data,
+    q: Vec<f64>,
+    zero: Vec<f64>,
+    /// The wrapped muscles' moment arms at `q + h u`, `nv` per wrapped muscle.
+    plus: Vec<f64>,
+    /// The wrapped muscles, ascending.
+    muscles: Vec<usize>,
+    /// Per coordinate: whether a wrapped muscle crosses it.
+    crossed: Vec<bool>,
+}
+
+/// The largest change of a coordinate in the central differences of a wrapped path's moment
+/// arms \[rad or m\]: small against the curvature of the path, large against rounding (the
+/// error is about 1e-10 of the Hessian).
+pub const WRAPPED_STEP: f64 = 1e-6;
 
 const NOT_MOVING: usize = usize::MAX;
 
@@ -60,11 +85,19 @@ impl MuscleDerivativeData {
     pub fn new(model: &Model) -> Self {
         let mut crossed = vec![false; model.joints().len()];
         let points = model.path_points();
-        for muscle in model.muscles() {
+        for (m, muscle) in model.muscles().iter().enumerate() {
             // Any two points of a muscle may become neighbours when conditional points switch.
             for a in &points[muscle.points.clone()] {
                 for b in &points[muscle.points.clone()] {
                     for j in model.joints_between(a.body, b.body) {
+                        crossed[j.index()] = true;
+                    }
+                }
+            }
+            let bodies = model.path_bodies(sinew_model::MuscleId(m));
+            for &a in &bodies {
+                for &b in &bodies {
+                    for j in model.joints_between(a, b) {
                         crossed[j.index()] = true;
                     }
                 }
@@ -84,8 +117,28 @@ impl MuscleDerivativeData {
                 crossing[c.index()].push(m);
             }
         }
+        let wrapped: Vec<bool> = model.muscles().iter().map(|m| !m.wraps.is_empty()).collect();
+        let fd = wrapped.iter().any(|w| *w).then(|| {
+            let muscles: Vec<usize> = (0..wrapped.len()).filter(|&m| wrapped[m]).collect();
+            let mut crossed = vec![false; model.nv()];
+            for &m in &muscles {
+                for c in model.crossed_coordinates(sinew_model::MuscleId(m)) {
+                    crossed[c.index()] = true;
+                }
+            }
+            Box::new(WrappedScratch {
+                crossed,
+                kin: sinew_model::Data::new(model),
+                q: vec![0.0; model.nq()],
+                zero: vec![0.0; model.nv()],
+                plus: vec![0.0; model.nv() * muscles.len()],
+                muscles,
+            })
+        });
         Self {
             crossing,
+            wrapped,
+            fd,
             unit: vec![0.0; model.nv()],
             nq: model.nq(),
             nm: model.nmuscles(),
@@ -111,7 +164,9 @@ impl MuscleDerivativeData {
 /// `∇_q Σ_m w_m · L̇_m(q, u)`, where `L̇_m(q, u) = (∂L_m/∂q) · u = −(A(q)ᵀ u)_m` is muscle `m`'s
 /// lengthening speed \[m/s\] for the generalized velocity `u` (len nv, rad/s or m/s), with
 /// weights `w` (len nm). Accumulates (adds) into `out` (len nv, `w`-units · m/s per rad or per
-/// m); equivalently `out_i += Σ_m w_m Σ_j (∂²L_m/∂q_i∂q_j) u_j`. Exact and allocation-free.
+/// m); equivalently `out_i += Σ_m w_m Σ_j (∂²L_m/∂q_i∂q_j) u_j`. Exact and allocation-free
+/// for unwrapped paths; a wrapped path's part comes from central differences of its lengthening
+/// speed in each coordinate it crosses (two muscle-kinematics evaluations each, [`WRAPPED_STEP`]).
 ///
 /// `kin` must hold [`sinew_model::muscle_kinematics`] at `q` (for any velocity); `q` is needed
 /// again for the moving points' second derivatives. Conditional points keep their current
@@ -133,9 +188,96 @@ pub fn add_muscle_speed_gradient(
     assert!(u.len() == nv && out.len() == nv, "u or out has the wrong length");
     prepare_pose(model, data, q);
     prepare_velocity(model, kin, data, u);
+    if let Some(fd) = data.fd.as_deref_mut() {
+        add_wrapped_speed_gradient(model, fd, q, u, w, out);
+    }
     let data = &*data;
     for (m, &wm) in w.iter().enumerate() {
-        add_muscle(model, kin, data, u, wm, m, out);
+        if !data.wrapped[m] {
+            add_muscle(model, kin, data, u, wm, m, out);
+        }
+    }
+}
+
+/// The wrapped muscles' part of [`add_muscle_speed_gradient`]: `out_i += Σ_m w_m ∂L̇_m(q, u)/∂q_i`
+/// by central differences of the lengthening speed itself in each coordinate a weighted wrapped
+/// muscle crosses (under OpenSim's tangents a wrapped path's moment arms are not quite a
+/// gradient, and with two wraps its speed is not quite `−r·u`: the derivative is that of the
+/// speed the capacities use).
+fn add_wrapped_speed_gradient(
+    model: &Model,
+    fd: &mut WrappedScratch,
+    q: &[f64],
+    u: &[f64],
+    w: &[f64],
+    out: &mut [f64],
+) {
+    let nv = model.nv();
+    if !fd.muscles.iter().any(|&m| w[m] != 0.0) {
+        return;
+    }
+    let speed = |kin: &sinew_model::Data| -> f64 {
+        fd.muscles.iter().filter(|&&m| w[m] != 0.0).map(|&m| w[m] * kin.mt_speed[m]).sum()
+    };
+    for i in 0..nv {
+        if !fd.crossed[i] {
+            continue;
+        }
+        fd.q.copy_from_slice(q);
+        fd.q[i] = q[i] + WRAPPED_STEP;
+        sinew_model::muscle_kinematics(model, &mut fd.kin, &fd.q, u);
+        let plus = speed(&fd.kin);
+        fd.q[i] = q[i] - WRAPPED_STEP;
+        sinew_model::muscle_kinematics(model, &mut fd.kin, &fd.q, u);
+        let minus = speed(&fd.kin);
+        out[i] += (plus - minus) / (2.0 * WRAPPED_STEP);
+    }
+}
+
+/// The wrapped muscles' part of a length-Hessian column `j` (`u = e_j`): `out += −Σ_m w_m
+/// (r_m(q + h u) − r_m(q − h u)) / 2h = −Σ_m w_m ∂r_m/∂q_j`, the column of the torques' pose
+/// Jacobian at fixed forces (for a wrapped path under OpenSim's tangents `∂r/∂q` is not quite
+/// symmetric, and this is the column that Jacobian needs), over the wrapped muscles in `only`
+/// (ascending) if given, `h` such that no coordinate moves by more than [`WRAPPED_STEP`].
+fn add_wrapped(
+    model: &Model,
+    fd: &mut WrappedScratch,
+    q: &[f64],
+    u: &[f64],
+    w: &[f64],
+    only: Option<&[usize]>,
+    out: &mut [f64],
+) {
+    let nv = model.nv();
+    let wanted = |m: usize| w[m] != 0.0 && only.is_none_or(|c| c.binary_search(&m).is_ok());
+    if !fd.muscles.iter().any(|&m| wanted(m)) {
+        return;
+    }
+    let scale = u.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+    if scale == 0.0 {
+        return;
+    }
+    let h = WRAPPED_STEP / scale;
+    for (sign, store) in [(1.0, true), (-1.0, false)] {
+        for ((x, q0), ui) in fd.q.iter_mut().zip(q).zip(u) {
+            *x = q0 + sign * h * ui;
+        }
+        sinew_model::muscle_kinematics(model, &mut fd.kin, &fd.q, &fd.zero);
+        for (k, &m) in fd.muscles.iter().enumerate() {
+            if !wanted(m) {
+                continue;
+            }
+            let column = fd.kin.moment_arm.column(m);
+            let plus = &mut fd.plus[k * nv..(k + 1) * nv];
+            if store {
+                plus.copy_from_slice(column.as_slice());
+            } else {
+                let f = -w[m] / (2.0 * h);
+                for ((o, p), r) in out.iter_mut().zip(plus.iter()).zip(column.iter()) {
+                    *o += f * (p - r);
+                }
+            }
+        }
     }
 }
 
@@ -143,7 +285,8 @@ pub fn add_muscle_speed_gradient(
 /// (`nv × nv`, column-major: column `j` at `out[j·nv ..]`; units of `w` · m per rad², rad·m or
 /// m²). Column `j` is [`add_muscle_speed_gradient`] for the unit velocity of coordinate `j`,
 /// over the muscles that cross `j` only (every other muscle's length is independent of `q_j`);
-/// the pose-only parts are computed once. Exact and allocation-free.
+/// the pose-only parts are computed once. Exact and allocation-free for unwrapped paths
+/// (wrapped ones: central differences of their moment arms, two evaluations per column).
 ///
 /// `kin` must hold [`sinew_model::muscle_kinematics`] at `q`. Conditional points keep their
 /// current activity.
@@ -171,9 +314,15 @@ pub fn add_muscle_length_hessian(
         unit[j] = 1.0;
         prepare_velocity(model, kin, data, &unit);
         let column = &mut out[j * nv..(j + 1) * nv];
+        if let Some(mut fd) = data.fd.take() {
+            add_wrapped(model, &mut fd, q, &unit, w, Some(&data.crossing[j]), column);
+            data.fd = Some(fd);
+        }
         let data = &*data;
         for &m in &data.crossing[j] {
-            add_muscle(model, kin, data, &unit, w[m], m, column);
+            if !data.wrapped[m] {
+                add_muscle(model, kin, data, &unit, w[m], m, column);
+            }
         }
         unit[j] = 0.0;
     }

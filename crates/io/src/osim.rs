@@ -19,7 +19,8 @@ use std::path::{Path, PathBuf};
 use roxmltree::{Document, Node};
 use sinew_model::spec::{
     ActuatorSpec, BodySpec, CoordinateSpec, CouplerSpec, GROUND, JointSpec, ModelSpec, MotionType, MovingComponent,
-    MuscleGroupSpec, MuscleSpec, OffsetFrameSpec, PathPointKind, PathPointSpec, ThelenParams, TransformAxisSpec,
+    MuscleGroupSpec, MuscleSpec, OffsetFrameSpec, PathPointKind, PathPointSpec, PathWrapSpec, ThelenParams,
+    TransformAxisSpec, WrapObjectSpec, WrapShapeSpec,
 };
 use sinew_model::{CurveFamily, FunctionSpec};
 
@@ -227,10 +228,6 @@ impl<'a, 'input> Cx<'a, 'input> {
             if child(model, "gravity").is_some() { self.fixed::<3>(model, "gravity")? } else { [0.0, -9.80665, 0.0] };
         let credits = child(model, "credits").map(|n| text_of(n).to_owned()).unwrap_or_default();
 
-        // Ground: wrap objects would change muscle paths.
-        if let Some(ground) = child(model, "Ground") {
-            self.empty_set_or(child(ground, "WrapObjectSet"), "wrap objects are not supported", &mut notes, false)?;
-        }
         // Sets that change the physics must be empty; others are noted.
         self.empty_set_or(child(model, "MarkerSet"), "markers are not used by Sinew", &mut notes, true)?;
         self.empty_set_or(
@@ -245,8 +242,17 @@ impl<'a, 'input> Cx<'a, 'input> {
 
         let bodies = self.bodies(model)?;
         let joints = self.joints(model, &bodies, &mut notes)?;
-        let (muscles, groups, actuators) = self.forces(model, &bodies, &joints, &mut notes)?;
+        let wrap_objects = self.wrap_objects(model)?;
+        let (muscles, groups, actuators) = self.forces(model, &bodies, &joints, &wrap_objects, &mut notes)?;
         let couplers = self.constraints(model, &joints, &mut notes)?;
+        if !wrap_objects.is_empty() {
+            notes.push(format!(
+                "{} wrap object(s) ({}) on {} muscle path(s)",
+                wrap_objects.len(),
+                wrap_kinds(&wrap_objects),
+                muscles.iter().filter(|m| !m.wraps.is_empty()).count()
+            ));
+        }
         let mut spec = ModelSpec {
             name: root.children().find(|n| n.has_tag_name("Model")).map(name_of).unwrap_or_default(),
             credits,
@@ -262,6 +268,8 @@ impl<'a, 'input> Cx<'a, 'input> {
             contact_points: Vec::new(),
             actuators,
             couplers,
+            wrap_objects,
+            wrap_tangents: sinew_model::spec::WrapTangents::OpenSim,
         };
         spec.add_standard_groups();
         let driven = spec.drive_unmuscled_coordinates();
@@ -290,7 +298,6 @@ impl<'a, 'input> Cx<'a, 'input> {
             if !b.has_tag_name("Body") {
                 return Err(self.unsupported(b, "the body set may hold only <Body>"));
             }
-            self.empty_set_or(child(b, "WrapObjectSet"), "wrap objects are not supported", &mut Vec::new(), false)?;
             if self.legacy && name_of(b) == GROUND {
                 // OpenSim 3.x lists ground as a body (with an empty joint).
                 continue;
@@ -645,6 +652,7 @@ impl<'a, 'input> Cx<'a, 'input> {
         model: Node,
         bodies: &[BodySpec],
         joints: &[JointSpec],
+        wrap_objects: &[WrapObjectSpec],
         notes: &mut Vec<String>,
     ) -> Result<(Vec<MuscleSpec>, Vec<MuscleGroupSpec>, Vec<ActuatorSpec>), ImportError> {
         let Some(set) = child(model, "ForceSet") else { return Ok((Vec::new(), Vec::new(), Vec::new())) };
@@ -676,7 +684,7 @@ impl<'a, 'input> Cx<'a, 'input> {
                     skipped.push(name_of(m));
                     continue;
                 }
-                muscles.push(self.muscle(m, bodies, &coord_exists, curves)?);
+                muscles.push(self.muscle(m, bodies, &coord_exists, wrap_objects, curves)?);
             }
         }
         if !millard.is_empty() {
@@ -727,6 +735,64 @@ impl<'a, 'input> Cx<'a, 'input> {
             }
         }
         Ok((muscles, groups, actuators))
+    }
+
+    /// Every body's (and ground's) wrap objects: `WrapCylinder` and `WrapSphere`; any other
+    /// kind is refused.
+    fn wrap_objects(&self, model: Node) -> Result<Vec<WrapObjectSpec>, ImportError> {
+        let mut out = Vec::new();
+        let mut holders: Vec<(String, Node)> = Vec::new();
+        if let Some(ground) = child(model, "Ground") {
+            holders.push((GROUND.to_owned(), ground));
+        }
+        if let Some(objects) = child(model, "BodySet").and_then(|set| child(set, "objects")) {
+            for b in children(objects) {
+                holders.push((name_of(b), b));
+            }
+        }
+        for (body, holder) in holders {
+            let Some(objects) = child(holder, "WrapObjectSet").and_then(|set| child(set, "objects")) else {
+                continue;
+            };
+            for w in children(objects) {
+                let shape = match w.tag_name().name() {
+                    "WrapCylinder" => {
+                        WrapShapeSpec::Cylinder { radius: self.scalar(w, "radius")?, length: self.scalar(w, "length")? }
+                    }
+                    "WrapSphere" => WrapShapeSpec::Sphere { radius: self.scalar(w, "radius")? },
+                    "WrapEllipsoid" => WrapShapeSpec::Ellipsoid { radii: self.fixed::<3>(w, "dimensions")? },
+                    _ => {
+                        return Err(self.unsupported(
+                            w,
+                            "Sinew wraps over WrapCylinder, WrapSphere and WrapEllipsoid; other wrap objects are not supported",
+                        ));
+                    }
+                };
+                let quadrant = child(w, "quadrant").map_or_else(|| "all".to_owned(), |q| text_of(q).trim().to_owned());
+                if quadrant.parse::<sinew_model::wrap::Quadrant>().is_err() {
+                    let field = self.required(w, "quadrant")?;
+                    return Err(self.invalid(w, field, text_of(field), "expected all, +x, -x, +y, -y, +z or -z"));
+                }
+                out.push(WrapObjectSpec {
+                    name: name_of(w),
+                    body: if self.legacy && body == GROUND { GROUND.to_owned() } else { body.clone() },
+                    translation: if child(w, "translation").is_some() {
+                        self.fixed::<3>(w, "translation")?
+                    } else {
+                        [0.0; 3]
+                    },
+                    orientation: if child(w, "xyz_body_rotation").is_some() {
+                        self.fixed::<3>(w, "xyz_body_rotation")?
+                    } else {
+                        [0.0; 3]
+                    },
+                    shape,
+                    quadrant,
+                    active: self.boolean(w, "active", true)?,
+                });
+            }
+        }
+        Ok(out)
     }
 
     /// The constraint set: `CoordinateCouplerConstraint`s with one independent coordinate and
@@ -851,10 +917,55 @@ impl<'a, 'input> Cx<'a, 'input> {
         m: Node,
         bodies: &[BodySpec],
         coord_exists: &dyn Fn(&str) -> bool,
+        wrap_objects: &[WrapObjectSpec],
         curves: CurveFamily,
     ) -> Result<MuscleSpec, ImportError> {
         let path_node = self.required(m, "GeometryPath")?;
-        self.empty_set_or(child(path_node, "PathWrapSet"), "path wrapping is not supported", &mut Vec::new(), false)?;
+        let mut wraps = Vec::new();
+        if let Some(objects) = child(path_node, "PathWrapSet").and_then(|set| child(set, "objects")) {
+            for w in children(objects) {
+                if !w.has_tag_name("PathWrap") {
+                    return Err(self.unsupported(w, "a PathWrapSet holds PathWrap elements"));
+                }
+                let object_field = self.required(w, "wrap_object")?;
+                let range = if child(w, "range").is_some() {
+                    let field = self.required(w, "range")?;
+                    let r = self.fixed::<2>(w, "range")?;
+                    if r[0] < 0.0 || r[1] < 0.0 {
+                        None
+                    } else if r[0] < 1.0 || r[1] < r[0] || r.iter().any(|v| v.fract() != 0.0) {
+                        return Err(self.invalid(
+                            w,
+                            field,
+                            text_of(field),
+                            "expected two 1-based point numbers, first <= last, or -1 -1",
+                        ));
+                    } else {
+                        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                        Some([r[0] as usize, r[1] as usize])
+                    }
+                } else {
+                    None
+                };
+                let object = last_component(text_of(object_field).trim());
+                if !wrap_objects.iter().any(|o| o.name == object) {
+                    return Err(ImportError::UnknownReference {
+                        path: self.path.clone(),
+                        line: self.line(object_field),
+                        element: "PathWrap".to_owned(),
+                        name: name_of(m),
+                        kind: "wrap object",
+                        target: object.to_owned(),
+                    });
+                }
+                let method = child(w, "method").map_or_else(|| "hybrid".to_owned(), |n| text_of(n).trim().to_owned());
+                if method.parse::<sinew_model::wrap::EllipsoidMethod>().is_err() {
+                    let field = self.required(w, "method")?;
+                    return Err(self.invalid(w, field, text_of(field), "expected hybrid, midpoint or axial"));
+                }
+                wraps.push(PathWrapSpec { object: object.to_owned(), range, method });
+            }
+        }
         let pps = self.required(path_node, "PathPointSet")?;
         let objects = self.required(pps, "objects")?;
         let mut path = Vec::new();
@@ -904,8 +1015,20 @@ impl<'a, 'input> Cx<'a, 'input> {
             deactivation_time_constant: self.scalar_or(m, "deactivation_time_constant", 0.04)?,
             curves,
             path,
+            wraps,
         })
     }
+}
+
+/// The kinds of wrap objects, counted (`2 cylinder(s), 1 sphere(s)`).
+fn wrap_kinds(objects: &[WrapObjectSpec]) -> String {
+    let count = |f: fn(&WrapShapeSpec) -> bool| objects.iter().filter(|o| f(&o.shape)).count();
+    let kinds = [
+        (count(|s| matches!(s, WrapShapeSpec::Cylinder { .. })), "cylinder(s)"),
+        (count(|s| matches!(s, WrapShapeSpec::Sphere { .. })), "sphere(s)"),
+        (count(|s| matches!(s, WrapShapeSpec::Ellipsoid { .. })), "ellipsoid(s)"),
+    ];
+    kinds.iter().filter(|(n, _)| *n > 0).map(|(n, k)| format!("{n} {k}")).collect::<Vec<_>>().join(", ")
 }
 
 /// OpenSim's `Coordinate` range when the file gives none (its property default).

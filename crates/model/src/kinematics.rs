@@ -66,6 +66,9 @@ pub struct Data {
     pub f_min: DVector<f64>,
     /// Largest force (full activation, after strength multipliers) \[N\], `nm`.
     pub f_max: DVector<f64>,
+    /// Per muscle with wraps, its path as it runs at the current pose: active path points and
+    /// the tangent points of the wraps that touch (empty for a muscle without wraps).
+    pub wrapped_path: Vec<Vec<PathNode>>,
     active: Vec<usize>,
     /// The `q` of the last [`forward_kinematics`] (length `nq`), valid once `posed` is set: the
     /// `*_posed` functions check that they are called at the pose the data holds.
@@ -103,6 +106,13 @@ impl Data {
             f_min: DVector::zeros(nm),
             f_max: DVector::zeros(nm),
             active: Vec::with_capacity(model.max_points_per_muscle),
+            wrapped_path: model
+                .muscles()
+                .iter()
+                .map(|m| {
+                    if m.wraps.is_empty() { Vec::new() } else { Vec::with_capacity(m.points.len() + 2 * m.wraps.len()) }
+                })
+                .collect(),
             posed_q: vec![0.0; nq],
             posed: false,
         }
@@ -295,13 +305,321 @@ fn path_points_in_world(model: &Model, data: &mut Data, q: &[f64]) {
     }
 }
 
+/// One node of a wrapped muscle path: an active path point or a wrap's tangent point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathNode {
+    /// Position in ground \[m\] as the length and the segments' directions take it. For a path
+    /// point, and for every tangent point with [`crate::spec::WrapTangents::Geodesic`], where
+    /// it is ([`PathNode::latest`]). For a tangent point with
+    /// [`crate::spec::WrapTangents::OpenSim`], where its wrap put it in the first pass that
+    /// wrapped at this pose: OpenSim 4.6 caches a point's location in ground when first asked
+    /// at a pose, and moving a `PathWrapPoint` does not invalidate that cache, so in a path with
+    /// two or more `PathWrap`s a later pass moves the tangent point in its body (`latest`) while
+    /// the length, the length changes that choose among a range's segments, the passes'
+    /// convergence test and `getLocationInGround` keep this one (see [`crate::wrap`], path
+    /// level, steps 5 and 6).
+    pub position: Vector3<f64>,
+    /// Where the node is in ground \[m\]: for a tangent point, where the last pass put it (what
+    /// the wraps of the following passes wrap, and where OpenSim's moment arms and lengthening
+    /// speed take the point's velocity); for a path point, `position`.
+    pub latest: Vector3<f64>,
+    /// The body it moves with (a tangent point: the wrap object's body).
+    pub body: usize,
+    /// The path point (index into [`Model::path_points`]), or `None` for a tangent point.
+    pub point: Option<usize>,
+    /// For a tangent point: the muscle's wrap (index into its `wraps`) it belongs to.
+    pub wrap: Option<usize>,
+    /// Length along the wrap surface from this node to the next \[m\] (nonzero from a wrap's
+    /// first tangent point to its second; the last pass's).
+    pub surface_after: f64,
+}
+
+/// OpenSim repeats the wraps of a path with several until its length changes by less than
+/// this \[m\] (at most [`WRAP_PASSES`] passes).
+pub const WRAP_LENGTH_TOLERANCE: f64 = 0.0005;
+/// At most this many passes over a path's wraps (OpenSim's limit).
+pub const WRAP_PASSES: usize = 8;
+
+/// The path of wrapped muscle `m` at the current poses into `data.wrapped_path[m]` (OpenSim's
+/// `GeometryPath::applyWrapObjects`, see [`crate::wrap`]); returns its length \[m\].
+/// Allocates nothing: the path and the parked tangent points (below) together never hold more
+/// than the muscle's points and two per wrap, the node Vec's capacity.
+fn wrap_path(model: &Model, data: &mut Data, m: usize) -> f64 {
+    use crate::wrap::WrapOutcome;
+    let muscle = &model.muscles[m];
+    let mut nodes = std::mem::take(&mut data.wrapped_path[m]);
+    nodes.clear();
+    for i in muscle.points.clone() {
+        if data.point_active[i] {
+            let p = data.point_in_world[i];
+            nodes.push(PathNode {
+                position: p,
+                latest: p,
+                body: model.point_body[i],
+                point: Some(i),
+                wrap: None,
+                surface_after: 0.0,
+            });
+        }
+    }
+    let passes = if muscle.wraps.len() < 2 { 1 } else { WRAP_PASSES };
+    let (tangents, stale) = match model.wrap_tangents {
+        crate::spec::WrapTangents::OpenSim => (crate::wrap::CylinderTangents::for_path(muscle.wraps.len()), true),
+        crate::spec::WrapTangents::Geodesic => (crate::wrap::CylinderTangents::Exact, false),
+    };
+    // The path is `nodes[..len]`. Behind it are parked, in pairs, the tangent points of the
+    // wraps that have been placed during these passes but are off the path now: under OpenSim's
+    // behaviour their `position` is kept for when the wrap touches again.
+    let mut len = nodes.len();
+    // Moves wrap `k`'s tangent points, if on the path, behind it.
+    let park = |nodes: &mut Vec<PathNode>, len: &mut usize, k: usize| {
+        if let Some(at) = nodes[..*len].iter().position(|n| n.wrap == Some(k)) {
+            nodes[at..].rotate_left(2);
+            *len -= 2;
+        }
+    };
+    let mut last = f64::INFINITY;
+    let mut length = path_length(&nodes[..len]);
+    // OpenSim swaps the first two wraps after the first pass if the first wrapped nothing and
+    // the second found a point inside it.
+    let mut swapped = false;
+    'passes: for pass in 0..passes {
+        let mut outcome = [Outcome::NoWrap; 2];
+        for slot in 0..muscle.wraps.len() {
+            let k = if swapped && slot < 2 { 1 - slot } else { slot };
+            let w = &muscle.wraps[k];
+            // This wrap's tangent points from the last pass go first.
+            park(&mut nodes, &mut len, k);
+            let object = &model.wrap_objects[w.object];
+            if !object.active {
+                continue;
+            }
+            // The segments between the first active point at or after the range's start and
+            // the last at or before its end (tangent points of other wraps included).
+            let first = muscle.points.start + w.range[0];
+            let last_point = muscle.points.start + w.range[1];
+            let in_range = |n: &PathNode| n.point.is_some_and(|i| i >= first && i <= last_point);
+            // No active point in the range: OpenSim stops wrapping the path.
+            let (Some(start), Some(end)) =
+                (nodes[..len].iter().position(in_range), nodes[..len].iter().rposition(in_range))
+            else {
+                // (OpenSim returns from `applyWrapObjects`: the length is the path's as it is.)
+                length = path_length(&nodes[..len]);
+                break 'passes;
+            };
+            let world_from_wrap = data.world_from_body[object.body.0] * object.body_from_wrap;
+            let to_wrap = |x: &Vector3<f64>| world_from_wrap.inverse_transform_point(&(*x).into()).coords;
+            let mut best: Option<(usize, crate::wrap::Wrapped)> = None;
+            let mut best_change = f64::INFINITY;
+            for a in start..end {
+                let (n1, n2) = (nodes[a], nodes[a + 1]);
+                if n1.wrap.is_some() && n1.wrap == n2.wrap {
+                    continue;
+                }
+                let result =
+                    object.geometry.wrap_segment(&to_wrap(&n1.latest), &to_wrap(&n2.latest), tangents, w.method);
+                if slot < 2 {
+                    outcome[slot] = match result {
+                        WrapOutcome::NoWrap => Outcome::NoWrap,
+                        WrapOutcome::InsideRadius => Outcome::Inside,
+                        _ => Outcome::Wrapped,
+                    };
+                }
+                match result {
+                    WrapOutcome::Mandatory(wr) => {
+                        best = Some((a, wr));
+                        break;
+                    }
+                    WrapOutcome::Wrapped(wr) => {
+                        // The change is measured from the ends' `position`s.
+                        let (p, q) = (to_wrap(&n1.position), to_wrap(&n2.position));
+                        let change = wr.path_length(&p, &q) - (q - p).norm();
+                        if change < best_change {
+                            best_change = change;
+                            best = Some((a, wr));
+                        }
+                    }
+                    WrapOutcome::NoWrap | WrapOutcome::InsideRadius => {}
+                }
+            }
+            let Some((a, wr)) = best else { continue };
+            let t1 = world_from_wrap.transform_point(&wr.t1.into()).coords;
+            let t2 = world_from_wrap.transform_point(&wr.t2.into()).coords;
+            let body = object.body.0;
+            let node = |latest, surface_after| PathNode {
+                position: latest,
+                latest,
+                body,
+                point: None,
+                wrap: Some(k),
+                surface_after,
+            };
+            let placed = [node(t1, wr.surface_length), node(t2, 0.0)];
+            if let Some(at) = nodes[len..].iter().position(|n| n.wrap == Some(k)).map(|i| len + i) {
+                // Placed earlier in these passes: back onto the path, keeping its `position`
+                // under OpenSim's behaviour.
+                for (n, new) in nodes[at..at + 2].iter_mut().zip(placed) {
+                    *n = PathNode { position: if stale { n.position } else { new.position }, ..new };
+                }
+                nodes[a + 1..at + 2].rotate_right(2);
+            } else {
+                nodes.insert(a + 1, placed[0]);
+                nodes.insert(a + 2, placed[1]);
+            }
+            len += 2;
+        }
+        length = path_length(&nodes[..len]);
+        if (length - last).abs() < WRAP_LENGTH_TOLERANCE {
+            break;
+        }
+        last = length;
+        if pass == 0 && muscle.wraps.len() > 1 && outcome == [Outcome::NoWrap, Outcome::Inside] {
+            swapped = true;
+            park(&mut nodes, &mut len, 0);
+        }
+    }
+    nodes.truncate(len);
+    data.wrapped_path[m] = nodes;
+    length
+}
+
+/// A wrap's result in a pass, as OpenSim's reordering of the first two wraps reads it: the
+/// outcome of the last segment it tried.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Outcome {
+    NoWrap,
+    Inside,
+    Wrapped,
+}
+
+/// Length of a node path: straight segments between the nodes' `position`s, and the surface
+/// between a wrap's tangent points.
+fn path_length(nodes: &[PathNode]) -> f64 {
+    nodes
+        .windows(2)
+        .map(|w| {
+            if w[0].wrap.is_some() && w[0].wrap == w[1].wrap {
+                w[0].surface_after
+            } else {
+                (w[1].position - w[0].position).norm()
+            }
+        })
+        .sum()
+}
+
+/// Adds the moment arms `−∂ℓ/∂q` of one straight segment `p1 → p2` (bodies `b1`, `b2`; a
+/// moving path point's location derivatives where `moving*` names it) into `column`, as
+/// OpenSim's `computeMomentArm` does: a unit force along `p1 → p2` applied at `x1` and `x2`, the
+/// points' [`PathNode::latest`] (the same as `p1`, `p2` unless a tangent point is stale).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn segment_moment_arms(
+    model: &Model,
+    data: &Data,
+    column: &mut [f64],
+    (p1, x1, b1, moving1): (Vector3<f64>, Vector3<f64>, usize, Option<usize>),
+    (p2, x2, b2, moving2): (Vector3<f64>, Vector3<f64>, usize, Option<usize>),
+) -> f64 {
+    let nb = model.nbodies();
+    let d = p2 - p1;
+    let seg = d.norm();
+    if seg <= 0.0 || (b1 == b2 && moving1.is_none() && moving2.is_none()) {
+        return seg;
+    }
+    let u = d / seg;
+    // Joints moving the far point but not the near one (and vice versa): r = −∂L/∂q,
+    // with ∂p/∂q_c = ω_c × p + v0_c and u·(ω × p) = ω·(p × u).
+    let p2xu = x2.cross(&u);
+    for &c in
+        &model.between_coords[model.between_coords_start[b1 * nb + b2]..model.between_coords_start[b1 * nb + b2 + 1]]
+    {
+        column[c] -= data.coord_angular[c].dot(&p2xu) + data.coord_linear0[c].dot(&u);
+    }
+    let p1xu = x1.cross(&u);
+    for &c in
+        &model.between_coords[model.between_coords_start[b2 * nb + b1]..model.between_coords_start[b2 * nb + b1 + 1]]
+    {
+        column[c] += data.coord_angular[c].dot(&p1xu) + data.coord_linear0[c].dot(&u);
+    }
+    // Joints moving both ends: nothing unless the levers are off the line (a stale tangent
+    // point, see `PathNode::position`).
+    if x1 != p1 || x2 != p2 {
+        let k = (x2 - x1).cross(&u);
+        let only1 = &model.between_coords
+            [model.between_coords_start[b2 * nb + b1]..model.between_coords_start[b2 * nb + b1 + 1]];
+        // (ground is body 0: these are all the coordinates moving b1)
+        for &c in &model.between_coords[model.between_coords_start[b1]..model.between_coords_start[b1 + 1]] {
+            if !only1.contains(&c) {
+                column[c] -= data.coord_angular[c].dot(&k);
+            }
+        }
+    }
+    // Moving points: their body-frame location depends on a coordinate.
+    for (idx, body, sign) in [(moving2, b2, -1.0), (moving1, b1, 1.0)] {
+        let Some(idx) = idx else { continue };
+        if let PointKind::Moving(comps) = &model.path_points[idx].kind {
+            let u_body = data.world_from_body[body].rotation.inverse_transform_vector(&u);
+            for (k, (c, _)) in comps.iter().enumerate() {
+                column[c.0] += sign * u_body[k] * data.point_dlocal[idx][k];
+            }
+        }
+    }
+    seg
+}
+
 /// Per muscle: length and moment arms over its active segments, then its lengthening speed.
 #[inline(always)]
 fn lengths_and_moment_arms(model: &Model, data: &mut Data, v: &[f64]) {
     let nq = model.nq();
     let nb = model.nbodies();
+    for m in 0..model.muscles.len() {
+        if model.muscles[m].wraps.is_empty() {
+            continue;
+        }
+        // A wrapped path: its tangent points are points of the wrap object's body as far as
+        // first derivatives go (the length is stationary in where they touch).
+        let length = wrap_path(model, data, m);
+        let nodes = std::mem::take(&mut data.wrapped_path[m]);
+        let mut column = std::mem::take(&mut data.moment_arm);
+        let col = &mut column.as_mut_slice()[m * nq..(m + 1) * nq];
+        col.fill(0.0);
+        // OpenSim's lengthening speed (every consecutive pair's relative velocity along it)
+        // also counts the pairs on one body, surface arcs included, when a stale tangent point
+        // puts their levers off their line: `−Σ r_i v_i` misses that.
+        let mut same_body_speed = 0.0;
+        for w in nodes.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            let d = b.position - a.position;
+            if a.body == b.body && (a.latest != a.position || b.latest != b.position) && d.norm() > 0.0 {
+                let k = (b.latest - a.latest).cross(&(d / d.norm()));
+                for &c in
+                    &model.between_coords[model.between_coords_start[a.body]..model.between_coords_start[a.body + 1]]
+                {
+                    same_body_speed += v[c] * data.coord_angular[c].dot(&k);
+                }
+            }
+            if a.wrap.is_some() && a.wrap == b.wrap {
+                continue;
+            }
+            let moving = |n: &PathNode| n.point.filter(|&i| model.point_moving[i]);
+            segment_moment_arms(
+                model,
+                data,
+                col,
+                (a.position, a.latest, a.body, moving(a)),
+                (b.position, b.latest, b.body, moving(b)),
+            );
+        }
+        data.mt_length[m] = length;
+        data.mt_speed[m] = same_body_speed - col.iter().zip(v).map(|(r, vi)| r * vi).sum::<f64>();
+        data.moment_arm = column;
+        data.wrapped_path[m] = nodes;
+    }
     let arms = data.moment_arm.as_mut_slice();
     for (m, muscle) in model.muscles.iter().enumerate() {
+        if !muscle.wraps.is_empty() {
+            continue;
+        }
         data.active.clear();
         if model.muscle_has_conditional[m] {
             data.active.extend(muscle.points.clone().filter(|&i| data.point_active[i]));

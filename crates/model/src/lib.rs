@@ -34,6 +34,8 @@ pub mod scale;
 pub mod spec;
 pub mod strength;
 pub mod testing;
+pub mod wrap;
+pub mod wrap_ellipsoid;
 
 pub use error::ModelError;
 pub use function::{Function, FunctionSpec, SimmSpline};

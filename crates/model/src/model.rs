@@ -164,6 +164,35 @@ pub struct Muscle {
     pub hill: HillParams,
     /// Range of this muscle's points in [`Model::path_points`].
     pub points: std::ops::Range<usize>,
+    /// The wrap objects its path wraps over, in order (see [`crate::wrap`]).
+    pub wraps: Vec<MuscleWrap>,
+}
+
+/// One wrap of a muscle path (OpenSim's `PathWrap`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MuscleWrap {
+    /// Index into [`Model::wrap_objects`].
+    pub object: usize,
+    /// The muscle's path points (0-based, inclusive, indices within the muscle) whose
+    /// segments may wrap: OpenSim's `range` less one, the whole path for `-1 -1`.
+    pub range: [usize; 2],
+    /// OpenSim's `method` for an ellipsoid.
+    pub method: crate::wrap::EllipsoidMethod,
+}
+
+/// A compiled wrap object: a surface fixed on a body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WrapObject {
+    /// Name.
+    pub name: String,
+    /// The body it is fixed to.
+    pub body: BodyId,
+    /// Its frame in the body frame.
+    pub body_from_wrap: IsometryMatrix3<f64>,
+    /// Shape and side, in its own frame.
+    pub geometry: crate::wrap::WrapGeometry,
+    /// OpenSim's `active`.
+    pub active: bool,
 }
 
 /// A compiled contact point.
@@ -233,6 +262,8 @@ pub struct Model {
     pub(crate) contact_points: Vec<ContactPoint>,
     pub(crate) actuators: Vec<Actuator>,
     pub(crate) couplers: Vec<Coupler>,
+    pub(crate) wrap_objects: Vec<WrapObject>,
+    pub(crate) wrap_tangents: crate::spec::WrapTangents,
     /// Per coordinate: the coupler that makes it follow another, if any.
     pub(crate) coupler_of: Vec<Option<usize>>,
     /// For bodies `(a, b)`: the joints in `ancestors(b) \ ancestors(a)`, flattened.
@@ -299,6 +330,16 @@ impl Model {
     #[must_use]
     pub fn actuators(&self) -> &[Actuator] {
         &self.actuators
+    }
+    /// Wrap objects (see [`crate::wrap`]).
+    #[must_use]
+    pub fn wrap_objects(&self) -> &[WrapObject] {
+        &self.wrap_objects
+    }
+    /// How wrapped paths touch cylinders ([`crate::spec::WrapTangents`]).
+    #[must_use]
+    pub fn wrap_tangents(&self) -> crate::spec::WrapTangents {
+        self.wrap_tangents
     }
     /// Couplers: coordinates that follow others (patellae following knees).
     #[must_use]
@@ -410,19 +451,35 @@ impl Model {
         &self.between_coords[self.between_coords_start[k]..self.between_coords_start[k + 1]]
     }
 
+    /// The bodies a muscle's path touches: its path points' and its wrap objects', sorted,
+    /// without repeats.
+    #[must_use]
+    pub fn path_bodies(&self, m: MuscleId) -> Vec<BodyId> {
+        let muscle = &self.muscles[m.0];
+        let mut out: Vec<BodyId> = self.path_points[muscle.points.clone()].iter().map(|p| p.body).collect();
+        out.extend(muscle.wraps.iter().map(|w| self.wrap_objects[w.object].body));
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
     /// The coordinates a muscle crosses: those of every joint on the tree path between any two
-    /// bodies of its path points, plus those driving moving points. Sorted.
+    /// bodies its path touches (path points and wrap objects), plus those driving moving
+    /// points. Sorted.
     #[must_use]
     pub fn crossed_coordinates(&self, m: MuscleId) -> Vec<CoordinateId> {
         let points = &self.path_points[self.muscles[m.0].points.clone()];
         let mut out = Vec::new();
-        for p in points {
-            for p2 in points {
-                for j in self.joints_between(p.body, p2.body) {
+        let bodies = self.path_bodies(m);
+        for &a in &bodies {
+            for &b in &bodies {
+                for j in self.joints_between(a, b) {
                     let joint = &self.joints[j.0];
                     out.extend((joint.q_start..joint.q_start + joint.nq).map(CoordinateId));
                 }
             }
+        }
+        for p in points {
             if let PointKind::Moving(comps) = &p.kind {
                 out.extend(comps.iter().map(|(c, _)| *c));
             }
@@ -431,6 +488,46 @@ impl Model {
         out.dedup();
         out
     }
+}
+
+/// A muscle's wraps resolved: object indices and 0-based point ranges.
+fn compile_muscle_wraps(
+    m: &crate::spec::MuscleSpec,
+    objects: &[crate::spec::WrapObjectSpec],
+) -> Result<Vec<MuscleWrap>, ModelError> {
+    let n = m.path.len();
+    m.wraps
+        .iter()
+        .map(|w| {
+            let object =
+                objects.iter().position(|o| o.name == w.object).ok_or_else(|| ModelError::UnknownReference {
+                    referrer: format!("muscle `{}`, path wrap", m.name),
+                    kind: "wrap object",
+                    name: w.object.clone(),
+                })?;
+            let range = match w.range {
+                None => [0, n - 1],
+                Some([a, b]) if a >= 1 && a <= b => [a - 1, (b - 1).min(n - 1)],
+                Some([a, b]) => {
+                    return Err(ModelError::InvalidPath {
+                        muscle: m.name.clone(),
+                        reason: format!(
+                            "path wrap over `{}`: range {a} {b} is not 1-based with first <= last",
+                            w.object
+                        ),
+                    });
+                }
+            };
+            let method = w.method.parse().map_err(|_| ModelError::InvalidPath {
+                muscle: m.name.clone(),
+                reason: format!(
+                    "path wrap over `{}`: method `{}`: expected hybrid, midpoint or axial",
+                    w.object, w.method
+                ),
+            })?;
+            Ok(MuscleWrap { object, range, method })
+        })
+        .collect()
 }
 
 fn offset_isometry(f: &OffsetFrameSpec) -> IsometryMatrix3<f64> {
@@ -488,6 +585,7 @@ impl ModelSpec {
         let contact_points = self.compile_contact_points(&bodies)?;
         let actuators = self.compile_actuators(&coordinates)?;
         let couplers = self.compile_couplers(&coordinates, &joints)?;
+        let wrap_objects = self.compile_wrap_objects(&bodies)?;
         let mut coupler_of = vec![None; coordinates.len()];
         for (k, c) in couplers.iter().enumerate() {
             coupler_of[c.dependent.0] = Some(k);
@@ -506,6 +604,8 @@ impl ModelSpec {
             contact_points,
             actuators,
             couplers,
+            wrap_objects,
+            wrap_tangents: self.wrap_tangents,
             coupler_of,
             between_start: pairs.between_start,
             between_joints: pairs.between_joints,
@@ -690,6 +790,7 @@ impl ModelSpec {
                     m.curves,
                 ),
                 points: start..path_points.len(),
+                wraps: compile_muscle_wraps(m, &self.wrap_objects)?,
             });
         }
         Ok((muscles, path_points))
@@ -730,6 +831,64 @@ impl ModelSpec {
             });
         }
         Ok(contact_points)
+    }
+
+    fn compile_wrap_objects(&self, bodies: &[Body]) -> Result<Vec<WrapObject>, ModelError> {
+        use crate::spec::WrapShapeSpec;
+        use crate::wrap::{WrapGeometry, WrapShape};
+        check_unique("wrap object", self.wrap_objects.iter().map(|w| w.name.as_str()))?;
+        let mut out = Vec::with_capacity(self.wrap_objects.len());
+        for w in &self.wrap_objects {
+            let element = format!("wrap object `{}`", w.name);
+            let body = body_index(bodies, &w.body).ok_or_else(|| ModelError::UnknownReference {
+                referrer: element.clone(),
+                kind: "body",
+                name: w.body.clone(),
+            })?;
+            check_all(&element, "translation", &w.translation)?;
+            check_all(&element, "xyz_body_rotation", &w.orientation)?;
+            let positive = |field: &'static str, v: f64| {
+                if v.is_finite() && v > 0.0 {
+                    Ok(v)
+                } else {
+                    Err(ModelError::InvalidValue {
+                        element: element.clone(),
+                        field,
+                        value: v,
+                        expected: "finite and > 0 [m]",
+                    })
+                }
+            };
+            let shape = match w.shape {
+                WrapShapeSpec::Cylinder { radius, length } => {
+                    WrapShape::Cylinder { radius: positive("radius", radius)?, length: positive("length", length)? }
+                }
+                WrapShapeSpec::Sphere { radius } => WrapShape::Sphere { radius: positive("radius", radius)? },
+                WrapShapeSpec::Ellipsoid { radii } => WrapShape::Ellipsoid {
+                    radii: [
+                        positive("dimensions", radii[0])?,
+                        positive("dimensions", radii[1])?,
+                        positive("dimensions", radii[2])?,
+                    ],
+                },
+            };
+            let quadrant = w.quadrant.parse().map_err(|_| ModelError::InvalidPath {
+                muscle: element.clone(),
+                reason: format!("quadrant `{}`: expected all, +x, -x, +y, -y, +z or -z", w.quadrant),
+            })?;
+            out.push(WrapObject {
+                name: w.name.clone(),
+                body,
+                body_from_wrap: offset_isometry(&OffsetFrameSpec {
+                    body: w.body.clone(),
+                    translation: w.translation,
+                    orientation: w.orientation,
+                }),
+                geometry: WrapGeometry { shape, quadrant },
+                active: w.active,
+            });
+        }
+        Ok(out)
     }
 
     fn compile_couplers(&self, coordinates: &[Coordinate], joints: &[Joint]) -> Result<Vec<Coupler>, ModelError> {

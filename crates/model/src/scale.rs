@@ -197,6 +197,27 @@ impl ModelSpec {
         for c in &mut out.contact_points {
             c.location = mul(c.location, &scale.factors(&c.body));
         }
+        // Wrap objects: the origin by its body's factors; a cylinder's radius by the mean
+        // stretch of its local x and y axes, its length by its z axis's; an ellipsoid's
+        // semi-axes by their axes' stretches; a sphere's radius by the mean factor.
+        for w in &mut out.wrap_objects {
+            let s = scale.factors(&w.body);
+            w.translation = mul(w.translation, &s);
+            let r = crate::rotation::body_xyz(w.orientation);
+            let stretch = |k: usize| Vector3::from(s).component_mul(&r.column(k).into_owned()).norm();
+            match &mut w.shape {
+                crate::spec::WrapShapeSpec::Cylinder { radius, length } => {
+                    *radius *= 0.5 * (stretch(0) + stretch(1));
+                    *length *= stretch(2);
+                }
+                crate::spec::WrapShapeSpec::Sphere { radius } => *radius *= (s[0] + s[1] + s[2]) / 3.0,
+                crate::spec::WrapShapeSpec::Ellipsoid { radii } => {
+                    for (k, r) in radii.iter_mut().enumerate() {
+                        *r *= stretch(k);
+                    }
+                }
+            }
+        }
         // Total mass, summed in tree order as OpenSim does (it matters in the last bit).
         if let Some(target) = scale.final_mass {
             let tree_order = out.compile()?;

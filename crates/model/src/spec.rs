@@ -48,6 +48,112 @@ pub struct ModelSpec {
     /// coupling function), e.g. a patella's angle that equals the knee's.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub couplers: Vec<CouplerSpec>,
+    /// Surfaces muscle paths wrap over (OpenSim's wrap objects), each fixed on a body.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub wrap_objects: Vec<WrapObjectSpec>,
+    /// Where wrapped paths touch cylinders: as OpenSim 4.6 computes it (the default) or on the
+    /// exact shortest path.
+    #[serde(default, skip_serializing_if = "WrapTangents::is_opensim")]
+    pub wrap_tangents: WrapTangents,
+}
+
+/// How a path's tangent points on a wrap cylinder are placed along its axis (spheres are exact
+/// either way; see [`crate::wrap::CylinderTangents`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WrapTangents {
+    /// OpenSim 4.6's: an estimate of their heights, refined only in paths with two or more
+    /// wraps. Lengths match OpenSim's, and so do moment arms, which OpenSim (and Sinew with
+    /// it) computes as if the tangent points were fixed on the cylinder: up to a few tenths of
+    /// a millimetre of length off the shortest path, and moment arms that are not quite the
+    /// length's derivative.
+    #[default]
+    OpenSim,
+    /// The shortest path (a helix on the cylinder): moment arms are exactly `−∂L/∂q`, so the
+    /// spacetime gradient is exact on wrapped paths too; lengths differ from OpenSim's by its
+    /// approximation.
+    Geodesic,
+}
+
+impl WrapTangents {
+    /// `true` for [`WrapTangents::OpenSim`].
+    #[must_use]
+    pub fn is_opensim(&self) -> bool {
+        *self == WrapTangents::OpenSim
+    }
+}
+
+/// The shape of a wrap object, in its own frame (a cylinder's axis is its z).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum WrapShapeSpec {
+    /// OpenSim's `WrapCylinder`: radius and length \[m\], centred on the frame's origin.
+    Cylinder {
+        /// Radius \[m\], > 0.
+        radius: f64,
+        /// Length along z \[m\] (OpenSim draws it; see [`crate::wrap`] for its use).
+        length: f64,
+    },
+    /// OpenSim's `WrapSphere`: radius \[m\], centred on the frame's origin.
+    Sphere {
+        /// Radius \[m\], > 0.
+        radius: f64,
+    },
+    /// OpenSim's `WrapEllipsoid`: semi-axes along x, y, z \[m\] (its `dimensions`).
+    Ellipsoid {
+        /// Semi-axes \[m\], each > 0.
+        radii: [f64; 3],
+    },
+}
+
+/// A wrap object fixed on a body (OpenSim's `WrapCylinder`, `WrapSphere`, `WrapEllipsoid`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WrapObjectSpec {
+    /// Unique name among the wrap objects.
+    pub name: String,
+    /// The body it is fixed to (or [`GROUND`]).
+    pub body: String,
+    /// Origin of its frame in the body frame \[m\].
+    pub translation: [f64; 3],
+    /// Orientation relative to the body: body-fixed X-Y-Z Euler angles \[rad\] (OpenSim's
+    /// `xyz_body_rotation`).
+    pub orientation: [f64; 3],
+    /// Shape and size.
+    pub shape: WrapShapeSpec,
+    /// The side a path must pass (OpenSim's `quadrant`: `all`, `+x`, `-x`, `+y`, `-y`, `+z`,
+    /// `-z`).
+    #[serde(default = "default_quadrant")]
+    pub quadrant: String,
+    /// OpenSim's `active`: an inactive object wraps nothing.
+    #[serde(default = "default_true")]
+    pub active: bool,
+}
+
+fn default_quadrant() -> String {
+    "all".to_owned()
+}
+
+fn default_true() -> bool {
+    true
+}
+
+/// A muscle path's use of a wrap object (OpenSim's `PathWrap`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PathWrapSpec {
+    /// The wrap object's name.
+    pub object: String,
+    /// OpenSim's `range`: the first and last path point (1-based, inclusive) whose segments
+    /// may wrap; `None` (OpenSim's `-1 -1`) for the whole path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<[usize; 2]>,
+    /// OpenSim's `method` (`hybrid`, `midpoint` or `axial`): how an ellipsoid chooses its
+    /// wrapping plane (cylinders and spheres ignore it).
+    #[serde(default = "default_method")]
+    pub method: String,
+}
+
+fn default_method() -> String {
+    "hybrid".to_owned()
 }
 
 /// A coordinate held as a linear function of another: `q_dependent = slope · q_independent +
@@ -231,6 +337,9 @@ pub struct MuscleSpec {
     pub curves: CurveFamily,
     /// Path points from origin to insertion (straight segments between active points).
     pub path: Vec<PathPointSpec>,
+    /// Wrap objects the path wraps over, applied in order (OpenSim's `PathWrapSet`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub wraps: Vec<PathWrapSpec>,
 }
 
 /// A named set of muscles.

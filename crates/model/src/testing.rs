@@ -64,6 +64,7 @@ fn muscle(name: &str, path: Vec<PathPointSpec>) -> MuscleSpec {
         deactivation_time_constant: 0.04,
         curves: crate::CurveFamily::Thelen2003,
         path,
+        wraps: vec![],
     }
 }
 
@@ -86,6 +87,8 @@ pub fn pendulum() -> ModelSpec {
         contact_points: vec![],
         actuators: vec![],
         couplers: vec![],
+        wrap_objects: vec![],
+        wrap_tangents: crate::spec::WrapTangents::OpenSim,
     }
 }
 
@@ -151,5 +154,7 @@ pub fn two_link_arm() -> ModelSpec {
         contact_points: vec![],
         actuators: vec![],
         couplers: vec![],
+        wrap_objects: vec![],
+        wrap_tangents: crate::spec::WrapTangents::OpenSim,
     }
 }
