@@ -81,8 +81,27 @@ fn larger_models(c: &mut Criterion) {
             eprintln!("SKIPPED models/{file}: not found under ../shared");
             continue;
         };
-        let model = import.spec.compile().unwrap();
-        let name = file.trim_end_matches(".osim");
+        let mut spec = import.spec;
+        let name = file.trim_end_matches(".osim").to_owned();
+        for tangents in [sinew::model::spec::WrapTangents::OpenSim, sinew::model::spec::WrapTangents::Geodesic] {
+            if tangents == sinew::model::spec::WrapTangents::Geodesic && spec.wrap_objects.is_empty() {
+                continue;
+            }
+            spec.wrap_tangents = tangents;
+            let name = if tangents.is_opensim() { name.clone() } else { format!("{name}_geodesic") };
+            bench_model(&mut g, &spec.compile().unwrap(), &name);
+        }
+    }
+    g.finish();
+}
+
+fn bench_model(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    model: &sinew::model::Model,
+    name: &str,
+) {
+    {
+        let model = model.clone();
         let wraps: usize = model.muscles().iter().map(|m| m.wraps.len()).sum();
         eprintln!(
             "{name}: {} coordinates, {} muscles, {} path points, {wraps} path wraps",
@@ -106,7 +125,6 @@ fn larger_models(c: &mut Criterion) {
             })
         });
     }
-    g.finish();
 }
 
 criterion_group!(benches, bench, larger_models);

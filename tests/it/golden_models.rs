@@ -149,6 +149,11 @@ fn rajagopal2023_wrapping_paths_match_opensim() {
     let Some(spec) = rajagopal("RajagopalLaiUhlrich2023.osim") else { return };
     let model = spec.compile().unwrap();
     assert_eq!((model.couplers().len(), model.wrap_objects().len()), (2, 44));
+    // Its Millard muscles carry their own passive curves into the capacity.
+    let gasmed = spec.muscles.iter().find(|m| m.name == "gasmed_r").unwrap();
+    let passive = gasmed.millard.expect("Millard curve parameters").passive;
+    assert_eq!((passive.strain_at_zero_force, passive.curviness), (0.15063246213625714, Some(0.75)));
+    assert_eq!(gasmed.curves, sinew::model::CurveFamily::Millard2012);
     check_functions(&spec, "golden_functions_rajagopal2023.csv", [1e-15, 3e-15, 2e-14]);
     check_bodies(&model, "golden_poses_rajagopal2023.csv", "golden_bodies_rajagopal2023.csv");
     // Wrapped paths: a near-tangent wrap (5e-7 m of surface) is ill-conditioned; measured

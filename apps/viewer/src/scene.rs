@@ -302,6 +302,18 @@ impl SkeletonScene {
         for (m, muscle) in model.muscles().iter().enumerate() {
             let color = activation_color(activations.map_or(0.0, |a| a[m]));
             let mut prev: Option<Vector3<f64>> = None;
+            // A wrapped path runs through its tangent points (the arc between two drawn as its
+            // chord).
+            if !self.data.wrapped_path[m].is_empty() {
+                for n in &self.data.wrapped_path[m] {
+                    let p = n.position + offset;
+                    if let Some(a) = prev {
+                        out.line(a, p, color);
+                    }
+                    prev = Some(p);
+                }
+                continue;
+            }
             for i in muscle.points.clone() {
                 if !self.data.point_active[i] {
                     continue;

@@ -676,7 +676,7 @@ impl<'a, 'input> Cx<'a, 'input> {
                     "DeGrooteFregly2016Muscle" => CurveFamily::DeGroote2016,
                     "Millard2012EquilibriumMuscle" => {
                         millard.push(name_of(m));
-                        CurveFamily::DeGroote2016
+                        CurveFamily::Millard2012
                     }
                     _ => return Err(self.unsupported(m, "Sinew imports Thelen2003Muscle, Millard2012EquilibriumMuscle, DeGrooteFregly2016Muscle and CoordinateActuator; other forces and actuators are not supported")),
                 };
@@ -689,11 +689,9 @@ impl<'a, 'input> Cx<'a, 'input> {
         }
         if !millard.is_empty() {
             notes.push(format!(
-                "{} Millard2012EquilibriumMuscle(s): their parameters are read, their force-length and \
-                 force-velocity curves are De Groote-Fregly 2016's smooth ones (Sinew has no quintic \
-                 Bezier curves): against OpenSim's default Millard curves, active force-length differs \
-                 by up to 0.18 F0 (at 1.48 optimal lengths) and force-velocity by up to 0.26 F0 within \
-                 half the maximum speed",
+                "{} Millard2012EquilibriumMuscle(s): their active force-length, force-velocity and fiber \
+                 force-length curves are OpenSim's (quintic Bezier, from each muscle's curve properties); \
+                 the tendon is rigid and fiber damping is left out, as for every muscle in Sinew",
                 millard.len()
             ));
         }
@@ -1013,10 +1011,81 @@ impl<'a, 'input> Cx<'a, 'input> {
             },
             activation_time_constant: self.scalar_or(m, "activation_time_constant", 0.01)?,
             deactivation_time_constant: self.scalar_or(m, "deactivation_time_constant", 0.04)?,
+            millard: (curves == CurveFamily::Millard2012).then(|| self.millard_params(m)).transpose()?,
             curves,
             path,
             wraps,
         })
+    }
+}
+
+impl Cx<'_, '_> {
+    /// A Millard muscle's curve properties (OpenSim's defaults where a curve or a property is
+    /// absent; the fiber force-length curve's optional properties stay unset unless given).
+    fn millard_params(&self, m: Node) -> Result<sinew_model::spec::MillardCurveParams, ImportError> {
+        use sinew_model::millard::{ActiveForceLengthParams, FiberForceLengthParams, ForceVelocityParams};
+        let mut p = sinew_model::spec::MillardCurveParams::default();
+        if let Some(c) = child(m, "ActiveForceLengthCurve") {
+            let d = ActiveForceLengthParams::default();
+            p.active = ActiveForceLengthParams {
+                min_norm_active_fiber_length: self.scalar_or(
+                    c,
+                    "min_norm_active_fiber_length",
+                    d.min_norm_active_fiber_length,
+                )?,
+                transition_norm_fiber_length: self.scalar_or(
+                    c,
+                    "transition_norm_fiber_length",
+                    d.transition_norm_fiber_length,
+                )?,
+                max_norm_active_fiber_length: self.scalar_or(
+                    c,
+                    "max_norm_active_fiber_length",
+                    d.max_norm_active_fiber_length,
+                )?,
+                shallow_ascending_slope: self.scalar_or(c, "shallow_ascending_slope", d.shallow_ascending_slope)?,
+                minimum_value: self.scalar_or(c, "minimum_value", d.minimum_value)?,
+            };
+        }
+        if let Some(c) = child(m, "ForceVelocityCurve") {
+            let d = ForceVelocityParams::default();
+            p.velocity = ForceVelocityParams {
+                concentric_slope_at_vmax: self.scalar_or(c, "concentric_slope_at_vmax", d.concentric_slope_at_vmax)?,
+                concentric_slope_near_vmax: self.scalar_or(
+                    c,
+                    "concentric_slope_near_vmax",
+                    d.concentric_slope_near_vmax,
+                )?,
+                isometric_slope: self.scalar_or(c, "isometric_slope", d.isometric_slope)?,
+                eccentric_slope_at_vmax: self.scalar_or(c, "eccentric_slope_at_vmax", d.eccentric_slope_at_vmax)?,
+                eccentric_slope_near_vmax: self.scalar_or(
+                    c,
+                    "eccentric_slope_near_vmax",
+                    d.eccentric_slope_near_vmax,
+                )?,
+                max_eccentric_velocity_force_multiplier: self.scalar_or(
+                    c,
+                    "max_eccentric_velocity_force_multiplier",
+                    d.max_eccentric_velocity_force_multiplier,
+                )?,
+                concentric_curviness: self.scalar_or(c, "concentric_curviness", d.concentric_curviness)?,
+                eccentric_curviness: self.scalar_or(c, "eccentric_curviness", d.eccentric_curviness)?,
+            };
+        }
+        if let Some(c) = child(m, "FiberForceLengthCurve") {
+            let d = FiberForceLengthParams::default();
+            let optional = |tag: &str| -> Result<Option<f64>, ImportError> {
+                if child(c, tag).is_some() { self.scalar(c, tag).map(Some) } else { Ok(None) }
+            };
+            p.passive = FiberForceLengthParams {
+                strain_at_zero_force: self.scalar_or(c, "strain_at_zero_force", d.strain_at_zero_force)?,
+                strain_at_one_norm_force: self.scalar_or(c, "strain_at_one_norm_force", d.strain_at_one_norm_force)?,
+                stiffness_at_low_force: optional("stiffness_at_low_force")?,
+                stiffness_at_one_norm_force: optional("stiffness_at_one_norm_force")?,
+                curviness: optional("curviness")?,
+            };
+        }
+        Ok(p)
     }
 }
 

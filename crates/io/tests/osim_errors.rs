@@ -194,7 +194,8 @@ fn physics_changing_elements_are_refused_not_skipped() {
 }
 
 /// OpenSim's `PinJoint` (its spatial transform, if any, is not read: a pin turns about the
-/// joint frames' z) and `Millard2012EquilibriumMuscle` (parameters, De Groote–Fregly curves).
+/// joint frames' z) and `Millard2012EquilibriumMuscle` (parameters and OpenSim's curves; a
+/// muscle without curve elements takes OpenSim's default curves).
 #[test]
 fn pin_joints_and_millard_muscles_are_read() {
     let text = GOOD
@@ -207,7 +208,8 @@ fn pin_joints_and_millard_muscles_are_read() {
     assert_eq!(j.axes[2].coordinate.as_deref(), Some("theta"));
     assert_eq!(j.axes[2].axis, [0.0, 0.0, 1.0]);
     assert!(j.axes.iter().enumerate().all(|(i, a)| i == 2 || a.coordinate.is_none()));
-    assert_eq!(import.spec.muscles[0].curves, sinew_model::CurveFamily::DeGroote2016);
+    assert_eq!(import.spec.muscles[0].curves, sinew_model::CurveFamily::Millard2012);
+    assert_eq!(import.spec.muscles[0].millard, Some(sinew_model::spec::MillardCurveParams::default()));
     assert!(import.notes.iter().any(|n| n.contains("Millard2012EquilibriumMuscle")), "{:?}", import.notes);
 }
 

@@ -74,6 +74,9 @@ pub enum CurveFamily {
     Thelen2003,
     /// De Groote–Fregly 2016 smooth curves.
     DeGroote2016,
+    /// OpenSim's `Millard2012EquilibriumMuscle` curves (quintic Bézier, from the muscle's curve
+    /// parameters: [`crate::millard`]); the tendon is rigid here as for the others.
+    Millard2012,
 }
 
 /// Thelen 2003 curves. Each returns `(value, derivative)`.
@@ -201,6 +204,8 @@ pub struct HillParams {
     pub thelen: ThelenParams,
     /// Curve family.
     pub curves: CurveFamily,
+    /// The Millard curves when `curves` is [`CurveFamily::Millard2012`] (boxed: 1.2 kB).
+    pub millard: Option<Box<crate::millard::MillardCurves>>,
     /// Fiber thickness `l₀ᴹ sin α₀` \[m\], constant under the pennation model (derived: set
     /// by [`HillParams::new`]).
     pub fiber_height: f64,
@@ -245,8 +250,16 @@ impl HillParams {
             max_contraction_velocity,
             thelen,
             curves,
+            millard: None,
             fiber_height: optimal_fiber_length * pennation_angle_at_optimal.sin(),
         }
+    }
+
+    /// The same parameters with the Millard curves of a [`CurveFamily::Millard2012`] muscle.
+    #[must_use]
+    pub fn with_millard(mut self, curves: crate::millard::MillardCurves) -> Self {
+        self.millard = Some(Box::new(curves));
+        self
     }
 
     /// Capacity at musculotendon length `mt_length` \[m\] and lengthening speed `mt_speed` \[m/s\].
@@ -283,6 +296,20 @@ impl HillParams {
                 degroote::passive_force_length(norm_length),
                 degroote::force_velocity(norm_velocity),
             ),
+            CurveFamily::Millard2012 => match &self.millard {
+                Some(c) => (
+                    c.active_force_length(norm_length),
+                    c.passive_force_length(norm_length),
+                    c.force_velocity(norm_velocity),
+                ),
+                // Compiled models always carry them; a hand-built parameter set without them
+                // takes De Groote's curves.
+                None => (
+                    degroote::active_force_length(norm_length),
+                    degroote::passive_force_length(norm_length),
+                    degroote::force_velocity(norm_velocity),
+                ),
+            },
         };
         // Forces along the tendon and their derivatives.
         let f0 = self.max_isometric_force;
@@ -308,7 +335,13 @@ mod tests {
     use super::*;
 
     fn params(curves: CurveFamily) -> HillParams {
-        HillParams::new(1000.0, 0.1, 0.2, 0.2, 10.0, ThelenParams::default(), curves)
+        let p = HillParams::new(1000.0, 0.1, 0.2, 0.2, 10.0, ThelenParams::default(), curves);
+        if curves == CurveFamily::Millard2012 {
+            let d = crate::spec::MillardCurveParams::default();
+            p.with_millard(crate::millard::MillardCurves::new(&d.active, &d.velocity, &d.passive).unwrap())
+        } else {
+            p
+        }
     }
 
     #[test]
@@ -367,7 +400,7 @@ mod tests {
 
     #[test]
     fn capacity_is_ordered_and_its_derivatives_are_right() {
-        for curves in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016] {
+        for curves in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016, CurveFamily::Millard2012] {
             let m = params(curves);
             // Away from Thelen's force–velocity kink at v = 0, where no derivative exists.
             for &(l, v) in &[(0.28, 0.02), (0.31, -0.3), (0.33, 0.2), (0.36, -0.05)] {
@@ -382,6 +415,21 @@ mod tests {
                 assert!((c.df_max_dspeed - fd_v).abs() < 1e-4 * (1.0 + fd_v.abs()));
             }
         }
+    }
+
+    /// A Millard muscle's capacity uses its own curves: at optimal length and rest the active
+    /// curve is 1 and OpenSim's default passive curve 0 (it starts at a strain of 0).
+    #[test]
+    fn a_millard_muscle_uses_opensim_s_curves() {
+        let m = params(CurveFamily::Millard2012);
+        let l_mt = m.tendon_slack_length + m.optimal_fiber_length * m.pennation_angle_at_optimal.cos();
+        let c = m.capacity(l_mt, 0.0);
+        assert!((c.f_max - 1000.0 * 0.2_f64.cos()).abs() < 1e-9, "{}", c.f_max);
+        assert!(c.f_min.abs() < 1e-12);
+        // At 1.3 optimal lengths OpenSim's default Millard curve differs from De Groote's.
+        let l = m.tendon_slack_length + 1.3 * m.optimal_fiber_length;
+        let (mil, dg) = (m.capacity(l, 0.0), params(CurveFamily::DeGroote2016).capacity(l, 0.0));
+        assert!((mil.f_max - mil.f_min - (dg.f_max - dg.f_min)).abs() > 10.0, "{mil:?} {dg:?}");
     }
 
     #[test]

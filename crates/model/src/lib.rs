@@ -28,6 +28,7 @@ pub mod fatigue;
 pub mod function;
 pub mod hill;
 pub mod kinematics;
+pub mod millard;
 pub mod model;
 pub mod rotation;
 pub mod scale;

@@ -778,17 +778,25 @@ impl ModelSpec {
             for p in &m.path {
                 path_points.push(compile_path_point(m, p, bodies, coordinates)?);
             }
+            let mut hill = HillParams::new(
+                m.max_isometric_force,
+                m.optimal_fiber_length,
+                m.tendon_slack_length,
+                alpha,
+                m.max_contraction_velocity,
+                m.thelen,
+                m.curves,
+            );
+            if m.curves == crate::hill::CurveFamily::Millard2012 {
+                let p = m.millard.unwrap_or_default();
+                let curves = crate::millard::MillardCurves::new(&p.active, &p.velocity, &p.passive).map_err(|e| {
+                    ModelError::InvalidPath { muscle: m.name.clone(), reason: format!("Millard curves: {e}") }
+                })?;
+                hill = hill.with_millard(curves);
+            }
             muscles.push(Muscle {
                 name: m.name.clone(),
-                hill: HillParams::new(
-                    m.max_isometric_force,
-                    m.optimal_fiber_length,
-                    m.tendon_slack_length,
-                    alpha,
-                    m.max_contraction_velocity,
-                    m.thelen,
-                    m.curves,
-                ),
+                hill,
                 points: start..path_points.len(),
                 wraps: compile_muscle_wraps(m, &self.wrap_objects)?,
             });

@@ -340,6 +340,22 @@ pub struct MuscleSpec {
     /// Wrap objects the path wraps over, applied in order (OpenSim's `PathWrapSet`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub wraps: Vec<PathWrapSpec>,
+    /// The curve parameters of a [`CurveFamily::Millard2012`] muscle (OpenSim's defaults when
+    /// absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub millard: Option<MillardCurveParams>,
+}
+
+/// A Millard 2012 muscle's curve parameters (OpenSim's `ActiveForceLengthCurve`,
+/// `ForceVelocityCurve` and `FiberForceLengthCurve` properties).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct MillardCurveParams {
+    /// Active force–length.
+    pub active: crate::millard::ActiveForceLengthParams,
+    /// Force–velocity.
+    pub velocity: crate::millard::ForceVelocityParams,
+    /// Passive (fiber) force–length.
+    pub passive: crate::millard::FiberForceLengthParams,
 }
 
 /// A named set of muscles.

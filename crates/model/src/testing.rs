@@ -65,6 +65,7 @@ fn muscle(name: &str, path: Vec<PathPointSpec>) -> MuscleSpec {
         curves: crate::CurveFamily::Thelen2003,
         path,
         wraps: vec![],
+        millard: None,
     }
 }
 
