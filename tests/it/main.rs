@@ -28,5 +28,6 @@ mod rigs;
 mod shared_data;
 mod spacetime;
 mod static_opt;
+mod static_opt_rajagopal;
 mod weakness;
 mod window;
