@@ -1,8 +1,9 @@
 //! Wrap objects: the geometry of OpenSim 4.6's `WrapCylinder` and `WrapSphere`, one straight
 //! path segment at a time, reproducing OpenSim's results: on the 250 segments of
 //! `tests/golden/golden_wrap.csv` (tools/golden/gen_wrap_golden.py) every decision agrees,
-//! lengths within 7e-13 m and tangent points within 7e-14 m (the worst at a near-tangent
-//! segment, where the points are ill-conditioned; typically 1e-15).
+//! lengths within 7e-13 m (the worst at a near-tangent segment, where the points are
+//! ill-conditioned) and tangent points within 8.4e-14 m (the worst a refinement, below, that
+//! runs 2 m along the axis, magnifying rounding); typically 1e-15.
 //!
 //! Everything here is in the wrap object's own frame (OpenSim's `translation` and
 //! `xyz_body_rotation`, body-fixed XYZ, relative to the body that carries the object): the
@@ -517,11 +518,18 @@ fn intersect_segment_plane(a: &V3, b: &V3, normal: &V3, d: f64) -> Option<V3> {
     Some(a + v * t)
 }
 
+/// The point of the cylinder's axis closest to `point`, as OpenSim's projection onto its axis
+/// line gives it: `(0, 0, z)` within 1e-15 m, which is exact enough unless `z` is that near 0,
+/// where a decision may depend on the sign or size of the rounded height (a `±z` quadrant's
+/// side, whether `p22` is the origin): there OpenSim's projection itself.
+fn axis_foot(point: &V3) -> V3 {
+    if point[2].abs() > 1e-14 { V3::new(0.0, 0.0, point[2]) } else { closest_on_line(point, &AXIS_POINT, &AXIS).0 }
+}
+
 /// Squared distance of `point` to the cylinder's axis.
 fn distance_squared_to_axis(point: &V3) -> f64 {
-    let d = AXIS_POINT - point;
-    let n = AXIS.normalize();
-    (d - n * d.dot(&n)).norm_squared()
+    // (OpenSim's distance to its axis line, the same to the last bit: that runs along z.)
+    point[0] * point[0] + point[1] * point[1]
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -569,8 +577,7 @@ fn cylinder(
         }
     }
 
-    let (p11, _) = closest_on_line(p1, &AXIS_POINT, &AXIS);
-    let (p22, _) = closest_on_line(p2, &AXIS_POINT, &AXIS);
+    let (p11, p22) = (axis_foot(p1), axis_foot(p2));
     let (r1a, r1b, p11_dist) = cylinder_candidates(p1, &p11, radius);
     let (r2a, r2b, p22_dist) = cylinder_candidates(p2, &p22, radius);
 
@@ -585,10 +592,12 @@ fn cylinder(
             }
         }
         let (r1am, r1bm, r2am, r2bm) = (r1a - p11, r1b - p11, r2a - p22, r2b - p22);
-        let alpha = acos(r1am.dot(&r2bm) / (r1am.norm() * r2bm.norm()));
-        let beta = acos(r1bm.dot(&r2am) / (r1bm.norm() * r2am.norm()));
+        // OpenSim compares the angles of the two pairings, `alpha > beta`, the `acos` of these
+        // (clamped): as `acos` decreases, that is `cos_alpha < cos_beta`.
+        let cos_alpha = (r1am.dot(&r2bm) / (r1am.norm() * r2bm.norm())).clamp(-1.0, 1.0);
+        let cos_beta = (r1bm.dot(&r2am) / (r1bm.norm() * r2am.norm())).clamp(-1.0, 1.0);
         let on = |v: &V3| dsign(v[axis]) == sign;
-        let gt = alpha > beta;
+        let gt = cos_alpha < cos_beta;
         // (true: r1a with r2b, false: r1b with r2a), far side
         let (a_pair, far) = match (on(&r1a), on(&r1b)) {
             (true, true) => {
@@ -643,12 +652,15 @@ fn cylinder(
     // point of the segment that divides it in the ratio of the points' distances to the axis.
     let t = p11_dist / (p11_dist + p22_dist);
     let mpt = p1 + (p2 - p1) * t;
+    // (OpenSim's projection onto the axis, not `axis_foot`: the estimate magnifies its
+    // rounding, below 1e-15 m in height, up to 1e-14 m in the tangent points' heights.)
     let (axis_pt, _) = closest_on_line(&mpt, &AXIS_POINT, &AXIS);
     let (l1, _) = unit_or_zero(&(p1 - axis_pt));
     let (l2, _) = unit_or_zero(&(p2 - axis_pt));
     let (normal, _) = unit_or_zero(&unit(&l1.cross(&l2)));
     let (vert1, _) = unit_or_zero(&AXIS.cross(&normal));
-    let (vert2, _) = unit_or_zero(&normal.cross(&AXIS));
+    // (OpenSim's `unit_or_zero(normal × AXIS)`, the same to the last bit.)
+    let vert2 = -vert1;
     let apex1 = axis_pt + vert1 * radius;
     let apex2 = axis_pt + vert2 * radius;
     let nearer1 = (mpt - apex1).norm_squared() < (mpt - apex2).norm_squared();
@@ -659,16 +671,18 @@ fn cylinder(
     let d = -p1[0] * normal[0] - p1[1] * normal[1] - p1[2] * normal[2];
     let r1p = intersect_segment_plane(&(r1 - AXIS * 10.0), &(r1 + AXIS * 10.0), &normal, d);
     let r2p = intersect_segment_plane(&(r2 - AXIS * 10.0), &(r2 + AXIS * 10.0), &normal, d);
-    // OpenSim projects onto the line through p11 along the *point* p22 (the axis, unless p22
-    // is the origin) and keeps the new point if it is nearer p22 (p11) than p11 (p22) is.
+    // OpenSim projects onto the line through p11 along the *point* p22 (the axis, where the
+    // projection is the foot, unless p22 is the origin, within `f64::EPSILON`: then it is p11)
+    // and keeps the new point if it is nearer p22 (p11) than p11 (p22) is.
+    let projected = |q: &V3| if p22[2].abs() >= f64::EPSILON { axis_foot(q) } else { p11 };
     if let Some(r1p) = r1p {
-        let (x, _) = closest_on_line(&r1p, &p11, &p22);
+        let x = projected(&r1p);
         if (x - p22).norm_squared() < (p11 - p22).norm_squared() {
             r1 = r1p;
         }
     }
     if let Some(r2p) = r2p {
-        let (x, _) = closest_on_line(&r2p, &p11, &p22);
+        let x = projected(&r2p);
         if (x - p11).norm_squared() < (p22 - p11).norm_squared() {
             r2 = r2p;
         }
@@ -693,41 +707,80 @@ fn cylinder(
 
 /// OpenSim 4.6's surface path between the tangent points (a helix piece): its length, after
 /// refining the points' heights if `refine`.
+///
+/// OpenSim recomputes the whole spiral at every refinement, but a refinement only slides `t1`
+/// and `t2` along the axis: their offsets from the axis, the angle `θ` between those offsets
+/// and the horizontal positions of the two surface samples a step aims at (which depend on
+/// the number of samples only) stay as they are. So those are computed once, the samples'
+/// again when their number changes, and each step works on the two heights alone, with
+/// OpenSim's formulas reduced to them: the same values to rounding (which a refinement that
+/// runs away along the axis magnifies, as it does OpenSim's).
 fn spiral(p1: &V3, p2: &V3, r1: &mut V3, r2: &mut V3, radius: f64, long_wrap: bool, refine: bool) -> f64 {
-    let sense = if long_wrap { -1.0 } else { 1.0 };
-    let mut refinements = 0;
-    loop {
-        let (r1a, _) = closest_on_line(r1, &AXIS_POINT, &AXIS);
-        let (r2a, _) = closest_on_line(r2, &AXIS_POINT, &AXIS);
-        let axial = r2a - r1a;
-        let u = (*r1 - r1a) / radius;
-        let v = (*r2 - r2a) / radius;
-        let short = acos(u.dot(&v) / (u.norm() * v.norm()));
-        // OpenSim 4.6 measures the angle about +z: negative when the short arc runs
-        // clockwise, and the long way round is 2π minus that signed angle.
-        let signed = if u[0] * v[1] - u[1] * v[0] >= 0.0 { short } else { -short };
-        let theta = if long_wrap { 2.0 * PI - signed } else { signed };
-        let x = radius * theta;
-        let y = axial.norm();
-        let length = (x * x + y * y).sqrt();
-        let samples = ((length / SURFACE_STEP) as u32).max(1);
-        if !refine || samples < 2 || refinements >= MAX_REFINEMENTS {
-            return length;
-        }
-        // The surface path's second sample from each end, as OpenSim 4.6 places them (the one
-        // near t2 from t1's axis point *after* t1's refinement).
-        let step = 1.0 / f64::from(samples);
-        let w1 = r1a + rotate_z(&u, sense * step * theta) * radius + axial * step;
-        let moved1 = refine_tangent_point(p1, r1, &w1);
-        let (r1a, _) = closest_on_line(r1, &AXIS_POINT, &AXIS);
-        let back = 1.0 - step;
-        let w2 = r1a + rotate_z(&u, sense * back * theta) * radius + axial * back;
-        let moved2 = refine_tangent_point(p2, r2, &w2);
-        if !(moved1 || moved2) {
-            return length;
-        }
-        refinements += 1;
+    // The points' offsets from their axis points, over the radius: horizontal. (As OpenSim
+    // computes it: near 0 and π, `acos` magnifies any rounding of its argument.)
+    let u = V3::new(r1[0], r1[1], 0.0) / radius;
+    let v = V3::new(r2[0], r2[1], 0.0) / radius;
+    let short = acos(u.dot(&v) / (u.norm() * v.norm()));
+    // OpenSim 4.6 measures the angle about +z: negative when the short arc runs clockwise, and
+    // the long way round is 2π minus that signed angle.
+    let signed = if u[0] * v[1] - u[1] * v[0] >= 0.0 { short } else { -short };
+    let theta = if long_wrap { 2.0 * PI - signed } else { signed };
+    let x = radius * theta;
+    if refine {
+        // OpenSim's surface samples turn `u` by a fraction of `turn`.
+        let turn = if long_wrap { -theta } else { theta };
+        (r1[2], r2[2]) = refined_heights(p1, p2, r1, r2, &(u * radius), turn, x);
     }
+    let rise = r2[2] - r1[2];
+    (x * x + rise * rise).sqrt()
+}
+
+/// OpenSim 4.6's refinement of the heights of `t1` and `t2` (`r1`, `r2`; `offset`: `t1`'s
+/// offset from the axis, `turn`: the signed angle by which the surface path turns it, `x`: the
+/// unrolled surface path's width): the new heights.
+fn refined_heights(p1: &V3, p2: &V3, r1: &V3, r2: &V3, offset: &V3, turn: f64, x: f64) -> (f64, f64) {
+    let (mut z1, mut z2) = (r1[2], r2[2]);
+    // OpenSim's number of samples of the surface path, `⌊length / SURFACE_STEP⌋` and at least
+    // 1, and the squared lengths that are sure to give it: those 1e-9 (far beyond rounding)
+    // inside its bounds, for which the square root is not needed.
+    let mut samples = 0;
+    let mut sure = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut step, mut first, mut second) = (0.0, Tangency::default(), Tangency::default());
+    for _ in 0..MAX_REFINEMENTS {
+        // The axial distance, before t1 moves (OpenSim's `axial` of this step).
+        let rise = z2 - z1;
+        let length2 = x * x + rise * rise;
+        if !(sure.0 <= length2 && length2 <= sure.1) {
+            let n = ((length2.sqrt() / SURFACE_STEP) as u32).max(1);
+            if n < 2 {
+                break;
+            }
+            let edge = |n: f64| (n * SURFACE_STEP).powi(2);
+            sure = (edge(f64::from(n)) * (1.0 + 1e-9), edge(f64::from(n) + 1.0) * (1.0 - 1e-9));
+            if n != samples {
+                // The surface path's second sample from each end, as OpenSim 4.6 places them:
+                // their horizontal positions.
+                samples = n;
+                step = 1.0 / f64::from(n);
+                first = Tangency::new(p1, r1, &rotate_z(offset, step * turn));
+                second = Tangency::new(p2, r2, &rotate_z(offset, (1.0 - step) * turn));
+            }
+        }
+        // The samples' heights: a fraction `step` of the way from t1 to t2, and `1 − step` of
+        // `rise` above t1 *after* t1's refinement (as OpenSim places the one near t2).
+        let moved1 = first.step(z1, (1.0 - step) * z1 + step * z2);
+        if let Some(z) = moved1 {
+            z1 = z;
+        }
+        let moved2 = second.step(z2, z1 + rise * (1.0 - step));
+        if let Some(z) = moved2 {
+            z2 = z;
+        }
+        if moved1.is_none() && moved2.is_none() {
+            break;
+        }
+    }
+    (z1, z2)
 }
 
 fn rotate_z(v: &V3, angle: f64) -> V3 {
@@ -735,28 +788,93 @@ fn rotate_z(v: &V3, angle: f64) -> V3 {
     V3::new(c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
 }
 
-/// OpenSim's tangency check at a tangent point `r` (reached from `p`, continued towards the
-/// surface sample `w`): if the two directions' angles to the axis differ by more than 0.1°,
-/// slide `r` along the axis 1.5 times towards where the line `p → w` passes it; returns whether
-/// it did.
-fn refine_tangent_point(p: &V3, r: &mut V3, w: &V3) -> bool {
-    let (pr, _) = unit_or_zero(&(*r - p));
-    let (rw, _) = unit_or_zero(&(w - *r));
-    let alpha = acos(pr.dot(&AXIS));
-    let omega = acos(rw.dot(&AXIS));
-    let off = (alpha - omega).abs() > TANGENCY_THRESHOLD;
-    if !off {
-        return false;
-    }
-    let (pa, _) = closest_on_line(p, r, &AXIS);
-    let (wa, _) = closest_on_line(w, r, &AXIS);
-    match intersect_lines(p, w, &pa, &wa) {
-        Some((_, _, q)) => {
-            *r += (q - *r) * 1.5;
-            true
+/// OpenSim's refinement of a tangent point `r` reached from `p` and continued towards a surface
+/// sample `w` (its tangency check and step), for `r` and `w` that move along the axis only:
+/// what does not depend on their heights.
+#[derive(Clone, Copy, Debug, Default)]
+struct Tangency {
+    /// The height of `p`.
+    p_z: f64,
+    /// `|r − p|` horizontally.
+    in_h: f64,
+    /// `|w − r|` horizontally.
+    out_h: f64,
+    /// Whether either is below `f64::EPSILON`, so that a direction may be a zero vector.
+    short: bool,
+    /// `in_h cos T`, for OpenSim's tolerance `T` ([`TANGENCY_THRESHOLD`]).
+    in_cos: f64,
+    /// `out_h cos T`.
+    out_cos: f64,
+    /// `in_h out_h sin T`.
+    both_sin: f64,
+    /// OpenSim takes the line `p → w` for parallel to the axis when `(w − p)²` vertically
+    /// reaches this, `h² / ROUNDOFF_ERROR − h²` for `h = |w − p|` horizontally (its test is
+    /// `h² ≤ ROUNDOFF_ERROR |w − p|²`).
+    parallel: f64,
+    /// `1.5 at`, where `at` is where the line `p → w` passes nearest the vertical through `r`,
+    /// as a fraction of `w − p` (their common perpendicular is horizontal, so that is where the
+    /// line's horizontal projection passes nearest `r`'s).
+    toward_w: f64,
+    /// `1.5 (1 − at) p_z`.
+    from_p: f64,
+}
+
+impl Tangency {
+    /// For the points `p`, `r` and `w` (the heights of `r` and `w` are not used).
+    fn new(p: &V3, r: &V3, w: &V3) -> Self {
+        let horizontal = |a: &V3, b: &V3| (b[0] - a[0], b[1] - a[1]);
+        let (pr, rw, pw) = (horizontal(p, r), horizontal(r, w), horizontal(p, w));
+        let chord_h2 = pw.0 * pw.0 + pw.1 * pw.1;
+        let at = (pr.0 * pw.0 + pr.1 * pw.1) / chord_h2;
+        let (in_h, out_h) = ((pr.0 * pr.0 + pr.1 * pr.1).sqrt(), (rw.0 * rw.0 + rw.1 * rw.1).sqrt());
+        let (threshold_sin, threshold_cos) = TANGENCY_THRESHOLD.sin_cos();
+        Tangency {
+            p_z: p[2],
+            in_h,
+            out_h,
+            short: in_h < f64::EPSILON || out_h < f64::EPSILON,
+            in_cos: in_h * threshold_cos,
+            out_cos: out_h * threshold_cos,
+            both_sin: in_h * out_h * threshold_sin,
+            parallel: chord_h2 / ROUNDOFF_ERROR - chord_h2,
+            toward_w: 1.5 * at,
+            from_p: 1.5 * (1.0 - at) * p[2],
         }
-        // p and w at one height: OpenSim reads an unset vector here; leave r.
-        None => false,
+    }
+
+    /// OpenSim's step for `r` at height `z` and `w` at `w_z`: if the angles of `r − p` and
+    /// `w − r` to the axis differ by more than 0.1°, `r`'s new height, 1.5 times the way to
+    /// where the line `p → w` passes it; `None` if `r` stays.
+    fn step(&self, z: f64, w_z: f64) -> Option<f64> {
+        // The directions `r − p` and `w − r` as (horizontal, vertical) lengths, `(in_h, v1)`
+        // and `(out_h, v2)`: OpenSim's angles to the axis are their `atan2(h, v)`, which differ
+        // by more than `T` when `|h1 v2 − v1 h2| cos T > (v1 v2 + h1 h2) sin T` (the
+        // difference's sine and cosine times the two lengths). OpenSim (the `acos` of a unit
+        // vector's z) gives a zero vector the angle π/2, a horizontal direction's.
+        let (v1, v2) = (z - self.p_z, w_z - z);
+        let off = if self.short {
+            let direction =
+                |h: f64, v: f64| if h * h + v * v < f64::EPSILON * f64::EPSILON { (1.0, 0.0) } else { (h, v) };
+            let ((h1, v1), (h2, v2)) = (direction(self.in_h, v1), direction(self.out_h, v2));
+            let (sin_t, cos_t) = TANGENCY_THRESHOLD.sin_cos();
+            (h1 * v2 - v1 * h2).abs() * cos_t > (v1 * v2 + h1 * h2) * sin_t
+        } else {
+            // (No zero vector: the same with the horizontal lengths' products made once.)
+            (self.in_cos * v2 - v1 * self.out_cos).abs() > v1 * v2 * TANGENCY_THRESHOLD.sin() + self.both_sin
+        };
+        if !off {
+            return None;
+        }
+        // OpenSim intersects the line p → w with the vertical through r; it finds none (and
+        // leaves r) when they are parallel or p and w are at one height (it then reads an
+        // unset vector; this includes p = w).
+        let rise = w_z - self.p_z;
+        if rise * rise >= self.parallel || rise.abs() < f64::EPSILON {
+            return None;
+        }
+        // There, at `q = p_z + at (w_z − p_z)`, the line passes; `z + 1.5 (q − z)`, written so
+        // that `w_z` enters through one product and one sum.
+        Some((self.from_p - 0.5 * z) + self.toward_w * w_z)
     }
 }
 
