@@ -8,7 +8,8 @@ use sinew::static_opt::{SoRun, static_optimization};
 
 use crate::common::shared;
 
-fn corr(a: &[f64], b: &[f64]) -> f64 {
+/// Pearson correlation of two equally long series.
+pub(crate) fn corr(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len() as f64;
     let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
     let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
@@ -17,7 +18,8 @@ fn corr(a: &[f64], b: &[f64]) -> f64 {
     cov / (va * vb).sqrt()
 }
 
-fn rms(a: &[f64], b: &[f64]) -> f64 {
+/// RMS difference of two equally long series.
+pub(crate) fn rms(a: &[f64], b: &[f64]) -> f64 {
     (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
 }
 

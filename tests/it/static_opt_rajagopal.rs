@@ -28,6 +28,7 @@ use sinew::states::{MotionStates, states_from_long_table};
 use sinew::static_opt::static_optimization;
 
 use crate::common::{golden, shared, table};
+use crate::static_opt::{corr, rms};
 
 const PELVIS: [&str; 6] = ["pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz"];
 /// The residual actuators' optimal force, as in the generator.
@@ -37,19 +38,6 @@ const MIN_ACTIVATION: f64 = 0.01;
 /// Effort weight ε: effort against squared residuals in N²·m², so residuals cost about
 /// 1e3 times more than in the default (ε = 1).
 const EFFORT: f64 = 1e-3;
-
-fn corr(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len() as f64;
-    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
-    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
-    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
-    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
-    cov / (va * vb).sqrt()
-}
-
-fn rms(a: &[f64], b: &[f64]) -> f64 {
-    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
-}
 
 struct Inputs {
     model: Model,

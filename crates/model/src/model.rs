@@ -842,7 +842,6 @@ impl ModelSpec {
     }
 
     fn compile_wrap_objects(&self, bodies: &[Body]) -> Result<Vec<WrapObject>, ModelError> {
-        use crate::spec::WrapShapeSpec;
         use crate::wrap::{WrapGeometry, WrapShape};
         check_unique("wrap object", self.wrap_objects.iter().map(|w| w.name.as_str()))?;
         let mut out = Vec::with_capacity(self.wrap_objects.len());
@@ -868,11 +867,11 @@ impl ModelSpec {
                 }
             };
             let shape = match w.shape {
-                WrapShapeSpec::Cylinder { radius, length } => {
+                WrapShape::Cylinder { radius, length } => {
                     WrapShape::Cylinder { radius: positive("radius", radius)?, length: positive("length", length)? }
                 }
-                WrapShapeSpec::Sphere { radius } => WrapShape::Sphere { radius: positive("radius", radius)? },
-                WrapShapeSpec::Ellipsoid { radii } => WrapShape::Ellipsoid {
+                WrapShape::Sphere { radius } => WrapShape::Sphere { radius: positive("radius", radius)? },
+                WrapShape::Ellipsoid { radii } => WrapShape::Ellipsoid {
                     radii: [
                         positive("dimensions", radii[0])?,
                         positive("dimensions", radii[1])?,

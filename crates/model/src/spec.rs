@@ -83,28 +83,10 @@ impl WrapTangents {
     }
 }
 
-/// The shape of a wrap object, in its own frame (a cylinder's axis is its z).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
-pub enum WrapShapeSpec {
-    /// OpenSim's `WrapCylinder`: radius and length \[m\], centred on the frame's origin.
-    Cylinder {
-        /// Radius \[m\], > 0.
-        radius: f64,
-        /// Length along z \[m\] (OpenSim draws it; see [`crate::wrap`] for its use).
-        length: f64,
-    },
-    /// OpenSim's `WrapSphere`: radius \[m\], centred on the frame's origin.
-    Sphere {
-        /// Radius \[m\], > 0.
-        radius: f64,
-    },
-    /// OpenSim's `WrapEllipsoid`: semi-axes along x, y, z \[m\] (its `dimensions`).
-    Ellipsoid {
-        /// Semi-axes \[m\], each > 0.
-        radii: [f64; 3],
-    },
-}
+/// The shape of a wrap object, in its own frame (a cylinder's axis is its z): the model's own
+/// [`crate::wrap::WrapShape`] (serialized with a `type` tag: `cylinder`, `sphere`,
+/// `ellipsoid`); [`ModelSpec::compile`] checks its sizes are finite and positive.
+pub type WrapShapeSpec = crate::wrap::WrapShape;
 
 /// A wrap object fixed on a body (OpenSim's `WrapCylinder`, `WrapSphere`, `WrapEllipsoid`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

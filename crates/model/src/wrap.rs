@@ -257,7 +257,8 @@ impl fmt::Display for Quadrant {
 }
 
 /// The shape of a wrap object, in its own frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
 pub enum WrapShape {
     /// OpenSim's `WrapCylinder`: axis along local z, centred on the origin.
     Cylinder {
