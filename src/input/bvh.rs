@@ -370,7 +370,19 @@ const ARM_DEFAULT_PULL: f64 = 3e-4;
 /// The second stage of each frame's fit when the arms have targets: the elbows and wrists alone,
 /// every other coordinate held at the first stage's pose (weights, regularization and
 /// reference swapped in place: no allocation per frame).
+///
+/// The targets are the clip's arm directions, not its joint positions: a clip's shoulders sit
+/// elsewhere on its torso than the model's, and its bones have other lengths (the CMU rigs'
+/// forearms are 0.18 m, a third shorter than an anatomical forearm), so the elbow is aimed from
+/// the model's shoulder along the clip's upper arm, the wrist from there along its forearm, at
+/// the model's segment lengths. Aimed at the clip's positions, the CMU kick's elbows missed by
+/// 0.14–0.17 m RMS on the full-body model (0.19–0.22 m on Rajagopal 2016).
 struct ArmStage {
+    /// Per arm: the shoulder, elbow and wrist point targets and the model's upper-arm and
+    /// forearm lengths (shoulder to elbow, elbow to wrist joint centre) \[m\].
+    chains: Vec<([usize; 3], [f64; 2])>,
+    /// Forward kinematics of the first stage's pose (the model's shoulders).
+    kin: sinew_model::Data,
     /// Point weights of the first stage (arms 0) and of the second (arms only).
     first: Vec<f64>,
     second: Vec<f64>,
@@ -384,12 +396,21 @@ struct ArmStage {
 }
 
 impl ArmStage {
-    fn new(model: &Model, solver: &IkSolver, arm_points: &[usize]) -> Option<Self> {
+    fn new(model: &Model, solver: &IkSolver, arm_points: &[usize], arm_chains: &[[usize; 3]]) -> Option<Self> {
         if arm_points.is_empty() {
             return None;
         }
         let first: Vec<f64> = solver.points.iter().map(|p| p.weight).collect();
-        let second = (0..first.len()).map(|k| if arm_points.contains(&k) { ARM_TARGET_WEIGHT } else { 0.0 }).collect();
+        let aimed = |k: usize| arm_chains.iter().any(|c| c[1] == k || c[2] == k);
+        let second = (0..first.len()).map(|k| if aimed(k) { ARM_TARGET_WEIGHT } else { 0.0 }).collect();
+        let mut kin = sinew_model::Data::new(model);
+        sinew_model::forward_kinematics(model, &mut kin, model.default_q().as_slice());
+        let at = |k: usize| {
+            let p = &solver.points[k];
+            sinew_model::kinematics::body_point_in_world(&kin, p.body, &p.local)
+        };
+        let chains =
+            arm_chains.iter().map(|c| (*c, [(at(c[1]) - at(c[0])).norm(), (at(c[2]) - at(c[1])).norm()])).collect();
         // The arms' coordinates: those of the joints below a humerus.
         let humeri: Vec<_> = ARM_BODIES.iter().filter_map(|b| model.body_id(b[0])).collect();
         let below_humerus = |mut b: sinew_model::BodyId| loop {
@@ -410,6 +431,8 @@ impl ArmStage {
             }
         }
         Some(Self {
+            chains,
+            kin,
             first,
             second,
             orientations: solver.orientations.iter().map(|o| o.weight).collect(),
@@ -420,14 +443,27 @@ impl ArmStage {
     }
 
     /// Fits the arms from the first stage's `q`, then restores the first stage's settings.
+    /// The elbow and wrist entries of `positions` are replaced by the aimed targets (the fit's
+    /// errors are measured against them; a shoulder's entry stays the clip's, so its error is
+    /// how far the clip's shoulder sits from the model's).
     fn solve(
         &mut self,
         model: &Model,
         solver: &mut IkSolver,
         q: &mut [f64],
-        positions: &[Vector3<f64>],
+        positions: &mut [Vector3<f64>],
         rotations: &[Matrix3<f64>],
     ) {
+        sinew_model::forward_kinematics(model, &mut self.kin, q);
+        for ([s, e, w], [upper, fore]) in &self.chains {
+            let p = &solver.points[*s];
+            let shoulder = sinew_model::kinematics::body_point_in_world(&self.kin, p.body, &p.local);
+            let (clip_upper, clip_fore) = (positions[*e] - positions[*s], positions[*w] - positions[*e]);
+            if let (Some(u), Some(f)) = (clip_upper.try_normalize(1e-9), clip_fore.try_normalize(1e-9)) {
+                positions[*e] = shoulder + u * *upper;
+                positions[*w] = positions[*e] + f * *fore;
+            }
+        }
         for (p, w) in solver.points.iter_mut().zip(&self.second) {
             p.weight = *w;
         }
@@ -537,6 +573,9 @@ struct Targets {
     orientation_sources: Vec<(usize, Matrix3<f64>)>,
     /// The point targets of the arms (fitted in a second stage, weight 0 in the first).
     arm_points: Vec<usize>,
+    /// Per arm, its shoulder, elbow and wrist point targets: the elbow and wrist are aimed
+    /// from the model's shoulder along the clip's upper arm and forearm (see [`ArmStage`]).
+    arm_chains: Vec<[usize; 3]>,
 }
 
 impl Targets {
@@ -584,15 +623,23 @@ impl Targets {
         // differently on its torso than the model's, cannot tilt the trunk. They do not count
         // in the fit's RMS error, which measures the legs and the pelvis.
         let mut arm_points = Vec::new();
+        let mut arm_chains = Vec::new();
         for side in 0..2 {
             let bodies = ARM_BODIES[side].map(|n| model.body_id(n));
-            let (Some(joints), [Some(_), Some(elbow), Some(hand)]) = (rig.arms[side], bodies) else { continue };
-            for (body, joint, label) in [(elbow, joints[1], "elbow"), (hand, joints[2], "wrist")] {
+            let (Some(joints), [Some(humerus), Some(elbow), Some(hand)]) = (rig.arms[side], bodies) else { continue };
+            let mut chain = [0; 3];
+            for (k, (body, joint, label)) in
+                [(humerus, joints[0], "shoulder"), (elbow, joints[1], "elbow"), (hand, joints[2], "wrist")]
+                    .into_iter()
+                    .enumerate()
+            {
                 let local = model.joints()[body.index() - 1].frame_from_child.inverse().translation.vector;
+                chain[k] = points.len();
                 arm_points.push(points.len());
                 points.push(PointTarget { body, local, weight: 0.0 });
                 sources.push((Source::Joint(joint), false, format!("{label}_{}", side_name(side))));
             }
+            arm_chains.push(chain);
         }
         // Orientations: pelvis and torso from the hips and chest; each heel from its ankle, so
         // that a foot stays the right way up (three nearly collinear points do not fix its roll).
@@ -637,7 +684,7 @@ impl Targets {
             orientations.push(OrientationTarget { body, weight });
             orientation_sources.push((joint, cal.rotations[joint].transpose() * default));
         }
-        Ok(Self { points, orientations, sources, orientation_sources, arm_points })
+        Ok(Self { points, orientations, sources, orientation_sources, arm_points, arm_chains })
     }
 
     /// The point targets' positions in a converted frame.
@@ -734,7 +781,7 @@ fn fit_frames(
     let mut positions = vec![Vector3::zeros(); sources.len()];
     let mut rotations = vec![Matrix3::identity(); targets.orientation_sources.len()];
     let mut kin_err = sinew_model::Data::new(model);
-    let mut arms = ArmStage::new(model, solver, &targets.arm_points);
+    let mut arms = ArmStage::new(model, solver, &targets.arm_points, &targets.arm_chains);
     // A window starts its fit up to 2 s early (not recorded), so that it settles into the pose
     // the whole clip's fit would have reached there.
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -776,7 +823,7 @@ fn fit_frames(
         }
         solver.solve(model, &mut q, &positions, &rotations);
         if let Some(a) = &mut arms {
-            a.solve(model, solver, &mut q, &positions, &rotations);
+            a.solve(model, solver, &mut q, &mut positions, &rotations);
         }
         if f < start {
             qs.push(q.clone()); // for the warm start only; dropped below

@@ -14,6 +14,7 @@ mod common;
 mod contacts;
 mod dynamics_checks;
 mod experiments;
+mod fullbody;
 mod golden_id;
 mod golden_model;
 mod golden_models;

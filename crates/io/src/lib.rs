@@ -127,15 +127,37 @@ pub fn gait2392() -> ModelSpec {
         .expect("the embedded gait2392 model is valid")
 }
 
-/// Loads a model from a path (`.osim` or the project's `.json`) or the word `gait2392`. The
+/// The embedded full-body model file (see `assets/models/CREDITS.md`).
+pub const FULLBODY_JSON: &str = include_str!("../../../assets/models/fullbody.json");
+
+/// Sinew's full-body model: gait2392's legs and trunk with two muscle-driven arms (arm26's
+/// geometry, muscles and wrapping, mirrored for the left arm; de Leva's segment mass
+/// properties), 31 coordinates and 104 muscles, as built by
+/// [`sinew_model::fullbody::with_arms`] and embedded in the library.
+///
+/// Credit (CC BY 3.0): gait2392 as [`gait2392`]; arm26 by the OpenSim team (Reinbolt, Seth,
+/// Habib, Hamner) after Holzbaur; de Leva (1996); see [`ModelSpec::credits`].
+///
+/// # Panics
+/// Never in a released build: the embedded file is checked by the crate's tests.
+#[must_use]
+pub fn fullbody() -> ModelSpec {
+    model_from_json(FULLBODY_JSON, Path::new("assets/models/fullbody.json"))
+        .expect("the embedded full-body model is valid")
+}
+
+/// Loads a model from a path (`.osim` or the project's `.json`) or the word `gait2392` or
+/// `fullbody` (the embedded models). The
 /// file is read with [`read_text`] (regular files of at most [`MAX_INPUT_BYTES`]).
 ///
 /// # Errors
 /// [`ImportError`] for unreadable, non-regular, too large or invalid files, or an unknown
 /// extension.
 pub fn load_model(name_or_path: &str) -> Result<ModelSpec, ImportError> {
-    if name_or_path == "gait2392" {
-        return Ok(gait2392());
+    match name_or_path {
+        "gait2392" => return Ok(gait2392()),
+        "fullbody" => return Ok(fullbody()),
+        _ => {}
     }
     let path = Path::new(name_or_path);
     match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
@@ -144,7 +166,8 @@ pub fn load_model(name_or_path: &str) -> Result<ModelSpec, ImportError> {
         _ => Err(ImportError::Table {
             path: path.to_owned(),
             line: 0,
-            message: "unknown model format: expected `gait2392`, a .osim or a Sinew .json model file".to_owned(),
+            message: "unknown model format: expected `gait2392`, `fullbody`, a .osim or a Sinew .json model file"
+                .to_owned(),
         }),
     }
 }

@@ -25,6 +25,7 @@
 pub mod contact;
 mod error;
 pub mod fatigue;
+pub mod fullbody;
 pub mod function;
 pub mod hill;
 pub mod kinematics;

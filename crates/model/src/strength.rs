@@ -23,21 +23,34 @@ impl ModelSpec {
     /// Adds Sinew's standard groups where they are missing:
     ///
     /// * `right_leg` / `left_leg`: muscles with at least one path point on a body whose name
-    ///   ends in `_r` / `_l` (gait2392's femur, tibia, talus, calcn, toes);
-    /// * `trunk`: muscles with no point on either leg;
+    ///   ends in `_r` / `_l` (gait2392's femur, tibia, talus, calcn, toes) and none on an arm;
+    /// * `right_arm` / `left_arm`: muscles with a point on an arm body of that side (a name
+    ///   starting with `humerus`, `ulna`, `radius`, `hand`, `scapula` or `clavicle`);
+    /// * `trunk`: muscles with no point on either leg or arm;
     /// * `hip_flexors_r`, `hip_extensors_r`, `knee_extensors_r`, `plantarflexors_r`, ... (see
     ///   [`STANDARD_ALIASES`]) copied from OpenSim's `R_hip_flex`, `R_hip_ext`, ... groups when
     ///   the model has them (and the `_l`/`L_` counterparts).
     pub fn add_standard_groups(&mut self) {
-        let on_side = |m: &crate::spec::MuscleSpec, suffix: &str| m.path.iter().any(|p| p.body.ends_with(suffix));
+        const ARM_BODIES: [&str; 6] = ["humerus", "ulna", "radius", "hand", "scapula", "clavicle"];
+        let arm_body = |b: &str| ARM_BODIES.iter().any(|a| b.starts_with(a));
+        let on_arm = |m: &crate::spec::MuscleSpec, suffix: &str| {
+            m.path.iter().any(|p| arm_body(&p.body) && p.body.ends_with(suffix))
+        };
+        let on_side = |m: &crate::spec::MuscleSpec, suffix: &str| {
+            !on_arm(m, "_r") && !on_arm(m, "_l") && m.path.iter().any(|p| p.body.ends_with(suffix))
+        };
         let mut new_groups = Vec::new();
-        let right: Vec<String> = self.muscles.iter().filter(|m| on_side(m, "_r")).map(|m| m.name.clone()).collect();
-        let left: Vec<String> = self.muscles.iter().filter(|m| on_side(m, "_l")).map(|m| m.name.clone()).collect();
-        let trunk: Vec<String> =
-            self.muscles.iter().filter(|m| !on_side(m, "_r") && !on_side(m, "_l")).map(|m| m.name.clone()).collect();
+        let named = |keep: &dyn Fn(&crate::spec::MuscleSpec) -> bool| -> Vec<String> {
+            self.muscles.iter().filter(|m| keep(m)).map(|m| m.name.clone()).collect()
+        };
+        let right = named(&|m| on_side(m, "_r"));
+        let left = named(&|m| on_side(m, "_l"));
+        let trunk = named(&|m| !on_side(m, "_r") && !on_side(m, "_l") && !on_arm(m, "_r") && !on_arm(m, "_l"));
         new_groups.push(("right_leg".to_owned(), right));
         new_groups.push(("left_leg".to_owned(), left));
         new_groups.push(("trunk".to_owned(), trunk));
+        new_groups.push(("right_arm".to_owned(), named(&|m| on_arm(m, "_r"))));
+        new_groups.push(("left_arm".to_owned(), named(&|m| on_arm(m, "_l"))));
         for (ours, theirs) in STANDARD_ALIASES {
             for (side, prefix) in [("r", "R"), ("l", "L")] {
                 let source = format!("{prefix}_{theirs}");

@@ -21,6 +21,20 @@ pub enum ModelCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Build Sinew's full-body model: a legs-and-trunk model (gait2392) with two arms from an
+    /// arm26-like model (the right arm as given, the left its mirror image) and de Leva's
+    /// segment masses; `assets/models/fullbody.json` is this command's output.
+    WithArms {
+        /// The legs and trunk: a .osim file, a Sinew .json model, or `gait2392`.
+        #[arg(long, default_value = "gait2392")]
+        legs: String,
+        /// The arm: OpenSim's arm26.osim (or a model laid out as it is).
+        #[arg(long)]
+        arm: String,
+        /// Output .json file.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 /// Runs `sinew model …`.
@@ -53,6 +67,22 @@ pub fn run(command: ModelCommand) -> Result<()> {
             };
             sinew::io::write_model_json(&spec, &out)?;
             eprintln!("wrote {}", out.display());
+        }
+        ModelCommand::WithArms { legs, arm, out } => {
+            check_outputs(&[Path::new(&legs), Path::new(&arm)], &[("--out", &out, JSON)])?;
+            let legs_spec = load_spec(&legs)?;
+            let arm_spec = load_spec(&arm)?;
+            let spec = sinew::model::fullbody::with_arms(&legs_spec, &arm_spec)
+                .with_context(|| format!("attaching the arms of `{arm}` to `{legs}`"))?;
+            let model = spec.compile().context("compiling the full-body model")?;
+            sinew::io::write_model_json(&spec, &out)?;
+            eprintln!(
+                "wrote {} ({} coordinates, {} muscles, {} actuators)",
+                out.display(),
+                model.nq(),
+                model.nmuscles(),
+                spec.actuators.len()
+            );
         }
     }
     Ok(())
