@@ -63,12 +63,15 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-/// The models people use (issue 16), read from `../shared/data/opensim/models/` when present:
+/// The models people use (issue 16), read from `../shared/data/opensim/models/` when present,
+/// and the embedded full-body model:
 /// muscle geometry (lengths, moment arms, speeds) and the muscles' length Hessian (the
 /// spacetime problem's per-frame muscle derivative) at the default pose.
 fn larger_models(c: &mut Criterion) {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/opensim/models");
     let mut g = c.benchmark_group("models");
+    // Sinew's embedded full-body model (gait2392 with arm26's arms; no ../shared needed).
+    bench_model(&mut g, &sinew::io::fullbody().compile().unwrap(), "fullbody");
     for file in [
         "gait10dof18musc.osim",
         "leg6dof9musc.osim",

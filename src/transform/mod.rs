@@ -71,6 +71,10 @@ pub struct TransformOptions {
     /// frames beside a stance where the residual stays high and the foot is low become stance.
     /// Default 0 (off); 5 lowers the CMU jump's residual RMS from 6.1 to 2.5 N·m.
     pub stance_replans: usize,
+    /// The part of the motion every pass's [`Signature`] describes, as phases `[p0, p1]` of
+    /// its duration (`None`: all of it). [`transform_window`] sets it to the window inside its
+    /// padding, so that each repetition's signature, not only the last pass's, is the window's.
+    pub signature_phase: Option<[f64; 2]>,
 }
 
 impl Default for TransformOptions {
@@ -88,7 +92,25 @@ impl Default for TransformOptions {
             contact: sinew_dynamics::ContactThresholds::default(),
             contact_edge: 0.0,
             stance_replans: 0,
+            signature_phase: None,
         }
+    }
+}
+
+/// The signature of `motion`'s part `options.signature_phase` (all of it when `None`).
+fn pass_signature(
+    model: &Model,
+    motion: &Motion,
+    phase: Option<[f64; 2]>,
+    options: &SpacetimeOptions,
+) -> Result<Signature, TransformError> {
+    match phase {
+        Some([p0, p1]) if p0 > 1e-9 || p1 < 1.0 - 1e-9 => {
+            let part = crate::input::crop(motion, p0 * motion.duration, (p1 * motion.duration).min(motion.duration))
+                .map_err(|e| SpacetimeError::Motion(format!("the signature's part of the motion: {e}")))?;
+            Ok(signature(model, &part, options)?)
+        }
+        _ => Ok(signature(model, motion, options)?),
     }
 }
 
@@ -265,7 +287,7 @@ fn first_pass(
     } else {
         (sol, frames)
     };
-    let sig = signature(model0, &sol.motion, &opts)?;
+    let sig = pass_signature(model0, &sol.motion, options.signature_phase, &opts)?;
     passes.push(pass_report(name, &sol, sig, 1.0, 1.0, &frames, model0, problem.duration0()));
     Ok(FirstPass {
         stopped: sol.status == Status::Cancelled,
@@ -343,7 +365,7 @@ fn second_passes(
         let sol = optimize(&problem, &x, &mut obs)?;
         stopped |= sol.status == Status::Cancelled;
         let (_, frames) = problem.frame_results(&sol.x)?;
-        let sig = signature(&model, &sol.motion, &opts)?;
+        let sig = pass_signature(&model, &sol.motion, options.signature_phase, &opts)?;
         #[allow(clippy::cast_precision_loss)]
         let mean_cap = caps.iter().sum::<f64>() / nm.max(1) as f64;
         let min_cap = caps.iter().copied().fold(1.0, f64::min);

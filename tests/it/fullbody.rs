@@ -185,3 +185,32 @@ fn fullbody_groups_offer_the_arms_and_keep_the_legs() {
         assert_eq!(g.muscles, group(name).muscles, "{name}");
     }
 }
+
+/// `wrapped_muscle_kinematics` (a few wrapped muscles at a pose, for the central differences of
+/// wrapped paths) gives those muscles exactly what `muscle_kinematics` gives them.
+#[test]
+fn wrapped_muscle_kinematics_of_a_subset_is_bit_identical() {
+    let model = fullbody();
+    let wrapped: Vec<usize> = (0..model.nmuscles()).filter(|&m| !model.muscles()[m].wraps.is_empty()).collect();
+    let names: Vec<&str> = wrapped.iter().map(|&m| model.muscles()[m].name.as_str()).collect();
+    assert_eq!(wrapped.len(), 10, "five wrapped muscles per arm: {names:?}");
+    let (mut all, mut some) = (Data::new(&model), Data::new(&model));
+    for k in 0..50 {
+        let x = f64::from(k) / 50.0;
+        let mut q: Vec<f64> = model.default_q().iter().copied().collect();
+        let v: Vec<f64> = (0..model.nv()).map(|c| (c as f64 * 0.37 + x).sin()).collect();
+        for (c, name) in
+            ["arm_flex_r", "arm_add_r", "arm_rot_r", "elbow_flex_r", "arm_flex_l", "elbow_flex_l"].iter().enumerate()
+        {
+            q[model.coordinate_id(name).unwrap().index()] = 1.8 * (x * (c as f64 + 1.3)).sin().abs();
+        }
+        muscle_kinematics(&model, &mut all, &q, &v);
+        let subset = &wrapped[k as usize % 3..];
+        sinew::model::kinematics::wrapped_muscle_kinematics(&model, &mut some, &q, &v, subset);
+        for &m in subset {
+            assert_eq!(all.mt_length[m].to_bits(), some.mt_length[m].to_bits(), "pose {k} muscle {m}");
+            assert_eq!(all.mt_speed[m].to_bits(), some.mt_speed[m].to_bits(), "pose {k} muscle {m}");
+            assert!(all.moment_arm.column(m) == some.moment_arm.column(m), "pose {k} muscle {m}");
+        }
+    }
+}

@@ -297,3 +297,30 @@ fn issue_13_cli_window_writes_the_window() {
     assert!((w.padded[0] - 0.15).abs() < 1e-9 && (w.padded[1] - 1.65).abs() < 1e-9, "{:?}", w.padded);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every repetition's signature describes the window, not the padded span: repetition 1 of a
+/// two-repetition window run has the signature a one-repetition run reports for its last pass
+/// (the same optimization), measured over the window's duration.
+#[test]
+fn issue_16_every_repetition_s_signature_is_the_window_s() {
+    let walk = walk();
+    let reps = |count: usize| Conditions {
+        repetitions: Some(sinew::transform::Repetitions {
+            count,
+            rest: 1.0,
+            model: sinew::model::fatigue::FatigueModel::ThreeCompartment,
+            fatigability: 10.0,
+        }),
+        ..Conditions::default()
+    };
+    let o = TransformOptions { iterations: 20, first_pass_iterations: 20, ..options() };
+    let run = |c: &Conditions| {
+        transform_window(&walk.spec, &walk.motion, WINDOW, WINDOW_PADDING, c, &o, &mut |_| Control::Continue).unwrap()
+    };
+    let (one, two) = (run(&reps(1)), run(&reps(2)));
+    let (a, b) = (&one.report.passes[1], &two.report.passes[1]);
+    assert_eq!((a.name.as_str(), b.name.as_str()), ("repetition 1", "repetition 1"));
+    assert_eq!(a.signature, b.signature, "repetition 1 is measured alike whether or not it is the last pass");
+    let inner = (WINDOW.1 - WINDOW.0, two.report.passes[1].signature.duration);
+    assert!((inner.0 - inner.1).abs() < 0.02, "the signature spans the window: {inner:?}");
+}

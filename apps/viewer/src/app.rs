@@ -236,7 +236,7 @@ impl App {
     /// the current model.
     fn open(&mut self, name: &str) {
         if name.is_empty() {
-            self.state.error("type a file path (or walk, kick_front, kick_side, gait2392) first");
+            self.state.error("type a file path (or walk, kick_front, kick_side, gait2392, fullbody) first");
         } else if is_model(name) {
             self.open_model(name);
         } else if !Path::new(name).exists() && !sinew::input::motion_file::is_embedded(name) {

@@ -92,7 +92,7 @@ impl Input {
     }
 }
 
-/// Loads a model by name (`gait2392`) or path (`.osim`, Sinew `.json`).
+/// Loads a model by name (`gait2392`, `fullbody`) or path (`.osim`, Sinew `.json`).
 ///
 /// # Errors
 /// Unreadable or invalid files, with the reason.
@@ -109,7 +109,7 @@ pub fn is_model(name: &str) -> bool {
     match extension(path).as_deref() {
         Some("osim") => true,
         Some("json") => std::fs::read_to_string(path).is_ok_and(|t| !t.contains("\"sinew-motion\"")),
-        _ => name == "gait2392",
+        _ => name == "gait2392" || name == "fullbody",
     }
 }
 

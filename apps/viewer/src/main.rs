@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use sinew_viewer::screenshot::{ScreenshotOptions, write_screenshot};
 
-const USAGE: &str = "usage: sinew-viewer [--screenshot OUT.png [--motion M] [--model MODEL] [--time T] [--size WxH] [--transform [CONDITIONS.json]]]";
+const USAGE: &str = "usage: sinew-viewer [--screenshot OUT.png [--motion M] [--model MODEL] [--time T] [--size WxH] [--yaw DEG] [--transform [CONDITIONS.json]]]";
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -29,6 +29,7 @@ fn main() -> Result<()> {
                 let (w, h) = v.split_once('x').context("--size: WxH")?;
                 o.size = [w.parse().context("--size width")?, h.parse().context("--size height")?];
             }
+            "--yaw" => o.yaw_deg = Some(value("--yaw")?.parse().context("--yaw: a number of degrees")?),
             "--transform" => {
                 let file = if it.peek().is_some_and(|n| !n.starts_with("--")) {
                     it.next().unwrap_or_default()

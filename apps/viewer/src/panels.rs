@@ -95,7 +95,7 @@ pub fn file_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         ui.strong("Sinew");
         ui.separator();
         let (path, entered) = path_field(ui, "Path", "", 320.0);
-        if ui.button("Open").on_hover_text("A motion (.json, .bvh, .mot/.sto, walk, kick_front, kick_side) or a model (.osim, .json, gait2392); or drop a file on the window; Enter opens too").clicked() || entered {
+        if ui.button("Open").on_hover_text("A motion (.json, .bvh, .mot/.sto, walk, kick_front, kick_side) or a model (.osim, .json, gait2392, fullbody); or drop a file on the window; Enter opens too").clicked() || entered {
             out.push(Command::Open(path));
         }
         if ui.button("Browse…").on_hover_text("Choose a file in a folder (Ctrl+O)").clicked() {
@@ -129,7 +129,12 @@ fn condition_sliders(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, out: &mut Vec<Command
     let mut released = false;
     ui.heading("Conditions");
     ui.label("Strength (1 = unchanged)");
+    let model = ctx.state.input_track.as_ref().map(|t| &t.model);
     for (name, f) in &mut c.strength {
+        // A group the opened model lacks (the arms of gait2392) is left out, unless it is set.
+        if model.is_some_and(|m| m.group(name).is_none()) && (*f - 1.0).abs() < 1e-9 {
+            continue;
+        }
         let r = ui.add(egui::Slider::new(f, 0.0..=2.0).text(name.as_str()));
         released |= r.drag_stopped();
     }

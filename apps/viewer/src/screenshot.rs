@@ -27,6 +27,9 @@ pub struct ScreenshotOptions {
     /// Run a short transformation first (`Some(conditions JSON file)` or the panel's defaults
     /// with the right leg at 30 % when the string is empty); the result is drawn with its ghost.
     pub transform: Option<String>,
+    /// The camera's yaw about the vertical \[deg\] (0: looking along −z at the body's right
+    /// side; 90: from the front of a body walking along +x), or the viewer's default.
+    pub yaw_deg: Option<f32>,
 }
 
 impl Default for ScreenshotOptions {
@@ -38,6 +41,7 @@ impl Default for ScreenshotOptions {
             size: [960, 640],
             backends: None,
             transform: None,
+            yaw_deg: None,
         }
     }
 }
@@ -83,7 +87,11 @@ pub fn screenshot(options: &ScreenshotOptions) -> Result<image::RgbaImage> {
     let target =
         build_frame(&mut buffers, &app.state, &app.settings.view, Some(&mut main), ghost.as_mut(), options.time);
     let aspect = options.size[0] as f32 / options.size[1].max(1) as f32;
-    let u = uniforms(&app.settings.view.camera, target, aspect, app.state.gravity_tilt());
+    let mut camera = app.settings.view.camera;
+    if let Some(yaw) = options.yaw_deg {
+        camera.yaw = yaw.to_radians();
+    }
+    let u = uniforms(&camera, target, aspect, app.state.gravity_tilt());
     crate::render::render_offscreen_on(&buffers, &u, options.size, options.backends)
 }
 

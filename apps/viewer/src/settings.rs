@@ -10,10 +10,12 @@ use sinew::transform::{Conditions, Gravity, Repetitions, TransformOptions};
 
 use crate::camera::OrbitCamera;
 
-/// The strength groups the panel offers (names the importer adds to gait2392; see
-/// `sinew::model::strength`): each leg, then hip flexors, hip extensors, knee extensors,
-/// plantarflexors, and the targeted weaknesses' hip abductors and dorsiflexors per side.
-pub const STRENGTH_GROUPS: [&str; 14] = [
+/// The strength groups the panel offers (names the importer adds to gait2392 and the full-body
+/// model's arm groups; see `sinew::model::strength` and `sinew::model::fullbody`): each leg,
+/// then hip flexors, hip extensors, knee extensors, plantarflexors, the targeted weaknesses'
+/// hip abductors and dorsiflexors per side, then each arm and its elbow flexors. The panel
+/// shows a group only when the opened model has it (or its factor is not 1).
+pub const STRENGTH_GROUPS: [&str; 18] = [
     "right_leg",
     "left_leg",
     "hip_flexors_r",
@@ -28,6 +30,10 @@ pub const STRENGTH_GROUPS: [&str; 14] = [
     "hip_abductors_l",
     "dorsiflexors_r",
     "dorsiflexors_l",
+    "right_arm",
+    "left_arm",
+    "elbow_flexors_r",
+    "elbow_flexors_l",
 ];
 
 /// The conditions panel's values.

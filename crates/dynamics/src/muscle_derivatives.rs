@@ -55,6 +55,10 @@ struct WrappedScratch {
     muscles: Vec<usize>,
     /// Per coordinate: whether a wrapped muscle crosses it.
     crossed: Vec<bool>,
+    /// Per coordinate: the wrapped muscles that cross it (ascending).
+    crossing: Vec<Vec<usize>>,
+    /// The muscles one central difference evaluates (capacity: all wrapped muscles).
+    subset: Vec<usize>,
 }
 
 /// The largest change of a coordinate in the central differences of a wrapped path's moment
@@ -121,13 +125,17 @@ impl MuscleDerivativeData {
         let fd = wrapped.iter().any(|w| *w).then(|| {
             let muscles: Vec<usize> = (0..wrapped.len()).filter(|&m| wrapped[m]).collect();
             let mut crossed = vec![false; model.nv()];
+            let mut crossing_wrapped = vec![Vec::new(); model.nv()];
             for &m in &muscles {
                 for c in model.crossed_coordinates(sinew_model::MuscleId(m)) {
                     crossed[c.index()] = true;
+                    crossing_wrapped[c.index()].push(m);
                 }
             }
             Box::new(WrappedScratch {
                 crossed,
+                crossing: crossing_wrapped,
+                subset: Vec::with_capacity(muscles.len()),
                 kin: sinew_model::Data::new(model),
                 q: vec![0.0; model.nq()],
                 zero: vec![0.0; model.nv()],
@@ -216,21 +224,24 @@ fn add_wrapped_speed_gradient(
     if !fd.muscles.iter().any(|&m| w[m] != 0.0) {
         return;
     }
-    let speed = |kin: &sinew_model::Data| -> f64 {
-        fd.muscles.iter().filter(|&&m| w[m] != 0.0).map(|&m| w[m] * kin.mt_speed[m]).sum()
-    };
     for i in 0..nv {
         if !fd.crossed[i] {
             continue;
         }
-        fd.q.copy_from_slice(q);
-        fd.q[i] = q[i] + WRAPPED_STEP;
-        sinew_model::muscle_kinematics(model, &mut fd.kin, &fd.q, u);
-        let plus = speed(&fd.kin);
-        fd.q[i] = q[i] - WRAPPED_STEP;
-        sinew_model::muscle_kinematics(model, &mut fd.kin, &fd.q, u);
-        let minus = speed(&fd.kin);
-        out[i] += (plus - minus) / (2.0 * WRAPPED_STEP);
+        // Only the weighted wrapped muscles that cross `q_i` have a speed that depends on it.
+        fd.subset.clear();
+        fd.subset.extend(fd.crossing[i].iter().copied().filter(|&m| w[m] != 0.0));
+        if fd.subset.is_empty() {
+            continue;
+        }
+        let mut sum = 0.0;
+        for sign in [1.0, -1.0] {
+            fd.q.copy_from_slice(q);
+            fd.q[i] = q[i] + sign * WRAPPED_STEP;
+            sinew_model::kinematics::wrapped_muscle_kinematics(model, &mut fd.kin, &fd.q, u, &fd.subset);
+            sum += sign * fd.subset.iter().map(|&m| w[m] * fd.kin.mt_speed[m]).sum::<f64>();
+        }
+        out[i] += sum / (2.0 * WRAPPED_STEP);
     }
 }
 
@@ -258,11 +269,13 @@ fn add_wrapped(
         return;
     }
     let h = WRAPPED_STEP / scale;
+    fd.subset.clear();
+    fd.subset.extend(fd.muscles.iter().copied().filter(|&m| wanted(m)));
     for (sign, store) in [(1.0, true), (-1.0, false)] {
         for ((x, q0), ui) in fd.q.iter_mut().zip(q).zip(u) {
             *x = q0 + sign * h * ui;
         }
-        sinew_model::muscle_kinematics(model, &mut fd.kin, &fd.q, &fd.zero);
+        sinew_model::kinematics::wrapped_muscle_kinematics(model, &mut fd.kin, &fd.q, &fd.zero, &fd.subset);
         for (k, &m) in fd.muscles.iter().enumerate() {
             if !wanted(m) {
                 continue;

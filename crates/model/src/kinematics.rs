@@ -573,47 +573,9 @@ fn lengths_and_moment_arms(model: &Model, data: &mut Data, v: &[f64]) {
     let nq = model.nq();
     let nb = model.nbodies();
     for m in 0..model.muscles.len() {
-        if model.muscles[m].wraps.is_empty() {
-            continue;
+        if !model.muscles[m].wraps.is_empty() {
+            wrapped_muscle(model, data, v, m);
         }
-        // A wrapped path: its tangent points are points of the wrap object's body as far as
-        // first derivatives go (the length is stationary in where they touch).
-        let length = wrap_path(model, data, m);
-        let nodes = std::mem::take(&mut data.wrapped_path[m]);
-        let mut column = std::mem::take(&mut data.moment_arm);
-        let col = &mut column.as_mut_slice()[m * nq..(m + 1) * nq];
-        col.fill(0.0);
-        // OpenSim's lengthening speed (every consecutive pair's relative velocity along it)
-        // also counts the pairs on one body, surface arcs included, when a stale tangent point
-        // puts their levers off their line: `−Σ r_i v_i` misses that.
-        let mut same_body_speed = 0.0;
-        for w in nodes.windows(2) {
-            let (a, b) = (&w[0], &w[1]);
-            let d = b.position - a.position;
-            if a.body == b.body && (a.latest != a.position || b.latest != b.position) && d.norm() > 0.0 {
-                let k = (b.latest - a.latest).cross(&(d / d.norm()));
-                for &c in
-                    &model.between_coords[model.between_coords_start[a.body]..model.between_coords_start[a.body + 1]]
-                {
-                    same_body_speed += v[c] * data.coord_angular[c].dot(&k);
-                }
-            }
-            if a.wrap.is_some() && a.wrap == b.wrap {
-                continue;
-            }
-            let moving = |n: &PathNode| n.point.filter(|&i| model.point_moving[i]);
-            segment_moment_arms(
-                model,
-                data,
-                col,
-                (a.position, a.latest, a.body, moving(a)),
-                (b.position, b.latest, b.body, moving(b)),
-            );
-        }
-        data.mt_length[m] = length;
-        data.mt_speed[m] = same_body_speed - col.iter().zip(v).map(|(r, vi)| r * vi).sum::<f64>();
-        data.moment_arm = column;
-        data.wrapped_path[m] = nodes;
     }
     let arms = data.moment_arm.as_mut_slice();
     for (m, muscle) in model.muscles.iter().enumerate() {
@@ -670,6 +632,68 @@ fn lengths_and_moment_arms(model: &Model, data: &mut Data, v: &[f64]) {
         }
         data.mt_length[m] = length;
         data.mt_speed[m] = -column.iter().zip(v).map(|(r, vi)| r * vi).sum::<f64>();
+    }
+}
+
+/// Length, lengthening speed and moment arms of wrapped muscle `m` (on the path points in
+/// ground that `data` holds).
+fn wrapped_muscle(model: &Model, data: &mut Data, v: &[f64], m: usize) {
+    let nq = model.nq();
+    // A wrapped path: its tangent points are points of the wrap object's body as far as
+    // first derivatives go (the length is stationary in where they touch).
+    let length = wrap_path(model, data, m);
+    let nodes = std::mem::take(&mut data.wrapped_path[m]);
+    let mut column = std::mem::take(&mut data.moment_arm);
+    let col = &mut column.as_mut_slice()[m * nq..(m + 1) * nq];
+    col.fill(0.0);
+    // OpenSim's lengthening speed (every consecutive pair's relative velocity along it)
+    // also counts the pairs on one body, surface arcs included, when a stale tangent point
+    // puts their levers off their line: `−Σ r_i v_i` misses that.
+    let mut same_body_speed = 0.0;
+    for w in nodes.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let d = b.position - a.position;
+        if a.body == b.body && (a.latest != a.position || b.latest != b.position) && d.norm() > 0.0 {
+            let k = (b.latest - a.latest).cross(&(d / d.norm()));
+            for &c in &model.between_coords[model.between_coords_start[a.body]..model.between_coords_start[a.body + 1]]
+            {
+                same_body_speed += v[c] * data.coord_angular[c].dot(&k);
+            }
+        }
+        if a.wrap.is_some() && a.wrap == b.wrap {
+            continue;
+        }
+        let moving = |n: &PathNode| n.point.filter(|&i| model.point_moving[i]);
+        segment_moment_arms(
+            model,
+            data,
+            col,
+            (a.position, a.latest, a.body, moving(a)),
+            (b.position, b.latest, b.body, moving(b)),
+        );
+    }
+    data.mt_length[m] = length;
+    data.mt_speed[m] = same_body_speed - col.iter().zip(v).map(|(r, vi)| r * vi).sum::<f64>();
+    data.moment_arm = column;
+    data.wrapped_path[m] = nodes;
+}
+
+/// [`muscle_kinematics`] of the wrapped muscles in `muscles` alone (indices of muscles with
+/// wraps; others are skipped): the poses, every path point in ground, then these muscles'
+/// lengths, speeds and moment arms, bit-identical to [`muscle_kinematics`]'s. Every other
+/// muscle's entries in `data` are left as they were. For the central differences of wrapped
+/// paths (`sinew_dynamics::muscle_derivatives`), which need a few muscles at many poses.
+///
+/// # Panics
+/// As [`muscle_kinematics`]; a muscle index out of range.
+pub fn wrapped_muscle_kinematics(model: &Model, data: &mut Data, q: &[f64], v: &[f64], muscles: &[usize]) {
+    assert_eq!(v.len(), model.nv(), "v has the wrong length");
+    forward_kinematics(model, data, q);
+    path_points_in_world(model, data, q);
+    for &m in muscles {
+        if !model.muscles[m].wraps.is_empty() {
+            wrapped_muscle(model, data, v, m);
+        }
     }
 }
 

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 /// Arguments shared by the commands that read a motion.
 #[derive(clap::Args)]
 pub struct MotionArgs {
-    /// A .osim file, a Sinew .json model, or `gait2392`.
+    /// A .osim file, a Sinew .json model, `gait2392` or `fullbody`.
     #[arg(long)]
     pub model: String,
     /// Coordinates over time (.mot/.sto: one column per coordinate).

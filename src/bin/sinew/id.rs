@@ -7,7 +7,7 @@ use crate::args::*;
 /// Arguments of `sinew id`.
 #[derive(clap::Args)]
 pub struct IdArgs {
-    /// A .osim file, a Sinew .json model, or `gait2392`.
+    /// A .osim file, a Sinew .json model, `gait2392` or `fullbody`.
     #[arg(long)]
     pub model: String,
     /// Coordinates over time (.mot/.sto); output like OpenSim's InverseDynamicsOutput.sto.

@@ -9,7 +9,7 @@ use crate::args::*;
 pub struct ImportArgs {
     /// The BVH file (its rig, unit and axes are detected; see the flags to state them).
     pub bvh: PathBuf,
-    /// A .osim file, a Sinew .json model, or `gait2392`.
+    /// A .osim file, a Sinew .json model, `gait2392` or `fullbody`.
     #[arg(long, default_value = "gait2392")]
     pub model: String,
     /// Output: `.mot` (OpenSim, degrees) or `.json` (Sinew's motion format, B-spline).

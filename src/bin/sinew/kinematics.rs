@@ -7,7 +7,7 @@ use crate::args::*;
 /// Arguments of `sinew kinematics`.
 #[derive(clap::Args)]
 pub struct KinematicsArgs {
-    /// A .osim file, a Sinew .json model, or `gait2392`.
+    /// A .osim file, a Sinew .json model, `gait2392` or `fullbody`.
     #[arg(long)]
     pub model: String,
     /// CSV `pose_id,<coordinate names...>` in SI units (rad, m); missing coordinates take defaults.

@@ -10,12 +10,12 @@ use crate::args::*;
 pub enum ModelCommand {
     /// Bodies, coordinates, muscles, groups and mass of a model.
     Info {
-        /// A .osim file, a Sinew .json model, or `gait2392`.
+        /// A .osim file, a Sinew .json model, `gait2392` or `fullbody`.
         model: String,
     },
     /// Convert a model (e.g. an .osim) into Sinew's own JSON format.
     Convert {
-        /// A .osim file, a Sinew .json model, or `gait2392`.
+        /// A .osim file, a Sinew .json model, `gait2392` or `fullbody`.
         model: String,
         /// Output .json file.
         #[arg(long)]

@@ -13,7 +13,7 @@ pub struct TransformArgs {
     /// (imported onto MODEL first).
     #[arg(long)]
     pub motion: String,
-    /// The base model (`gait2392`, a .osim or Sinew .json). A Sinew motion's scale set is
+    /// The base model (`gait2392`, `fullbody`, a .osim or Sinew .json). A Sinew motion's scale set is
     /// applied to it; a `.mot` must be of this model.
     #[arg(long, default_value = "gait2392")]
     pub model: String,
