@@ -150,7 +150,8 @@ fn check_items(items: &[Item], path: &Path) -> Result<(), BatchError> {
 
 /// A relative path against the manifest's folder (embedded names stay).
 fn resolve(dir: &Path, name: &str, motion: bool) -> String {
-    let embedded = if motion { crate::input::motion_file::is_embedded(name) } else { name == "gait2392" };
+    let embedded =
+        if motion { crate::input::motion_file::is_embedded(name) } else { name == "gait2392" || name == "fullbody" };
     let p = Path::new(name);
     if embedded || p.is_absolute() || dir.as_os_str().is_empty() {
         name.to_owned()

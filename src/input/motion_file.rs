@@ -215,11 +215,22 @@ impl MotionFile {
         }
         let mut control = DMatrix::zeros(n, model.nq());
         for (c, coord) in model.coordinates().iter().enumerate() {
-            let k = self
-                .coordinates
-                .iter()
-                .position(|x| *x == coord.name)
-                .ok_or_else(|| invalid(format!("no spline for model coordinate `{}`", coord.name)))?;
+            let k = self.coordinates.iter().position(|x| *x == coord.name).ok_or_else(|| {
+                let hint = if self.model.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        " (the motion was fitted to `{}`; open it on that model, or import the clip onto this one{})",
+                        self.model,
+                        if EMBEDDED.contains(&format!("{}_fullbody", path.display()).as_str()) {
+                            format!(": `{}_fullbody` is this clip on the full-body model", path.display())
+                        } else {
+                            String::new()
+                        }
+                    )
+                };
+                invalid(format!("no spline for model coordinate `{}`{hint}", coord.name))
+            })?;
             for (i, v) in self.control_points[k].iter().enumerate() {
                 control[(i, c)] = *v;
             }
@@ -287,7 +298,7 @@ impl MotionFile {
 pub const CMU_CREDIT: &str = "Motion data from the CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu), created with funding from NSF EIA-0196217.";
 
 /// The names of the embedded motions ([`embedded`]).
-pub const EMBEDDED: &[&str] = &["walk", "kick_front", "kick_side"];
+pub const EMBEDDED: &[&str] = &["walk", "kick_front", "kick_side", "walk_fullbody", "kick_front_fullbody"];
 
 /// Whether `name` is an embedded motion's (without parsing it, unlike [`embedded`]).
 #[must_use]
@@ -296,13 +307,16 @@ pub fn is_embedded(name: &str) -> bool {
 }
 
 /// The embedded motions (converted from the CMU clips by `sinew import`; see
-/// `assets/motions/CREDITS.md`): `walk`, `kick_front`, `kick_side`.
+/// `assets/motions/CREDITS.md`): `walk`, `kick_front`, `kick_side` on gait2392, and
+/// `walk_fullbody`, `kick_front_fullbody` on the full-body model (arms included).
 #[must_use]
 pub fn embedded(name: &str) -> Option<MotionFile> {
     let text = match name {
         "walk" => include_str!("../../assets/motions/walk.json"),
         "kick_front" => include_str!("../../assets/motions/kick_front.json"),
         "kick_side" => include_str!("../../assets/motions/kick_side.json"),
+        "walk_fullbody" => include_str!("../../assets/motions/walk_fullbody.json"),
+        "kick_front_fullbody" => include_str!("../../assets/motions/kick_front_fullbody.json"),
         _ => return None,
     };
     Some(MotionFile::from_json(text, Path::new(name)).expect("embedded motions are valid"))

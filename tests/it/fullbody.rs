@@ -214,3 +214,46 @@ fn wrapped_muscle_kinematics_of_a_subset_is_bit_identical() {
         }
     }
 }
+
+/// The full-body model in the pipeline on a fresh clone: the embedded CMU walk on it
+/// (`walk_fullbody`), a window with the right leg at half strength and the right arm's
+/// muscles at half strength, transforms with both passes converged and feasible, the arms
+/// swinging as in the capture.
+#[test]
+fn fullbody_walk_transforms_with_the_arms_swinging() {
+    use sinew::spacetime::{Control, Status};
+    use sinew::transform::{Conditions, TransformOptions, WINDOW_PADDING, transform_window};
+    let base = sinew::io::fullbody();
+    let walk = sinew::input::open_motion("walk_fullbody", &base, "fullbody", &Default::default()).unwrap();
+    let conditions =
+        Conditions { strength: vec![("right_leg".into(), 0.5), ("right_arm".into(), 0.5)], ..Conditions::default() };
+    let options = TransformOptions { sample_rate: 40.0, ..Default::default() };
+    let window = (0.2, 1.2);
+    let r = transform_window(&walk.spec, &walk.motion, window, WINDOW_PADDING, &conditions, &options, &mut |_| {
+        Control::Continue
+    })
+    .unwrap();
+    for p in &r.report.passes {
+        println!("{}: {:?} after {} iterations, residual RMS {:.3}", p.name, p.status, p.iterations, p.residual.rms);
+        assert_eq!(p.status, Status::Converged, "{}: {}", p.name, p.reason);
+        assert!(p.residual.rms <= 2.0, "{}: residual {}", p.name, p.residual.rms);
+    }
+    let input = sinew::input::crop(&walk.motion, window.0, window.1).unwrap();
+    let model = &r.model;
+    let range = |m: &sinew::solver::motion::Motion, name: &str| {
+        let c = model.coordinate_id(name).unwrap().index();
+        let (mut q, mut v, mut a) = (vec![0.0; model.nq()], vec![0.0; model.nq()], vec![0.0; model.nq()]);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..=50 {
+            m.eval(m.duration * f64::from(k) / 50.0, &mut q, &mut v, &mut a);
+            lo = lo.min(q[c]);
+            hi = hi.max(q[c]);
+        }
+        (hi - lo).to_degrees()
+    };
+    for name in ["arm_flex_r", "arm_flex_l", "elbow_flex_r", "elbow_flex_l"] {
+        let (ours, theirs) = (range(&r.motion, name), range(&input, name));
+        println!("{name}: range {ours:.1}° (capture {theirs:.1}°)");
+        assert!(ours > 5.0 && (ours - theirs).abs() < 0.25 * theirs + 2.0, "{name}: {ours:.1}° vs {theirs:.1}°");
+    }
+}

@@ -95,7 +95,7 @@ pub fn file_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>) -> Vec<Command> {
         ui.strong("Sinew");
         ui.separator();
         let (path, entered) = path_field(ui, "Path", "", 320.0);
-        if ui.button("Open").on_hover_text("A motion (.json, .bvh, .mot/.sto, walk, kick_front, kick_side) or a model (.osim, .json, gait2392, fullbody); or drop a file on the window; Enter opens too").clicked() || entered {
+        if ui.button("Open").on_hover_text("A motion (.json, .bvh, .mot/.sto, walk, kick_front, kick_side, walk_fullbody, kick_front_fullbody) or a model (.osim, .json, gait2392, fullbody); or drop a file on the window; Enter opens too").clicked() || entered {
             out.push(Command::Open(path));
         }
         if ui.button("Browse…").on_hover_text("Choose a file in a folder (Ctrl+O)").clicked() {

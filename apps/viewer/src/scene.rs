@@ -351,6 +351,28 @@ fn bone_mesh(model: &Model, data: &Data, b: usize) -> BoneMesh {
     };
     let len = end.norm();
     let radius = (0.1 * len).clamp(0.015, 0.05);
+    let mut points = capsule(Vector3::zeros(), end, radius);
+    // A girdle: a body (other than the root's) whose children sit far apart side to side (a
+    // torso with arms) gets a bar between its outermost children, so the arms hang from
+    // shoulders.
+    if children.len() >= 2 && model.bodies()[b].parent.index() != 0 {
+        let (lo, hi) = children.iter().fold((children[0], children[0]), |(lo, hi), c| {
+            (if c.z < lo.z { *c } else { lo }, if c.z > hi.z { *c } else { hi })
+        });
+        if hi.z - lo.z > GIRDLE_WIDTH {
+            points.extend(capsule(lo, hi, (0.5 * radius).max(0.015)));
+        }
+    }
+    BoneMesh { points }
+}
+
+/// The smallest side-to-side spread of a body's child joints \[m\] for a girdle bar.
+const GIRDLE_WIDTH: f64 = 0.1;
+
+/// The triangles (position, normal; body frame) of a capsule of `radius` from `from` to `to`.
+fn capsule(from: Vector3<f64>, to: Vector3<f64>, radius: f64) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+    let end = to - from;
+    let len = end.norm();
     let axis = if len > 1e-6 { end / len } else { Vector3::new(0.0, -1.0, 0.0) };
     let (u, w) = basis(&axis);
     let mut points = Vec::new();
@@ -371,7 +393,7 @@ fn bone_mesh(model: &Model, data: &Data, b: usize) -> BoneMesh {
         let radial = u * ang.cos() + w * ang.sin();
         let axial_n = ring.2;
         let n = (radial * (1.0 - axial_n * axial_n).max(0.0).sqrt() + axis * axial_n).normalize();
-        (axis * ring.0 + radial * ring.1, n)
+        (from + axis * ring.0 + radial * ring.1, n)
     };
     for r in 0..rings.len() - 1 {
         for s in 0..SEG {
@@ -382,7 +404,7 @@ fn bone_mesh(model: &Model, data: &Data, b: usize) -> BoneMesh {
             points.extend_from_slice(&[a0, a1, b1, a0, b1, b0]);
         }
     }
-    BoneMesh { points }
+    points
 }
 
 /// Adds the ground grid: 0.5 m cells over `x ∈ [x0, x1]`, `z ∈ [-3, 3]`, with a darker axis.

@@ -9,7 +9,7 @@ use crate::args::*;
 /// Arguments of `sinew export`.
 #[derive(clap::Args)]
 pub struct ExportArgs {
-    /// The motion: `walk`, `kick_front`, `kick_side`, a Sinew `.json`, an OpenSim `.mot`/`.sto`
+    /// The motion: `walk`, `kick_front`, `kick_side` (`walk_fullbody`, `kick_front_fullbody` on `fullbody`), a Sinew `.json`, an OpenSim `.mot`/`.sto`
     /// (coordinates of `--model`, unfiltered) or a `.bvh` clip.
     pub motion: String,
     /// The model of a `.mot`/`.sto`, the base model of a `.bvh` (default: the motion's own, or

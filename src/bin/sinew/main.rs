@@ -45,7 +45,7 @@ enum Command {
     So(so::SoArgs),
     /// Import a BVH clip onto the model (scaled to the skeleton, fitted by inverse kinematics).
     Import(import::ImportArgs),
-    /// Export a Sinew motion (`.json`, or an embedded one: walk, kick_front, kick_side) as `.mot`,
+    /// Export a Sinew motion (`.json`, or an embedded one: walk, kick_front, kick_side, walk_fullbody, kick_front_fullbody) as `.mot`,
     /// `.glb` (glTF binary with the bodies as animated boxes), `.json`, or `.bvh` on the original
     /// clip's skeleton (`--bvh`).
     Export(export::ExportArgs),

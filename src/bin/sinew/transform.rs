@@ -8,7 +8,7 @@ use crate::args::*;
 /// Arguments of `sinew transform`.
 #[derive(clap::Args)]
 pub struct TransformArgs {
-    /// The motion: `walk`, `kick_front`, `kick_side` (embedded), a Sinew motion `.json`, an
+    /// The motion: `walk`, `kick_front`, `kick_side` (embedded; `walk_fullbody` and `kick_front_fullbody` on `fullbody`), a Sinew motion `.json`, an
     /// OpenSim `.mot`/`.sto` (coordinates of MODEL, low-passed at 6 Hz) or a CMU `.bvh` clip
     /// (imported onto MODEL first).
     #[arg(long)]
