@@ -95,11 +95,21 @@ pub struct ExperimentOptions {
     pub fatigability: f64,
     /// Rest between repetitions \[s\].
     pub rest: f64,
+    /// On the embedded full-body model (`sinew::io::fullbody`, with its embedded clips
+    /// `walk_fullbody` and `kick_front_fullbody`) instead of gait2392. The side kick (the band
+    /// experiment) is not embedded on it.
+    pub full_body: bool,
 }
 
 impl Default for ExperimentOptions {
     fn default() -> Self {
-        Self { transform: TransformOptions::default(), repetitions: 50, fatigability: 10.0, rest: 1.0 }
+        Self {
+            transform: TransformOptions::default(),
+            repetitions: 50,
+            fatigability: 10.0,
+            rest: 1.0,
+            full_body: false,
+        }
     }
 }
 
@@ -184,6 +194,9 @@ pub enum ExperimentError {
     /// The embedded assets are broken (a bug).
     #[error("embedded asset: {0}")]
     Asset(String),
+    /// The experiment's clip is not embedded on the full-body model.
+    #[error("the {0} clip is not embedded on the full-body model: run this experiment on gait2392")]
+    NotOnFullBody(String),
     /// Writing outputs failed.
     #[error("{path}: {message}")]
     Io {
@@ -201,10 +214,16 @@ struct Clip {
     foot: usize,
 }
 
-fn clip(name: &str, kick: bool) -> Result<Clip, ExperimentError> {
+fn clip(name: &str, kick: bool, full_body: bool) -> Result<Clip, ExperimentError> {
     let asset = |e: &dyn std::fmt::Display| ExperimentError::Asset(format!("{name}: {e}"));
-    let mf = crate::input::motion_file::embedded(name).ok_or_else(|| asset(&"missing"))?;
-    let spec = mf.scaled_model(&crate::gait2392()).map_err(|e| asset(&e))?;
+    let (mf, base) = if full_body {
+        let mf = crate::input::motion_file::embedded(&format!("{name}_fullbody"))
+            .ok_or_else(|| ExperimentError::NotOnFullBody(name.to_owned()))?;
+        (mf, sinew_io::fullbody())
+    } else {
+        (crate::input::motion_file::embedded(name).ok_or_else(|| asset(&"missing"))?, crate::gait2392())
+    };
+    let spec = mf.scaled_model(&base).map_err(|e| asset(&e))?;
     let model = spec.compile().map_err(|e| asset(&e))?;
     let full = mf.motion_for(&model, Path::new(name)).map_err(|e| asset(&e))?;
     if kick {
@@ -291,7 +310,7 @@ fn fatigue_kick(
 ) -> Result<Plot, ExperimentError> {
     let Collected { figures, checks, runs } = out;
     let to = &options.transform;
-    let c = clip("kick_front", true)?;
+    let c = clip("kick_front", true, options.full_body)?;
     let f = c.foot;
     let reps = Repetitions {
         count: options.repetitions,
@@ -374,7 +393,7 @@ fn band_kick(
 ) -> Result<Plot, ExperimentError> {
     let Collected { figures, checks, runs } = out;
     let to = &options.transform;
-    let c = clip("kick_side", true)?;
+    let c = clip("kick_side", true, options.full_body)?;
     let f = c.foot;
     let body = if f == 0 { "calcn_r" } else { "calcn_l" };
     // The anchor: on the ground under the kicking foot's start.
@@ -415,7 +434,7 @@ fn limp(
 ) -> Result<Plot, ExperimentError> {
     let Collected { figures, checks, runs } = out;
     let to = &options.transform;
-    let c = clip("walk", false)?;
+    let c = clip("walk", false, options.full_body)?;
     let cond = Conditions { strength: vec![("right_leg".into(), 0.2)], ..Conditions::default() };
     let r = run("limp", &c, &cond, to, observer)?;
     let rep = &r.result.report;
@@ -458,7 +477,7 @@ fn weakness(
     use crate::transform::Signature;
     let Collected { figures, checks, runs } = out;
     let to = &options.transform;
-    let c = clip("walk", false)?;
+    let c = clip("walk", false, options.full_body)?;
     let first = run("first pass", &c, &Conditions::default(), to, observer)?;
     let from_first =
         Clip { spec: c.spec.clone(), model: c.model.clone(), motion: first.result.motion.clone(), foot: 0 };
@@ -529,7 +548,7 @@ fn uphill(
 ) -> Result<Plot, ExperimentError> {
     let Collected { figures, checks, runs } = out;
     let to = &options.transform;
-    let c = clip("walk", false)?;
+    let c = clip("walk", false, options.full_body)?;
     let cond = Conditions { gravity: Gravity::Tilt { degrees: 30.0 }, ..Conditions::default() };
     let r = run("uphill", &c, &cond, to, observer)?;
     let rep = &r.result.report;
@@ -574,7 +593,7 @@ fn resize(
 ) -> Result<Plot, ExperimentError> {
     let Collected { figures, checks, runs } = out;
     let to = &options.transform;
-    let c = clip("walk", false)?;
+    let c = clip("walk", false, options.full_body)?;
     let mut series = Vec::new();
     let mut first_step = None;
     for factor in [0.8, 1.2] {

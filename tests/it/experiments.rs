@@ -77,3 +77,49 @@ fn experiment_resize() {
 fn experiment_training_after_fatigue() {
     run_with(Experiment::Training, &ExperimentOptions { repetitions: 20, ..ExperimentOptions::default() });
 }
+
+/// The fatigued front kick on the full-body model (issue 16: the upper body sways more as the
+/// kicks tire it): over 20 kicks at fatigability 10 (`sinew demo fatigue-kick --full-body
+/// --repetitions 20`) the kick sinks and the trunk's excursion, tilt range and forward lean grow
+/// (docs/validation.md, 50 kicks: repetition 1 → 20, 0.616 → 0.712, 0.282 → 0.390, 0.152 →
+/// 0.218 rad; past about 20 kicks the tired body can no longer make the kick feasibly).
+#[test]
+fn experiment_fatigue_kick_on_the_full_body_sways_more() {
+    let options = ExperimentOptions { repetitions: 20, full_body: true, ..ExperimentOptions::default() };
+    let start = std::time::Instant::now();
+    let outcome = run_experiment(Experiment::FatigueKick, &options, &mut |_, _| Control::Continue).unwrap();
+    println!("== fatigue-kick on the full body, 20 kicks ({:.1} s)", start.elapsed().as_secs_f64());
+    let figure = |name: &str| {
+        outcome.figures.iter().find(|f| f.name == name).unwrap_or_else(|| panic!("no figure `{name}`")).value
+    };
+    let report = &outcome.runs[0].result.report;
+    let reps: Vec<_> = report.passes.iter().filter(|p| p.name.starts_with("repetition")).collect();
+    assert_eq!(reps.len(), 20);
+    let (first, last) = (&reps[0].signature, &reps[19].signature);
+    println!(
+        "ankle {:.3} -> {:.3} m, excursion {:.3} -> {:.3}, tilt range {:.3} -> {:.3}, lean {:.3} -> {:.3} rad",
+        first.ankle_peak[0],
+        last.ankle_peak[0],
+        first.trunk_excursion,
+        last.trunk_excursion,
+        first.trunk_tilt_range,
+        last.trunk_tilt_range,
+        first.trunk_lean,
+        last.trunk_lean
+    );
+    assert!(
+        figure("kicking ankle peak height, repetition 1 [m]")
+            > figure("kicking ankle peak height, repetition 20 [m]") + 0.1
+    );
+    assert!(last.trunk_excursion > first.trunk_excursion + 0.05, "the trunk's excursion grows");
+    assert!(last.trunk_tilt_range > 1.2 * first.trunk_tilt_range, "the trunk's tilt range grows");
+    assert!(last.trunk_lean > 1.2 * first.trunk_lean, "the trunk leans further forward");
+}
+
+/// The band experiment's side kick is not embedded on the full body: a clear error.
+#[test]
+fn experiment_band_kick_on_the_full_body_is_refused_by_name() {
+    let options = ExperimentOptions { full_body: true, ..ExperimentOptions::default() };
+    let err = run_experiment(Experiment::BandKick, &options, &mut |_, _| Control::Continue).unwrap_err();
+    assert!(err.to_string().contains("kick_side clip is not embedded on the full-body model"), "{err}");
+}

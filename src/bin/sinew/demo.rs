@@ -30,11 +30,15 @@ pub struct DemoArgs {
     /// all the same.
     #[arg(long = "keep-best")]
     pub keep_best: bool,
+    /// On the embedded full-body model (gait2392 with arm26's arms) and its clips
+    /// (`walk_fullbody`, `kick_front_fullbody`); not for band-kick (no side kick on it).
+    #[arg(long = "full-body")]
+    pub full_body: bool,
 }
 
 /// Runs `sinew demo`.
 pub fn run(args: DemoArgs) -> Result<()> {
-    let DemoArgs { experiment, out, repetitions, fatigability, rate, iterations, keep_best } = args;
+    let DemoArgs { experiment, out, repetitions, fatigability, rate, iterations, keep_best, full_body } = args;
     check_outputs(&[], &[("--out", &out, FOLDER)])?;
     let exp = sinew::experiments::Experiment::from_name(&experiment).context("unknown experiment")?;
     let options = sinew::experiments::ExperimentOptions {
@@ -46,6 +50,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         },
         repetitions,
         fatigability,
+        full_body,
         ..Default::default()
     };
     let bar = progress_bar(1);
