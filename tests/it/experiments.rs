@@ -81,8 +81,8 @@ fn experiment_training_after_fatigue() {
 /// The fatigued front kick on the full-body model (issue 16: the upper body sways more as the
 /// kicks tire it): over 20 kicks at fatigability 10 (`sinew demo fatigue-kick --full-body
 /// --repetitions 20`) the kick sinks and the trunk's excursion, tilt range and forward lean grow
-/// (docs/validation.md, 50 kicks: repetition 1 → 20, 0.616 → 0.712, 0.282 → 0.390, 0.152 →
-/// 0.218 rad; past about 20 kicks the tired body can no longer make the kick feasibly).
+/// (docs/validation.md, 50 kicks: repetition 1 → 20, 0.631 → 0.717, 0.295 → 0.407, 0.147 →
+/// 0.216 rad; past about 20 kicks the tired body can no longer make the kick feasibly).
 #[test]
 fn experiment_fatigue_kick_on_the_full_body_sways_more() {
     let options = ExperimentOptions { repetitions: 20, full_body: true, ..ExperimentOptions::default() };

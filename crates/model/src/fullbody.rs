@@ -17,7 +17,7 @@
 //!   0` the arm is arm26's exactly. arm26's muscles were built for elevation only: the other
 //!   two rotations get ideal torque actuators (as Rajagopal 2016's and Hamner 2010's arms).
 //!   The forearm and hand are split at the wrist (a weld), so a motion capture's wrist can aim
-//!   the forearm.
+//!   the forearm. The elbow is clamped to arm26's range (0 to 130°): it does not hyperextend.
 //! - **Mass properties** from de Leva (1996, Table 4, males; [`DE_LEVA`]): each arm segment's
 //!   mass as a fraction of the whole model's mass, its centre of mass along the segment and its
 //!   radii of gyration, with segment lengths scaled by arm26's humerus over de Leva's upper arm.
@@ -329,7 +329,10 @@ pub fn with_arms(legs: &ModelSpec, arm: &ModelSpec) -> Result<ModelSpec, ModelEr
                 orientation: [0.0; 3],
             },
             child: OffsetFrameSpec { body: side.name("ulna"), translation: [0.0; 3], orientation: [0.0; 3] },
-            coordinates: vec![coordinate(side.name("elbow_flex"), elbow_coordinate.range, elbow_coordinate.clamped)],
+            // Clamped (arm26's is not): an elbow does not bend backwards, and a capture whose
+            // forearm direction could be met either way (elbow ±θ, humerus turned half round)
+            // must not fit it hyperextended.
+            coordinates: vec![coordinate(side.name("elbow_flex"), elbow_coordinate.range, true)],
             axes: elbow_axes,
         });
         spec.joints.push(JointSpec {
