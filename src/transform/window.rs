@@ -141,11 +141,11 @@ pub fn transform_window(
     let (t0, t1) = (window.0, window.1.min(duration));
     let whole = a <= 1e-9 && b >= duration - 1e-9;
     let padded = if whole { motion.clone() } else { crop(motion, a, b)? };
-    // Every pass's signature is the window's (the phases of the window in the padded span).
+    // Every pass's signature is the window's (the phases of the window in the padded span),
+    // also when the motion given is already the padded span (`whole`, as `sinew transform`
+    // cuts it).
     let mut inner = options.clone();
-    if !whole {
-        inner.signature_phase = Some([((t0 - a) / (b - a)).clamp(0.0, 1.0), ((t1 - a) / (b - a)).clamp(0.0, 1.0)]);
-    }
+    inner.signature_phase = Some([((t0 - a) / (b - a)).clamp(0.0, 1.0), ((t1 - a) / (b - a)).clamp(0.0, 1.0)]);
     let mut result = transform(base, &padded, conditions, &inner, observer)?;
     result.report.window = Some(WindowReport { window: [t0, t1], padded: [a, b], padding });
     // The window's phases in the padded span (every pass keeps the reference's phases).

@@ -323,4 +323,14 @@ fn issue_16_every_repetition_s_signature_is_the_window_s() {
     assert_eq!(a.signature, b.signature, "repetition 1 is measured alike whether or not it is the last pass");
     let inner = (WINDOW.1 - WINDOW.0, two.report.passes[1].signature.duration);
     assert!((inner.0 - inner.1).abs() < 0.02, "the signature spans the window: {inner:?}");
+    // The motion already cut to the padded span (as `sinew transform --window` gives it).
+    let (a, b) = padded_span(walk.motion.duration, WINDOW, WINDOW_PADDING, o.sample_rate).unwrap();
+    let padded = crop(&walk.motion, a, b).unwrap();
+    let inside = (WINDOW.0 - a, WINDOW.1 - a);
+    let cut = transform_window(&walk.spec, &padded, inside, WINDOW_PADDING, &reps(2), &o, &mut |_| Control::Continue)
+        .unwrap();
+    for p in &cut.report.passes {
+        let d = p.signature.duration;
+        assert!((d - (WINDOW.1 - WINDOW.0)).abs() < 0.02, "{}: the signature spans {d} s, not the window", p.name);
+    }
 }
