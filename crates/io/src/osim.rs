@@ -735,8 +735,8 @@ impl<'a, 'input> Cx<'a, 'input> {
         Ok((muscles, groups, actuators))
     }
 
-    /// Every body's (and ground's) wrap objects: `WrapCylinder` and `WrapSphere`; any other
-    /// kind is refused.
+    /// Every body's (and ground's) wrap objects: `WrapCylinder`, `WrapSphere`, `WrapEllipsoid`
+    /// and `WrapTorus`; any other kind is refused.
     fn wrap_objects(&self, model: Node) -> Result<Vec<WrapObjectSpec>, ImportError> {
         let mut out = Vec::new();
         let mut holders: Vec<(String, Node)> = Vec::new();
@@ -759,10 +759,16 @@ impl<'a, 'input> Cx<'a, 'input> {
                     }
                     "WrapSphere" => WrapShapeSpec::Sphere { radius: self.scalar(w, "radius")? },
                     "WrapEllipsoid" => WrapShapeSpec::Ellipsoid { radii: self.fixed::<3>(w, "dimensions")? },
+                    // (OpenSim's property defaults: 0.01 and 0.05 m)
+                    "WrapTorus" => WrapShapeSpec::Torus {
+                        inner_radius: self.scalar_or(w, "inner_radius", 0.01)?,
+                        outer_radius: self.scalar_or(w, "outer_radius", 0.05)?,
+                    },
                     _ => {
                         return Err(self.unsupported(
                             w,
-                            "Sinew wraps over WrapCylinder, WrapSphere and WrapEllipsoid; other wrap objects are not supported",
+                            "Sinew wraps over WrapCylinder, WrapSphere, WrapEllipsoid and WrapTorus; other wrap objects are \
+                             not supported",
                         ));
                     }
                 };
@@ -1096,6 +1102,7 @@ fn wrap_kinds(objects: &[WrapObjectSpec]) -> String {
         (count(|s| matches!(s, WrapShapeSpec::Cylinder { .. })), "cylinder(s)"),
         (count(|s| matches!(s, WrapShapeSpec::Sphere { .. })), "sphere(s)"),
         (count(|s| matches!(s, WrapShapeSpec::Ellipsoid { .. })), "ellipsoid(s)"),
+        (count(|s| matches!(s, WrapShapeSpec::Torus { .. })), "torus(es)"),
     ];
     kinds.iter().filter(|(n, _)| *n > 0).map(|(n, k)| format!("{n} {k}")).collect::<Vec<_>>().join(", ")
 }

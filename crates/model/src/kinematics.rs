@@ -422,7 +422,8 @@ fn wrap_path(model: &Model, data: &mut Data, m: usize) -> f64 {
                     outcome[slot] = match result {
                         WrapOutcome::NoWrap => Outcome::NoWrap,
                         WrapOutcome::InsideRadius => Outcome::Inside,
-                        _ => Outcome::Wrapped,
+                        // (a torus's unplaced wrap: OpenSim's `wrapped`)
+                        WrapOutcome::Wrapped(_) | WrapOutcome::Mandatory(_) | WrapOutcome::Unplaced => Outcome::Wrapped,
                     };
                 }
                 match result {
@@ -439,7 +440,7 @@ fn wrap_path(model: &Model, data: &mut Data, m: usize) -> f64 {
                             best = Some((a, wr));
                         }
                     }
-                    WrapOutcome::NoWrap | WrapOutcome::InsideRadius => {}
+                    WrapOutcome::NoWrap | WrapOutcome::InsideRadius | WrapOutcome::Unplaced => {}
                 }
             }
             let Some((a, wr)) = best else { continue };

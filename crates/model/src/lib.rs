@@ -38,6 +38,7 @@ pub mod strength;
 pub mod testing;
 pub mod wrap;
 pub mod wrap_ellipsoid;
+pub mod wrap_torus;
 
 pub use error::ModelError;
 pub use function::{Function, FunctionSpec, SimmSpline};

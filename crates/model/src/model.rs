@@ -878,6 +878,20 @@ impl ModelSpec {
                         positive("dimensions", radii[2])?,
                     ],
                 },
+                WrapShape::Torus { inner_radius, outer_radius } => {
+                    let (inner_radius, outer_radius) =
+                        (positive("inner_radius", inner_radius)?, positive("outer_radius", outer_radius)?);
+                    // OpenSim refuses a ring no larger than its tube.
+                    if outer_radius <= inner_radius {
+                        return Err(ModelError::InvalidValue {
+                            element: element.clone(),
+                            field: "outer_radius",
+                            value: outer_radius,
+                            expected: "> inner_radius [m]",
+                        });
+                    }
+                    WrapShape::Torus { inner_radius, outer_radius }
+                }
             };
             let quadrant = w.quadrant.parse().map_err(|_| ModelError::InvalidPath {
                 muscle: element.clone(),

@@ -199,7 +199,8 @@ impl ModelSpec {
         }
         // Wrap objects: the origin by its body's factors; a cylinder's radius by the mean
         // stretch of its local x and y axes, its length by its z axis's; an ellipsoid's
-        // semi-axes by their axes' stretches; a sphere's radius by the mean factor.
+        // semi-axes by their axes' stretches; a sphere's radius by the mean factor; both of a
+        // torus's radii by the mean stretch of its x and y axes (OpenSim's `extendScale`).
         for w in &mut out.wrap_objects {
             let s = scale.factors(&w.body);
             w.translation = mul(w.translation, &s);
@@ -215,6 +216,11 @@ impl ModelSpec {
                     for (k, r) in radii.iter_mut().enumerate() {
                         *r *= stretch(k);
                     }
+                }
+                crate::spec::WrapShapeSpec::Torus { inner_radius, outer_radius } => {
+                    let xy = 0.5 * (stretch(0) + stretch(1));
+                    *inner_radius *= xy;
+                    *outer_radius *= xy;
                 }
             }
         }

@@ -85,10 +85,12 @@ impl WrapTangents {
 
 /// The shape of a wrap object, in its own frame (a cylinder's axis is its z): the model's own
 /// [`crate::wrap::WrapShape`] (serialized with a `type` tag: `cylinder`, `sphere`,
-/// `ellipsoid`); [`ModelSpec::compile`] checks its sizes are finite and positive.
+/// `ellipsoid`, `torus`); [`ModelSpec::compile`] checks its sizes are finite and positive (and a
+/// torus's `outer_radius` above its `inner_radius`).
 pub type WrapShapeSpec = crate::wrap::WrapShape;
 
-/// A wrap object fixed on a body (OpenSim's `WrapCylinder`, `WrapSphere`, `WrapEllipsoid`).
+/// A wrap object fixed on a body (OpenSim's `WrapCylinder`, `WrapSphere`, `WrapEllipsoid`,
+/// `WrapTorus`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WrapObjectSpec {
     /// Unique name among the wrap objects.

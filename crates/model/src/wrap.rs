@@ -137,8 +137,9 @@
 //!    (gasmed_r at the default pose: `computeMomentArm` about the knee 0.0176 m, the
 //!    lengthening speed at a unit knee speed −0.0157 m/s).
 //! 7. `PathWrap`'s `method` (`hybrid`, the default, `midpoint`, `axial`) is read only by
-//!    `WrapEllipsoid` (how it chooses its wrapping plane); `WrapCylinder` and `WrapSphere`
-//!    ignore it. OpenSim's `quadrant` also accepts `x` for `+x` and upper case (see
+//!    `WrapEllipsoid` (how it chooses its wrapping plane); `WrapCylinder`, `WrapSphere` and
+//!    `WrapTorus` ignore it. (`WrapEllipsoid` and `WrapTorus` live in [`crate::wrap_ellipsoid`]
+//!    and [`crate::wrap_torus`]; a torus's wraps are never mandatory.) OpenSim's `quadrant` also accepts `x` for `+x` and upper case (see
 //!    [`Quadrant`]'s `FromStr`); a wrap object's `active = false` switches it off (step 3).
 
 use std::f64::consts::PI;
@@ -189,7 +190,7 @@ pub enum Quadrant {
 
 impl Quadrant {
     /// `(axis, sign)` of a constraint, `None` for `All` or an invalid axis.
-    fn constraint(self) -> Option<(usize, f64)> {
+    pub(crate) fn constraint(self) -> Option<(usize, f64)> {
         match self {
             Quadrant::All => None,
             Quadrant::Positive(a) if a < 3 => Some((a, 1.0)),
@@ -278,6 +279,15 @@ pub enum WrapShape {
         /// Semi-axes \[m\] (OpenSim's `dimensions`).
         radii: [f64; 3],
     },
+    /// OpenSim's `WrapTorus`, centred on the origin, its ring in the plane z = 0 (see
+    /// [`crate::wrap_torus`]).
+    Torus {
+        /// The tube's radius \[m\] (OpenSim's `inner_radius`).
+        inner_radius: f64,
+        /// The ring's radius: from the centre to the tube's centre line \[m\] (OpenSim's
+        /// `outer_radius`).
+        outer_radius: f64,
+    },
 }
 
 /// A wrap object: its shape and the side its wraps must pass.
@@ -308,6 +318,12 @@ pub enum WrapOutcome {
     /// only matters for OpenSim's reordering of the first two `PathWrap`s (module
     /// documentation, path level, step 4).
     InsideRadius,
+    /// OpenSim reports the segment as wrapped but its tangent points are NaN, so its path logic
+    /// never keeps the wrap (its length change is NaN): the segment stays straight, like
+    /// [`WrapOutcome::NoWrap`], but for the reordering of the first two `PathWrap`s (path
+    /// level, step 4) it counts as wrapped. A `WrapTorus` answers this whenever the cylinder it
+    /// delegates to does not wrap (see [`crate::wrap_torus`]).
+    Unplaced,
 }
 
 /// A wrapped segment `p → t1 → (over the surface) → t2 → s`.
@@ -334,7 +350,7 @@ impl WrapOutcome {
     pub fn wrapped(&self) -> Option<&Wrapped> {
         match self {
             WrapOutcome::Wrapped(w) | WrapOutcome::Mandatory(w) => Some(w),
-            WrapOutcome::NoWrap | WrapOutcome::InsideRadius => None,
+            WrapOutcome::NoWrap | WrapOutcome::InsideRadius | WrapOutcome::Unplaced => None,
         }
     }
 
@@ -386,8 +402,9 @@ impl CylinderTangents {
 }
 
 impl WrapGeometry {
-    /// Checks the dimensions as OpenSim does (radius and length finite and not negative) and
-    /// that a quadrant's axis is 0, 1 or 2.
+    /// Checks the dimensions as OpenSim does (radius and length finite and not negative; a
+    /// torus's radii positive, its `outer_radius` above its `inner_radius`) and that a
+    /// quadrant's axis is 0, 1 or 2.
     pub fn validate(&self) -> Result<(), ModelError> {
         let invalid = |element: &str, field, value, expected| ModelError::InvalidValue {
             element: element.to_string(),
@@ -404,6 +421,16 @@ impl WrapGeometry {
             }
             WrapShape::Sphere { radius } => ("wrap sphere", radius),
             WrapShape::Ellipsoid { radii } => ("wrap ellipsoid", radii[0].min(radii[1]).min(radii[2])),
+            WrapShape::Torus { inner_radius, outer_radius } => {
+                // OpenSim: both radii positive, the ring's larger than the tube's.
+                if !(inner_radius.is_finite() && inner_radius > 0.0) {
+                    return Err(invalid("wrap torus", "inner_radius", inner_radius, "finite and > 0 [m]"));
+                }
+                if !(outer_radius.is_finite() && outer_radius > inner_radius) {
+                    return Err(invalid("wrap torus", "outer_radius", outer_radius, "finite and > inner_radius [m]"));
+                }
+                ("wrap torus", inner_radius)
+            }
         };
         if !(radius.is_finite() && radius >= 0.0) {
             return Err(invalid(element, "radius", radius, "finite and >= 0 [m]"));
@@ -443,6 +470,9 @@ impl WrapGeometry {
             WrapShape::Cylinder { radius, length } => cylinder(radius, length, p, s, constraint, tangents),
             WrapShape::Sphere { radius } => sphere(radius, p, s, constraint),
             WrapShape::Ellipsoid { radii } => crate::wrap_ellipsoid::wrap_ellipsoid(radii, self.quadrant, method, p, s),
+            WrapShape::Torus { inner_radius, outer_radius } => {
+                crate::wrap_torus::wrap_torus(inner_radius, outer_radius, self.quadrant, p, s, tangents)
+            }
         }
     }
 }
@@ -451,12 +481,12 @@ impl WrapGeometry {
 // OpenSim's small geometric helpers (WrapMath), with its conventions.
 
 /// `+1` for `a >= 0`, else `-1` (NaN gives `-1`), OpenSim's `DSIGN`.
-fn dsign(a: f64) -> f64 {
+pub(crate) fn dsign(a: f64) -> f64 {
     if a >= 0.0 { 1.0 } else { -1.0 }
 }
 
 /// The unit vector and the norm; the zero vector below machine epsilon.
-fn unit_or_zero(v: &V3) -> (V3, f64) {
+pub(crate) fn unit_or_zero(v: &V3) -> (V3, f64) {
     let mag = v.norm();
     if mag >= f64::EPSILON { (v * (1.0 / mag), mag) } else { (V3::zeros(), mag) }
 }
@@ -549,7 +579,9 @@ fn cylinder_candidates(p: &V3, foot: &V3, radius: f64) -> (V3, V3, f64) {
     (base + side * across, base - side * across, dist)
 }
 
-fn cylinder(
+/// OpenSim 4.6's `WrapCylinder::wrapLine` for the segment `p1 → p2` in the cylinder's frame;
+/// `constraint` is the quadrant's `(axis, sign)`, `None` for all. (`WrapTorus` calls it too.)
+pub(crate) fn cylinder(
     radius: f64,
     length: f64,
     p1: &V3,
@@ -1137,7 +1169,7 @@ mod tests {
                 for (p, s, w) in wrapping_cases(&g, tangents, 200, 11) {
                     let normal = |t: &V3| match shape {
                         WrapShape::Cylinder { .. } => v(t[0], t[1], 0.0),
-                        WrapShape::Sphere { .. } | WrapShape::Ellipsoid { .. } => *t,
+                        WrapShape::Sphere { .. } | WrapShape::Ellipsoid { .. } | WrapShape::Torus { .. } => *t,
                     };
                     for (t, from) in [(w.t1, p), (w.t2, s)] {
                         let n = normal(&t);

@@ -58,6 +58,18 @@
 //! previous wrap's `c1`. Here the last Newton iterate is used instead; no such case occurs in the
 //! golden data (the test counts them).
 //!
+//! # Speed
+//!
+//! The fan's 298 closest-point solves (about six Newton steps each, each step bound by its one
+//! division) are most of a hybrid wrap's cost. They run four samples at a time in lockstep
+//! (`Ellipsoid::fan_sum`): each sample's arithmetic is OpenSim's, unchanged, and its unit
+//! vector is added in sample order, so the result is the same to the bit (tested against the
+//! one-at-a-time loop), while the four quotients go two to an SSE2 division. The full-body
+//! model's muscle kinematics (eight humeral-head wraps at the benchmark pose) fell from 75 to
+//! 50 µs (docs/benchmarks.md, session 11). A warm start of each solve from its neighbour's root
+//! would halve the steps but moves OpenSim's loose tangent points by up to 4e-6 m, so it is not
+//! used.
+//!
 //! # Where this differs from OpenSim 4.6 on purpose
 //!
 //! - A rounding-level `acos` argument outside `[−1, 1]` is clamped (OpenSim: NaN).
@@ -94,6 +106,8 @@ const MU_BLEND_MIN: f64 = 0.7073;
 const MU_BLEND_MAX: f64 = 0.9;
 /// The fan's chord samples: `i / FAN_SAMPLES` for `i` in `1..FAN_SAMPLES - 1`.
 const FAN_SAMPLES: usize = 300;
+/// The fan's closest-point solves run this many at a time (`Ellipsoid::fan_sum`).
+const FAN_LANES: usize = 4;
 /// Hybrid: the axial point fades out within this fraction of the chord's ends.
 const SV_BOUNDARY_BLEND: f64 = 0.3;
 /// The surface polyline's piece length \[m\], and its most pieces.
@@ -355,17 +369,7 @@ impl Ellipsoid {
                 if method == EllipsoidMethod::Hybrid && mu[best] < MU_BLEND_MAX {
                     // The fan: the mean direction from chord points to their surface points.
                     let mid = along(&r1, 0.5, &r1r2);
-                    let mut sum = [0.0; 3];
-                    for i in 1..FAN_SAMPLES - 1 {
-                        let tt = i as f64 / FAN_SAMPLES as f64;
-                        let sv = along(&r1, tt, &r1r2);
-                        self.closest_point(&sv, None, &mut t_c1[0]);
-                        let v = normalize(&sub(&t_c1[0], &sv));
-                        for j in 0..3 {
-                            sum[j] += v[j];
-                        }
-                    }
-                    let sum = normalize(&sum);
+                    let sum = normalize(&self.fan_sum::<FAN_LANES>(&r1, &r1r2, &mut t_c1[0]));
                     t_c1[0] = std::array::from_fn(|i| mid[i] + sum[i]);
                     if mu[best] <= MU_BLEND_MIN {
                         let target = t_c1[0];
@@ -438,6 +442,112 @@ impl Ellipsoid {
         })
     }
 
+    /// The fan's sum of unit vectors from the chord points `r1 + (i / 300) r1r2` (`i` in
+    /// `1..299`) to their closest surface points, each solve writing into `scratch` as OpenSim's
+    /// `findClosestPoint` does (an unconverged solve leaves it as it was). The samples' Newton
+    /// iterations run `L` at a time in lockstep (each with OpenSim's arithmetic, unchanged: the
+    /// chains are independent, so the processor overlaps them; the iteration is bound by the
+    /// latency of each step, not by arithmetic), and the unit vectors are added in sample order:
+    /// the same sum, bit for bit, for any `L` (test `fan_lanes_do_not_change_a_bit`).
+    fn fan_sum<const L: usize>(&mut self, r1: &A3, r1r2: &A3, scratch: &mut A3) -> A3 {
+        let [a, b, c] = self.a;
+        let (a2, b2, c2) = (a * a, b * b, c * c);
+        let mut sum = [0.0; 3];
+        let mut i = 1;
+        while i < FAN_SAMPLES - 1 {
+            let lanes = L.min(FAN_SAMPLES - 1 - i);
+            let mut sv = [[0.0; 3]; L];
+            // Per lane: the converged point, or `None` (unconverged: `t_last`, the last iterate).
+            let mut found: [Option<A3>; L] = [None; L];
+            let mut t_last = [f64::NAN; L];
+            let mut t = [0.0; L];
+            let (mut a2u2, mut b2v2, mut c2w2) = ([0.0; L], [0.0; L], [0.0; L]);
+            let mut done = [true; L];
+            for l in 0..lanes {
+                sv[l] = along(r1, (i + l) as f64 / FAN_SAMPLES as f64, r1r2);
+                let [u, v, w] = sv[l];
+                if sv[l].iter().any(|&x| near_zero(x)) {
+                    // A coordinate plane's 2-D solve (always converges): the scalar path.
+                    let mut out = [f64::NAN; 3];
+                    self.closest_point(&sv[l], None, &mut out);
+                    found[l] = Some(out);
+                    continue;
+                }
+                (a2u2[l], b2v2[l], c2w2[l]) = (a2 * (u * u), b2 * (v * v), c2 * (w * w));
+                t[l] = if (u / a) * (u / a) + (v / b) * (v / b) + (w / c) * (w / c) < 1.0 {
+                    0.0
+                } else {
+                    let mut max = a;
+                    if b > max {
+                        max = b;
+                    }
+                    if c > max {
+                        max = c;
+                    }
+                    max * (u * u + v * v + w * w).sqrt()
+                };
+                done[l] = false;
+            }
+            let point = |x: &A3, t: f64| [a2 * x[0] / (t + a2), b2 * x[1] / (t + b2), c2 * x[2] / (t + c2)];
+            // Every lane's f and f' and their quotient are computed in straight loops over the
+            // lanes (the compiler keeps them in SIMD registers: the division, which bounds this
+            // iteration, then runs two lanes per instruction); a lane that is done keeps its `t`
+            // and its numbers are not used.
+            let (mut f, mut step) = ([0.0; L], [0.0; L]);
+            for _ in 0..64 {
+                if done.iter().all(|&d| d) {
+                    break;
+                }
+                let mut fp = [1.0; L];
+                for l in 0..L {
+                    let tl = t[l];
+                    let (p, q, r) = (tl + a2, tl + b2, tl + c2);
+                    let (p2, q2, r2) = (p * p, q * q, r * r);
+                    f[l] = p2 * q2 * r2 - a2u2[l] * q2 * r2 - b2v2[l] * p2 * r2 - c2w2[l] * p2 * q2;
+                    let (pq, pr, qr) = (p * q, p * r, q * r);
+                    let pqr = p * q * r;
+                    fp[l] = 2.0
+                        * (pqr * (qr + pr + pq)
+                            - a2u2[l] * qr * (q + r)
+                            - b2v2[l] * pr * (p + r)
+                            - c2w2[l] * pq * (p + q));
+                }
+                for l in 0..L {
+                    step[l] = f[l] / fp[l];
+                }
+                for l in 0..L {
+                    if done[l] {
+                        continue;
+                    }
+                    if f[l].abs() < 1e-9 {
+                        found[l] = Some(point(&sv[l], t[l]));
+                        done[l] = true;
+                    } else {
+                        t_last[l] = t[l];
+                        t[l] -= step[l];
+                    }
+                }
+            }
+            for l in 0..lanes {
+                match found[l] {
+                    Some(out) => *scratch = out,
+                    None => {
+                        self.unconverged += 1;
+                        if scratch.iter().any(|x| x.is_nan()) {
+                            *scratch = point(&sv[l], t_last[l]);
+                        }
+                    }
+                }
+                let v = normalize(&sub(scratch, &sv[l]));
+                for j in 0..3 {
+                    sum[j] += v[j];
+                }
+            }
+            i += lanes;
+        }
+        sum
+    }
+
     /// OpenSim's `findClosestPoint` (Eberly's Newton iteration on the scaled semi-axes): writes
     /// the surface point closest to `x` into `out`, leaving `out` unchanged if the iteration does
     /// not converge. `special`: solve in the coordinate plane across that axis; `None` detects a
@@ -495,14 +605,18 @@ impl Ellipsoid {
             }
             max * (u * u + v * v + w * w).sqrt()
         };
-        let mut last = [f64::NAN; 3];
+        // The point `[a² u / p, b² v / q, c² w / r]` is formed only where it is used (at the
+        // root, or from the last iterate), not at every step as OpenSim does: the same numbers,
+        // three divisions fewer per step (the fan runs ~1,800 steps per wrap).
+        let point = |t: f64| [a2 * u / (t + a2), b2 * v / (t + b2), c2 * w / (t + c2)];
+        let mut t_last = f64::NAN;
         for _ in 0..64 {
             let (p, q, r) = (t + a2, t + b2, t + c2);
             let (p2, q2, r2) = (p * p, q * q, r * r);
             let f = p2 * q2 * r2 - a2u2 * q2 * r2 - b2v2 * p2 * r2 - c2w2 * p2 * q2;
-            last = [a2 * u / p, b2 * v / q, c2 * w / r];
+            t_last = t;
             if f.abs() < 1e-9 {
-                *out = last;
+                *out = point(t);
                 return;
             }
             let (pq, pr, qr) = (p * q, p * r, q * r);
@@ -510,6 +624,7 @@ impl Ellipsoid {
             let fp = 2.0 * (pqr * (qr + pr + pq) - a2u2 * qr * (q + r) - b2v2 * pr * (p + r) - c2w2 * pq * (p + q));
             t -= f / fp;
         }
+        let last = point(t_last);
         self.unconverged += 1;
         // OpenSim leaves `out` untouched; where that would be the previous wrap's c1 (still
         // NaN here), take the last iterate.
@@ -998,6 +1113,64 @@ mod tests {
             }
         }
         assert!(wrapped > 100, "{wrapped}");
+    }
+
+    /// The fan's lockstep solves against OpenSim's one-at-a-time loop (`closest_point` per
+    /// sample): the same sum, bit for bit, on random chords of random ellipsoids, including
+    /// chords through a coordinate plane (the 2-D special case) and unconverged solves.
+    #[test]
+    fn fan_lanes_do_not_change_a_bit() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            let x = (state.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 11) as f64 / (1u64 << 53) as f64;
+            lo + (hi - lo) * x
+        };
+        let mut unconverged = 0;
+        for k in 0..500 {
+            let dims = [uniform(0.3, 1.5), uniform(0.3, 1.5), uniform(0.3, 1.5)];
+            let mut e = Ellipsoid { dims, a: dims, unconverged: 0 };
+            let mut r1 = [uniform(-1.0, 1.0), uniform(-1.0, 1.0), uniform(-1.0, 1.0)];
+            let mut r2 = [uniform(-1.0, 1.0), uniform(-1.0, 1.0), uniform(-1.0, 1.0)];
+            if k % 5 == 0 {
+                // a chord in the plane z = 0: every sample takes the 2-D solve
+                r1[2] = 0.0;
+                r2[2] = 0.0;
+            }
+            if k % 7 == 1 {
+                // far outside: |f| < 1e-9 is out of reach for f ~ t⁶, every solve unconverged
+                r1 = r1.map(|x| x * 1e3);
+                r2 = r2.map(|x| x * 1e3);
+            }
+            let r1r2 = sub(&r2, &r1);
+            let start = [uniform(-1.0, 1.0), f64::NAN, 0.5];
+            let mut reference = [0.0; 3];
+            let mut scratch = start;
+            for i in 1..FAN_SAMPLES - 1 {
+                let sv = along(&r1, i as f64 / FAN_SAMPLES as f64, &r1r2);
+                e.closest_point(&sv, None, &mut scratch);
+                let v = normalize(&sub(&scratch, &sv));
+                for j in 0..3 {
+                    reference[j] += v[j];
+                }
+            }
+            let expected_unconverged = e.unconverged;
+            for lanes in [1, 3, 4] {
+                e.unconverged = 0;
+                let mut scratch = start;
+                let sum = match lanes {
+                    1 => e.fan_sum::<1>(&r1, &r1r2, &mut scratch),
+                    3 => e.fan_sum::<3>(&r1, &r1r2, &mut scratch),
+                    _ => e.fan_sum::<4>(&r1, &r1r2, &mut scratch),
+                };
+                assert_eq!(sum.map(f64::to_bits), reference.map(f64::to_bits), "chord {k}, {lanes} lanes");
+                assert_eq!(e.unconverged, expected_unconverged);
+            }
+            unconverged += expected_unconverged;
+        }
+        assert!(unconverged > 1000, "{unconverged}");
     }
 
     /// With a quadrant the wrap passes the allowed side: the tangent points' coordinate has the
