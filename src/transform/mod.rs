@@ -75,6 +75,28 @@ pub struct TransformOptions {
     /// its duration (`None`: all of it). [`transform_window`] sets it to the window inside its
     /// padding, so that each repetition's signature, not only the last pass's, is the window's.
     pub signature_phase: Option<[f64; 2]>,
+    /// Keep optimizing a result: start from where a transformation of the same motion,
+    /// conditions and settings stopped ([`Transformed::resume`]) instead of from the capture.
+    /// The first pass is not run again (its motion and report are taken as they were); the last pass goes on
+    /// from its last iterate with a fresh iteration budget (`iterations`, or
+    /// `first_pass_iterations` for a base transform, whose one pass is the first). Not with
+    /// repetitions ([`TransformError::Resume`]). Default `None`.
+    pub resume: Option<Resume>,
+}
+
+/// Where a transformation stopped, to keep optimizing from ([`TransformOptions::resume`]):
+/// its first pass's motion and its last pass's, over the span the passes ran on (for
+/// [`transform_window`], the padded span, not only the window that [`Transformed::motion`]
+/// holds).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resume {
+    /// The first pass's motion (the default body's feasible capture).
+    pub first_pass: Motion,
+    /// The last pass's motion (its best iterate).
+    pub last: Motion,
+    /// The first pass's report, repeated in the continued run's report so that its verdict
+    /// still counts it (`None` for a base transform, whose one pass goes on).
+    pub first_report: Option<PassReport>,
 }
 
 impl Default for TransformOptions {
@@ -93,6 +115,7 @@ impl Default for TransformOptions {
             contact_edge: 0.0,
             stance_replans: 0,
             signature_phase: None,
+            resume: None,
         }
     }
 }
@@ -135,6 +158,9 @@ pub enum TransformError {
         /// Needed.
         expected: usize,
     },
+    /// [`TransformOptions::resume`] that cannot be honoured (the reason).
+    #[error("cannot keep optimizing: {0}")]
+    Resume(String),
 }
 
 /// The result of a transformation.
@@ -156,6 +182,9 @@ pub struct Transformed {
     pub first_frames: FrameResults,
     /// Fatigue states at the end (one per muscle; rested when no repetitions ran).
     pub fatigue: Vec<FatigueState>,
+    /// Where the passes stopped, over the span they ran on: hand it to
+    /// [`TransformOptions::resume`] to keep optimizing.
+    pub resume: Resume,
 }
 
 /// Progress of a transformation, as its observer sees it: which pass and the iterate.
@@ -209,8 +238,14 @@ pub fn transform(
     let input = signature(&model0, motion, &problem_options(&model0, options, options.first_pass_iterations))?;
     // Resolved before any pass runs, so that bad conditions cost nothing.
     let resolved = conditions.resolve(base)?;
+    if options.resume.is_some() && n_second > 1 {
+        return Err(TransformError::Resume(format!(
+            "the {n_second} repetitions depend on each other's fatigue; transform them again with more iterations"
+        )));
+    }
+    let resume = options.resume.as_ref().map(|r| (r, base_only));
     let mut passes = Vec::new();
-    let first = first_pass(&model0, motion, options, n_passes, &mut passes, observer)?;
+    let first = first_pass(&model0, motion, options, resume, n_passes, &mut passes, observer)?;
     let second = if base_only {
         SecondPasses {
             model: model0.clone(),
@@ -232,10 +267,13 @@ pub fn transform(
             n_passes,
             &mut passes,
             first.stopped,
+            options.resume.as_ref().map(|r| &r.last),
             observer,
         )?
     };
+    let first_report = if base_only { None } else { passes.iter().find(|p| p.name == "first pass").cloned() };
     Ok(Transformed {
+        resume: Resume { first_pass: first.motion.clone(), last: second.motion.clone(), first_report },
         report: TransformReport {
             conditions: conditions.clone(),
             input,
@@ -267,6 +305,7 @@ fn first_pass(
     model0: &Arc<Model>,
     motion: &Motion,
     options: &TransformOptions,
+    resume: Option<(&Resume, bool)>,
     n_passes: usize,
     passes: &mut Vec<PassReport>,
     observer: &mut dyn FnMut(&Progress) -> Control,
@@ -278,11 +317,28 @@ fn first_pass(
         let (_, frames) = problem.frame_results(&x)?;
         return Ok(FirstPass { motion: problem.motion(&x)?, frames, plan: problem.plan().to_vec(), stopped: false });
     }
+    let x0 = match resume {
+        // A base transform's one pass goes on from its last iterate.
+        Some((r, true)) => problem.variables(&r.last).map_err(not_this_transform)?,
+        // The first pass of a changed body's transform is taken as it was.
+        Some((r, false)) => {
+            let x = problem.variables(&r.first_pass).map_err(not_this_transform)?;
+            let (_, frames) = problem.frame_results(&x)?;
+            passes.extend(r.first_report.clone());
+            return Ok(FirstPass {
+                motion: r.first_pass.clone(),
+                frames,
+                plan: problem.plan().to_vec(),
+                stopped: false,
+            });
+        }
+        None => problem.start().clone(),
+    };
     let name = "first pass";
     let mut obs = |it: &Iterate| observer(&Progress { pass: 0, name, passes: n_passes, iterate: it });
-    let sol = optimize(&problem, problem.start(), &mut obs)?;
+    let sol = optimize(&problem, &x0, &mut obs)?;
     let (_, frames) = problem.frame_results(&sol.x)?;
-    let (sol, frames) = if options.stance_replans > 0 {
+    let (sol, frames) = if options.stance_replans > 0 && resume.is_none() {
         replan::replan_stance(&mut problem, sol, frames, options.stance_replans, &mut obs)?
     } else {
         (sol, frames)
@@ -318,6 +374,7 @@ fn second_passes(
     n_passes: usize,
     passes: &mut Vec<PassReport>,
     mut stopped: bool,
+    start: Option<&Motion>,
     observer: &mut dyn FnMut(&Progress) -> Control,
 ) -> Result<SecondPasses, TransformError> {
     let model = Arc::new(resolved.model);
@@ -349,7 +406,10 @@ fn second_passes(
         None => vec![FatigueState::fresh(fatigue_model, &ph); nm],
     };
     let params = fatigue_params(&model);
-    let mut x = problem.start().clone();
+    let mut x = match start {
+        Some(m) => problem.variables(m).map_err(not_this_transform)?,
+        None => problem.start().clone(),
+    };
     let mut result = (problem.motion(&x)?, None::<FrameResults>);
     for k in 0..n_second {
         if stopped {
@@ -381,6 +441,13 @@ fn second_passes(
         None => problem.frame_results(&x)?.1,
     };
     Ok(SecondPasses { model, motion: result.0, frames, fatigue })
+}
+
+/// A [`Resume`] whose motions do not fit the problem (another motion, window or rate).
+fn not_this_transform(e: SpacetimeError) -> TransformError {
+    TransformError::Resume(format!(
+        "the result to continue is not one of this motion, window and frame rate ({e}); transform it anew"
+    ))
 }
 
 fn problem_options(model: &Model, options: &TransformOptions, iterations: usize) -> SpacetimeOptions {

@@ -151,6 +151,7 @@ impl App {
             Command::SetView(v) => self.settings.view = v,
             Command::SetPlayback(p) => self.settings.playback = p,
             Command::Transform => self.start_job(),
+            Command::KeepOptimizing => self.keep_optimizing(),
             Command::Cancel => {
                 if let Some(job) = &self.state.job {
                     job.cancel();
@@ -227,9 +228,26 @@ impl App {
                 }
                 self.settings.job = s.job;
                 self.state.status = format!("loaded {}", path.display());
+                if let Some(r) = s.result {
+                    self.restore_result(r, path);
+                }
             }
             Err(e) => self.state.error(format!("{e:#}")),
         }
+    }
+
+    /// Shows a session's stored result again: its iterates evaluated once more (no
+    /// iteration), its report as stored.
+    fn restore_result(&mut self, r: crate::settings::SessionResult, path: &Path) {
+        let resume = match (r.first_pass.motion(), r.last.motion()) {
+            (Ok(first_pass), Ok(last)) => sinew::transform::Resume { first_pass, last, first_report: None },
+            (Err(e), _) | (_, Err(e)) => {
+                self.state.error(format!("{}: the stored result: {e:#}", path.display()));
+                return;
+            }
+        };
+        self.state.restoring = Some(r.report);
+        self.spawn_job(r.conditions, r.window, Some(resume), "restoring the session's result...");
     }
 
     /// Opens `name`: a model re-maps the open motion, anything else is opened as a motion on
@@ -266,10 +284,21 @@ impl App {
             model: self.state.input.as_ref().map_or("gait2392".into(), |i| i.model_name.clone()),
             conditions: self.settings.conditions.to_conditions(),
             job: self.settings.job.clone(),
+            result: self.state.result.as_ref().map(|r| crate::settings::SessionResult {
+                conditions: r.conditions.clone(),
+                window: r.window,
+                first_pass: crate::settings::StoredMotion::of(&r.transformed.resume.first_pass),
+                last: crate::settings::StoredMotion::of(&r.transformed.resume.last),
+                report: r.transformed.report.clone(),
+            }),
         };
         let text = serde_json::to_string_pretty(&session).expect("a session serializes") + "\n";
         match std::fs::write(path, text) {
-            Ok(()) => self.state.status = format!("saved {}", path.display()),
+            Ok(()) => {
+                self.state.status = format!("saved {}", path.display());
+                // The result is kept in the file: nothing is lost if it goes.
+                self.state.result_exported |= session.result.is_some();
+            }
             Err(e) => self.state.error(format!("cannot save {}: {e}", path.display())),
         }
     }
@@ -287,12 +316,47 @@ impl App {
         // A crop is a window of the whole motion, optimized with padding after its end (its
         // start is the motion's own) so that the end does not swing free.
         let window = self.settings.job.crop.filter(|&t| t < input.motion.duration).map(|t| (0.0, t));
+        self.state.restoring = None;
+        self.spawn_job(conditions, window, None, "transforming...");
+    }
+
+    /// Goes on from the shown result's last iterate, with its conditions and window and a
+    /// fresh iteration budget (`TransformOptions::resume`).
+    fn keep_optimizing(&mut self) {
+        let Some(result) = &self.state.result else {
+            self.state.error("nothing to keep optimizing: press Transform first");
+            return;
+        };
+        let (conditions, window) = (result.conditions.clone(), result.window);
+        let resume = result.transformed.resume.clone();
+        self.state.restoring = None;
+        self.spawn_job(conditions, window, Some(resume), "optimizing further...");
+    }
+
+    fn spawn_job(
+        &mut self,
+        conditions: sinew::transform::Conditions,
+        window: Option<(f64, f64)>,
+        resume: Option<sinew::transform::Resume>,
+        status: &str,
+    ) {
+        let Some(input) = &self.state.input else {
+            self.state.error("nothing to transform: open a motion first");
+            return;
+        };
+        let mut options = self.settings.job.options();
+        options.resume = resume;
+        if self.state.restoring.is_some() {
+            // A stored result is evaluated, not optimized further.
+            options.iterations = 0;
+            options.first_pass_iterations = 0;
+        }
         let job_input = JobInput {
             base: input.base.clone(),
             motion: (*input.motion).clone(),
             window,
             conditions,
-            options: self.settings.job.options(),
+            options,
             contact: self.settings.job.contact,
         };
         let repaint = self.state.repaint_callback();
@@ -303,7 +367,7 @@ impl App {
                 self.state.job = Some(job);
                 self.state.progress = None;
                 self.state.j_live.clear();
-                self.state.status = "transforming...".into();
+                self.state.status = status.into();
             }
             Err(e) => self.state.error(format!("cannot start the worker thread: {e}")),
         }
@@ -330,12 +394,14 @@ impl App {
                 Ok(Some(JobMsg::Failed(e))) => {
                     any = true;
                     self.state.job = None;
+                    self.state.restoring = None;
                     self.state.error(e);
                     self.state.status = "the transformation failed; the previous result stays".into();
                 }
                 Ok(None) => break,
                 Err(()) => {
                     self.state.job = None;
+                    self.state.restoring = None;
                     self.state.error("the transformation's worker stopped without a result");
                 }
             }
@@ -346,13 +412,20 @@ impl App {
         any
     }
 
-    fn on_result(&mut self, ctx: Option<&egui::Context>, outcome: Outcome, cancelled: bool) {
+    fn on_result(&mut self, ctx: Option<&egui::Context>, mut outcome: Outcome, cancelled: bool) {
+        let restored = self.state.restoring.take().map(|stored| outcome.transformed.report = stored).is_some();
         let report = &outcome.transformed.report;
         // Converged or not, feasible or not: said plainly (the panel shows it in colour too).
         let (_, verdict) = report.verdict();
         self.state.status = format!(
             "{} in {:.1} s: {verdict}{}",
-            if cancelled { "cancelled; best iterate shown" } else { "transformed" },
+            if restored {
+                "restored the session's result, computed"
+            } else if cancelled {
+                "cancelled; best iterate shown"
+            } else {
+                "transformed"
+            },
             report.seconds,
             match outcome.contact_warnings.len() {
                 0 => String::new(),
@@ -364,7 +437,8 @@ impl App {
         self.main_scene = Some(SkeletonScene::new(outcome.track.model.clone()));
         self.state.time = self.state.time.min(outcome.track.duration());
         self.state.result = Some(Arc::new(outcome));
-        self.state.result_exported = false;
+        // A restored result is in its session file.
+        self.state.result_exported = restored;
     }
 
     /// Advances playback by `dt` seconds of wall time.
@@ -577,11 +651,10 @@ pub fn build_frame(
             _ => scene.set_tint(&[]),
         }
         let acts = track.activations.as_ref().and_then(|a| a.get(f)).map(Vec::as_slice);
+        // The result's muscles are drawn as thick as the strength its conditions left them.
+        scene.set_strength(state.result.as_ref().map_or(&[][..], |r| r.strength.as_slice()));
+        scene.show_muscles(view.muscles);
         scene.add(out, &q, acts, Vector3::zeros(), false);
-        if !view.muscles {
-            // Muscles hidden: drop the lines the scene added (the grid comes after).
-            out.lines.clear();
-        }
         root = scene.root_position();
     }
     // The original motion as a ghost (only when a result is shown).

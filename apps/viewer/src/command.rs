@@ -47,6 +47,8 @@ pub enum Command {
     SetPlayback(Playback),
     /// Start the transformation.
     Transform,
+    /// Go on optimizing the shown result from its last iterate (its conditions and window).
+    KeepOptimizing,
     /// Cancel it.
     Cancel,
     /// Play or pause.

@@ -56,6 +56,8 @@ pub struct Outcome {
     pub footprints: [Vec<crate::data::Footprint>; 2],
     /// The part of the input that was transformed \[s, input time\] (`None`: all of it).
     pub window: Option<(f64, f64)>,
+    /// The changed body's strength factor per muscle (1 = unchanged; the bands' thickness).
+    pub strength: Vec<f64>,
 }
 
 /// What the worker sends.
@@ -202,7 +204,15 @@ fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: 
             crate::data::footprints(&model, &original, &gait[0]),
             crate::data::footprints(&transformed.model, &transformed.motion, &gait[1]),
         ];
+        let strength = input
+            .conditions
+            .resolve(&input.base)
+            .map_err(|e| format!("the conditions: {e}"))?
+            .strength
+            .factors()
+            .to_vec();
         Ok::<_, String>(Outcome {
+            strength,
             transformed,
             track,
             conditions: input.conditions.clone(),

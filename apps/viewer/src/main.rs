@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use sinew_viewer::screenshot::{ScreenshotOptions, write_screenshot};
 
-const USAGE: &str = "usage: sinew-viewer [--screenshot OUT.png [--motion M] [--model MODEL] [--time T] [--size WxH] [--yaw DEG] [--transform [CONDITIONS.json]]]";
+const USAGE: &str = "usage: sinew-viewer [--session SESSION.json | --screenshot OUT.png [--motion M] [--model MODEL] [--time T] [--size WxH] [--yaw DEG] [--transform [CONDITIONS.json]]]";
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -12,7 +12,12 @@ fn main() -> Result<()> {
         return Ok(());
     }
     if args.is_empty() {
-        return run_window();
+        return run_window(None);
+    }
+    if args[0] == "--session" {
+        // The window, opening a saved session (its motion, model, conditions and result).
+        let [_, path] = args.as_slice() else { bail!("--session takes one file and nothing else\n{USAGE}") };
+        return run_window(Some(path.into()));
     }
     let mut out = None;
     let mut o = ScreenshotOptions::default();
@@ -47,12 +52,22 @@ fn main() -> Result<()> {
     Ok(())
 }
 
-fn run_window() -> Result<()> {
+fn run_window(session: Option<std::path::PathBuf>) -> Result<()> {
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default().with_inner_size([1400.0, 860.0]).with_title("Sinew"),
         ..Default::default()
     };
-    eframe::run_native("Sinew", options, Box::new(|cc| Ok(Box::new(sinew_viewer::App::new(cc)))))
-        .map_err(|e| anyhow::anyhow!("the window could not start: {e}"))
+    eframe::run_native(
+        "Sinew",
+        options,
+        Box::new(move |cc| {
+            let mut app = sinew_viewer::App::new(cc);
+            if let Some(path) = session {
+                app.apply(sinew_viewer::command::Command::LoadSession(path));
+            }
+            Ok(Box::new(app))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("the window could not start: {e}"))
 }

@@ -206,6 +206,16 @@ fn job_ui(ui: &mut egui::Ui, ctx: &ViewCtx<'_>, released: bool, out: &mut Vec<Co
         if ui.add_enabled(ctx.state.busy(), egui::Button::new("Cancel")).clicked() {
             out.push(Command::Cancel);
         }
+        // Going on makes sense for one pass; repetitions depend on each other's fatigue.
+        let single =
+            ctx.state.result.as_ref().is_some_and(|r| r.conditions.repetitions.as_ref().is_none_or(|x| x.count <= 1));
+        let keep = ui
+            .add_enabled(!ctx.state.busy() && single, egui::Button::new("Keep optimizing"))
+            .on_hover_text("go on from the result's last iterate, with its conditions, for another iteration budget")
+            .on_disabled_hover_text("needs a result of one pass (not repetitions), and no job running");
+        if keep.clicked() {
+            out.push(Command::KeepOptimizing);
+        }
     });
     if released && ctx.settings.job.auto_run && !ctx.state.busy() {
         out.push(Command::Transform);

@@ -1,6 +1,7 @@
-//! The 3D scene on the CPU: forward kinematics, muscle polylines and the vertices of one frame
-//! (bones as capsules, muscles coloured by activation, ground grid, support polygon, ZMP,
-//! centre-of-mass projection, force arrows, the ghost of the original motion).
+//! The 3D scene on the CPU: forward kinematics, muscle paths and the vertices of one frame
+//! (segments as capsules with the volume of their mass, a head on the trunk, muscles as bands
+//! whose thickness follows their strength, coloured by activation, ground grid, support
+//! polygon, ZMP, centre-of-mass projection, force arrows, the ghost of the original motion).
 //!
 //! Everything here is plain data, shared by the window's paint callback, the offscreen
 //! `--screenshot` renderer and the criterion bench. Positions are in ground \[m\], Y up.
@@ -181,8 +182,15 @@ pub const FORCE_SCALE: f64 = 1.0e-3;
 /// Capsule mesh of one body in its own frame: triangle positions and normals.
 #[derive(Debug, Clone, Default)]
 struct BoneMesh {
+    /// The segment with its volume (muscles hidden, and the ghost).
     points: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// The limbs as bones, [`BONE_FRACTION`] of that radius, for drawing under the muscle
+    /// bands (which then give the limbs their volume); the trunk, neck and head as above.
+    thin: Vec<(Vector3<f64>, Vector3<f64>)>,
 }
+
+/// Under the muscle bands a limb segment is drawn at this fraction of its volume's radius.
+const BONE_FRACTION: f64 = 0.35;
 
 /// Builds a frame's vertices for one model: owns the model's kinematics workspace and the
 /// bodies' capsule meshes (built once per model).
@@ -192,6 +200,25 @@ pub struct SkeletonScene {
     v: Vec<f64>,
     bones: Vec<BoneMesh>,
     tint: Vec<f32>,
+    /// Each muscle's band radius at full strength \[m\] ([`muscle_radius`]).
+    full_radius: Vec<f64>,
+    /// The radii drawn: `full_radius` times the square root of the strength set.
+    radius: Vec<f64>,
+    /// Whether [`SkeletonScene::add`] draws the muscles.
+    muscles: bool,
+}
+
+/// Specific tension for the muscles' drawn thickness \[Pa\]: a muscle of peak force `F₀` has
+/// the physiological cross-section `F₀ / σ` (σ ≈ 0.25 MPa, within the 0.2–0.35 MPa measured;
+/// e.g. Maganaris 2001), drawn at half its equivalent radius so the bands do not hide the bones.
+const SPECIFIC_TENSION: f64 = 250e3;
+
+/// The drawn radius of a muscle band of peak force `f0` \[N\] at `strength` (1 = unchanged)
+/// \[m\]: half the radius of a circle of area `strength · f0 / σ` (σ = 0.25 MPa), at
+/// least 2 mm. A muscle at a fifth of its strength is drawn at 45 % of its thickness.
+#[must_use]
+pub fn muscle_radius(f0: f64, strength: f64) -> f64 {
+    (0.5 * (f0.max(0.0) * strength.max(0.0) / (std::f64::consts::PI * SPECIFIC_TENSION)).sqrt()).max(0.002)
 }
 
 impl SkeletonScene {
@@ -203,11 +230,48 @@ impl SkeletonScene {
         let q = model.default_q();
         forward_kinematics(&model, &mut data, q.as_slice());
         let bones = (0..model.bodies().len())
-            .map(|b| if b == 0 { BoneMesh::default() } else { bone_mesh(&model, &data, b) })
+            .map(|b| {
+                if b == 0 {
+                    BoneMesh::default()
+                } else {
+                    BoneMesh {
+                        points: bone_mesh(&model, &data, b, 1.0),
+                        thin: bone_mesh(&model, &data, b, BONE_FRACTION),
+                    }
+                }
+            })
             .collect();
         let v = vec![0.0; model.nv()];
         let tint = vec![0.0; model.bodies().len()];
-        Self { model, data, v, bones, tint }
+        let full_radius: Vec<f64> =
+            model.muscles().iter().map(|m| muscle_radius(m.hill.max_isometric_force, 1.0)).collect();
+        let radius = full_radius.clone();
+        Self { model, data, v, bones, tint, full_radius, radius, muscles: true }
+    }
+
+    /// The muscles' strength factors for the next [`SkeletonScene::add`] (`nm`, 1 = unchanged;
+    /// a shorter slice leaves the rest at 1): their bands are drawn thinner, with the radius of
+    /// the cross-section left. No allocation.
+    pub fn set_strength(&mut self, strength: &[f64]) {
+        for (m, r) in self.radius.iter_mut().enumerate() {
+            let s = strength.get(m).copied().unwrap_or(1.0);
+            *r = if s == 1.0 {
+                self.full_radius[m]
+            } else {
+                muscle_radius(self.model.muscles()[m].hill.max_isometric_force, s)
+            };
+        }
+    }
+
+    /// Whether the next [`SkeletonScene::add`] draws the muscles (default `true`).
+    pub fn show_muscles(&mut self, show: bool) {
+        self.muscles = show;
+    }
+
+    /// The band radius of each muscle in the next [`SkeletonScene::add`] \[m\].
+    #[must_use]
+    pub fn muscle_radii(&self) -> &[f64] {
+        &self.radius
     }
 
     /// Tints each body by how far its joint's rotations at `q` are from `reference` (both
@@ -288,19 +352,24 @@ impl SkeletonScene {
             let pose = &self.data.world_from_body[b];
             let r = pose.rotation.matrix();
             let t = pose.translation.vector + offset;
-            for (p, n) in &mesh.points {
+            let points = if self.muscles && !ghost { &mesh.thin } else { &mesh.points };
+            for (p, n) in points {
                 target.push(vertex(r * p + t, r * n, color));
             }
         }
         if ghost {
             return;
         }
-        // Muscles through their active path points.
+        if !self.muscles {
+            return;
+        }
+        // Muscles through their active path points, as bands.
         if let Some(a) = activations {
             assert_eq!(a.len(), model.nmuscles(), "one activation per muscle");
         }
         for (m, muscle) in model.muscles().iter().enumerate() {
             let color = activation_color(activations.map_or(0.0, |a| a[m]));
+            let radius = self.radius[m];
             let mut prev: Option<Vector3<f64>> = None;
             // A wrapped path runs through its tangent points (the arc between two drawn as its
             // chord).
@@ -308,7 +377,7 @@ impl SkeletonScene {
                 for n in &self.data.wrapped_path[m] {
                     let p = n.position + offset;
                     if let Some(a) = prev {
-                        out.line(a, p, color);
+                        band(&mut out.opaque, a, p, radius, color);
                     }
                     prev = Some(p);
                 }
@@ -320,7 +389,7 @@ impl SkeletonScene {
                 }
                 let p = self.data.point_in_world[i] + offset;
                 if let Some(a) = prev {
-                    out.line(a, p, color);
+                    band(&mut out.opaque, a, p, radius, color);
                 }
                 prev = Some(p);
             }
@@ -334,36 +403,89 @@ impl SkeletonScene {
     }
 }
 
-/// Capsule (radius from the segment length) in the body frame.
-fn bone_mesh(model: &Model, data: &Data, b: usize) -> BoneMesh {
+/// A muscle band from `a` to `b`: a lit hexagonal prism of `radius` \[m\] (12 triangles).
+fn band(out: &mut Vec<Vertex>, a: Vector3<f64>, b: Vector3<f64>, radius: f64, color: [f32; 4]) {
+    let d = b - a;
+    let len = d.norm();
+    if len < 1e-9 {
+        return;
+    }
+    let (u, w) = basis(&(d / len));
+    const SIDES: usize = 6;
+    let ring = |k: usize| {
+        let ang = std::f64::consts::TAU * k as f64 / SIDES as f64;
+        u * ang.cos() + w * ang.sin()
+    };
+    for k in 0..SIDES {
+        let (n0, n1) = (ring(k), ring(k + 1));
+        let (a0, a1, b0, b1) = (a + n0 * radius, a + n1 * radius, b + n0 * radius, b + n1 * radius);
+        for (p, n) in [(a0, n0), (a1, n1), (b1, n1), (a0, n0), (b1, n1), (b0, n0)] {
+            out.push(vertex(p, n, color));
+        }
+    }
+}
+
+/// Density of the drawn segments \[kg/m³\] (a body is about as dense as water).
+const SEGMENT_DENSITY: f64 = 1000.0;
+
+/// Names of bodies that are the trunk (it gets a head unless the model has one).
+fn is_trunk(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    ["torso", "thorax", "trunk", "hat"].iter().any(|t| n == *t || n.starts_with(&format!("{t}_")))
+}
+
+/// A segment's mesh in the body frame: a capsule from its origin toward its children's joints
+/// (or through twice its centre of mass for a leaf) whose radius gives a cylinder of the
+/// segment's mass at [`SEGMENT_DENSITY`] (between 1.5 and 13 cm, at most 0.45 of its length;
+/// times `limb_fraction` for any segment but the trunk, at least 1.2 cm), measured in the
+/// default pose. A trunk (`torso`, `thorax`, ...) ends at shoulder height
+/// (its children's joints, or 0.58 of twice its centre of mass for a leaf: gait2392's HAT)
+/// and carries a neck and a head (centre 1.62 times that height, radius 0.27 of it: for
+/// gait2392's 1.8 m body 0.60 m above the lumbar joint and 0.10 m) unless the model has a head
+/// of its own; a body whose children sit far apart side
+/// to side (a pelvis, a torso with arms) gets a bar between its outermost children.
+fn bone_mesh(model: &Model, data: &Data, b: usize, limb_fraction: f64) -> Vec<(Vector3<f64>, Vector3<f64>)> {
     let inv = data.world_from_body[b].inverse();
+    let body = &model.bodies()[b];
     let children: Vec<Vector3<f64>> = model
         .joints()
         .iter()
         .filter(|j| j.parent.index() == b)
         .map(|j| (inv * nalgebra::Point3::from(data.world_from_body[j.child.index()].translation.vector)).coords)
         .collect();
-    let end = if children.is_empty() {
-        model.bodies()[b].mass_center * 2.0
+    let trunk = is_trunk(&body.name);
+    let mut end = if children.is_empty() {
+        body.mass_center * 2.0
     } else {
         let n = children.len() as f64;
         children.iter().sum::<Vector3<f64>>() / n
     };
+    if trunk && children.is_empty() {
+        end *= 0.58;
+    }
     let len = end.norm();
-    let radius = (0.1 * len).clamp(0.015, 0.05);
+    let radius = (body.mass / (SEGMENT_DENSITY * std::f64::consts::PI * len.max(0.05)))
+        .sqrt()
+        .clamp(0.015, 0.13)
+        .min((0.45 * len).max(0.015));
+    let radius = if trunk { radius } else { (radius * limb_fraction).max(0.012) };
     let mut points = capsule(Vector3::zeros(), end, radius);
-    // A girdle: a body (other than the root's) whose children sit far apart side to side (a
-    // torso with arms) gets a bar between its outermost children, so the arms hang from
-    // shoulders.
-    if children.len() >= 2 && model.bodies()[b].parent.index() != 0 {
+    if trunk && !model.bodies().iter().any(|o| o.name.to_ascii_lowercase().contains("head")) && len > 1e-3 {
+        let head = end * 1.62;
+        points.extend(capsule(end, end * 1.4, 0.3 * radius));
+        points.extend(capsule(head, head, 0.27 * len));
+    }
+    // A girdle: a body whose children sit far apart side to side gets a bar between its
+    // outermost children, so that the legs hang from hips and the arms from shoulders.
+    if children.len() >= 2 {
         let (lo, hi) = children.iter().fold((children[0], children[0]), |(lo, hi), c| {
             (if c.z < lo.z { *c } else { lo }, if c.z > hi.z { *c } else { hi })
         });
         if hi.z - lo.z > GIRDLE_WIDTH {
-            points.extend(capsule(lo, hi, (0.5 * radius).max(0.015)));
+            points.extend(capsule(lo, hi, (0.5 * radius).max(0.03 * limb_fraction.sqrt())));
         }
     }
-    BoneMesh { points }
+    points
 }
 
 /// The smallest side-to-side spread of a body's child joints \[m\] for a girdle bar.

@@ -299,7 +299,8 @@ pub struct Settings {
 /// How many recent files are kept.
 pub const MAX_RECENT: usize = 10;
 
-/// A saved session: what was opened and the conditions, enough to reproduce a result.
+/// A saved session: what was opened, the conditions and the optimizer settings, and the result
+/// shown when it was saved (if any), so that loading shows it again without optimizing.
 /// Unknown fields (here and in the conditions and job settings) are errors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -314,6 +315,64 @@ pub struct Session {
     pub conditions: Conditions,
     /// Optimizer settings.
     pub job: JobSettings,
+    /// The result shown when the session was saved (`None`: none; older sessions have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub result: Option<SessionResult>,
+}
+
+/// A result kept in a session: where its passes stopped (`sinew::transform::Resume`) and its
+/// report. Loading evaluates the stored iterates again (no iteration: the same control points,
+/// the duration and per-frame results to rounding) and shows the stored report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SessionResult {
+    /// The conditions it was computed for.
+    pub conditions: Conditions,
+    /// The part of the input it transformed \[s\] (`None`: all of it).
+    pub window: Option<(f64, f64)>,
+    /// The first pass's motion over the span the passes ran on.
+    pub first_pass: StoredMotion,
+    /// The last pass's motion over that span.
+    pub last: StoredMotion,
+    /// The transformation's report.
+    pub report: sinew::transform::TransformReport,
+}
+
+/// A motion's B-spline in a session: its duration \[s\] and control points (rows; one column
+/// per coordinate, rad or m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StoredMotion {
+    /// Duration \[s\].
+    pub duration: f64,
+    /// Control points, one row per point.
+    pub control: Vec<Vec<f64>>,
+}
+
+impl StoredMotion {
+    /// The spline's numbers.
+    #[must_use]
+    pub fn of(motion: &sinew::solver::motion::Motion) -> Self {
+        let c = &motion.control;
+        Self {
+            duration: motion.duration,
+            control: (0..c.nrows()).map(|r| c.row(r).iter().copied().collect()).collect(),
+        }
+    }
+
+    /// The motion again.
+    ///
+    /// # Errors
+    /// Rows of different lengths, too few control points or a bad duration.
+    pub fn motion(&self) -> anyhow::Result<sinew::solver::motion::Motion> {
+        let cols = self.control.first().map_or(0, Vec::len);
+        anyhow::ensure!(
+            self.control.iter().all(|r| r.len() == cols),
+            "the stored control points' rows differ in length"
+        );
+        let m = nalgebra::DMatrix::from_fn(self.control.len(), cols, |r, c| self.control[r][c]);
+        Ok(sinew::solver::motion::Motion::new(self.duration, m)?)
+    }
 }
 
 /// The `format` tag of sessions.

@@ -63,6 +63,8 @@ pub struct Runtime {
     pub result_exported: bool,
     /// The file dialog, when open.
     pub file_dialog: Option<crate::file_dialog::FileDialog>,
+    /// A session's stored report, waiting for the job that evaluates its result again.
+    pub restoring: Option<sinew::transform::TransformReport>,
     repaint: Option<egui::Context>,
 }
 
@@ -90,6 +92,7 @@ impl Runtime {
             pending_discard: None,
             result_exported: false,
             file_dialog: None,
+            restoring: None,
             repaint,
         }
     }

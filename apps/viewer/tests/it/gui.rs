@@ -115,6 +115,28 @@ fn strength_slider_then_transform_shows_a_result() {
     assert!(last.starts_with(&result.track.model.muscles()[91].name), "{last}");
     assert!(sinew_viewer::panels::heatmap_value(&result.track, rect, egui::pos2(400.0, 50.0)).is_none());
 
+    // Keep optimizing: the result's second pass goes on from where it stopped (the first pass
+    // is kept as it was), for another 5 iterations, and ends lower.
+    let (first_before, stopped) = (report.passes[0].clone(), report.passes.last().unwrap().after.total);
+    h.get_by_label("Keep optimizing").click();
+    h.run_steps(2);
+    wait_for(&mut h, Duration::from_secs(600), |app| !app.state.busy());
+    let app = h.state();
+    assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
+    let passes = &app.state.result.as_ref().unwrap().transformed.report.passes;
+    assert_eq!(passes.len(), 2);
+    assert_eq!(passes[0].after.total, first_before.after.total, "the first pass is not run again");
+    let second = &passes[1];
+    let rel = (second.before.total - stopped).abs() / stopped;
+    println!(
+        "kept optimizing: {stopped:.5e} -> {:.5e} in {} more iterations ({:?})",
+        second.after.total, second.iterations, second.status
+    );
+    assert!(rel < 1e-9, "continued from {} vs stopped at {stopped}", second.before.total);
+    assert!(second.after.total < stopped);
+    let result = app.state.result.as_ref().unwrap();
+    assert!(result.strength.iter().any(|&s| (s - 0.4).abs() < 1e-12), "the bands know the weakened leg");
+
     // Opening another motion (typed, then Enter) would discard the unexported result: a prompt
     // asks first. Keeping it keeps the result and the motion.
     h.get_by_role_and_label(Role::TextInput, "Path").focus();

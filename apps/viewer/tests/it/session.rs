@@ -190,3 +190,103 @@ fn bones_are_tinted_by_their_joint_s_difference() {
     scene.tint_by_difference(q.as_slice(), reference.as_slice(), 15f64.to_radians());
     assert_eq!(scene.tint()[tibia], 1.0);
 }
+
+/// Muscles are drawn as bands whose cross-section is the strength left: at a fifth of its
+/// strength a muscle's radius is √0.2 of its full one; the bands are lit triangles (no
+/// lines), a hidden muscle layer draws none, and the trunk carries a head.
+#[test]
+fn muscle_bands_thin_with_the_strength_left() {
+    use nalgebra::Vector3;
+    use sinew_viewer::scene::{SceneBuffers, SkeletonScene, muscle_radius};
+    let model = std::sync::Arc::new(sinew::gait2392().compile().unwrap());
+    let mut scene = SkeletonScene::new(model.clone());
+    let soleus = model.muscles().iter().position(|m| m.name == "soleus_r").unwrap();
+    let full = scene.muscle_radii()[soleus];
+    // gait2392's soleus (F0 = 3549 N): half the radius of 3549 N / 0.25 MPa.
+    assert!((full - 0.5 * (3549.0 / (std::f64::consts::PI * 250e3)).sqrt()).abs() < 1e-4, "{full}");
+    let mut strength = vec![1.0; model.nmuscles()];
+    strength[soleus] = 0.2;
+    scene.set_strength(&strength);
+    let weak = scene.muscle_radii()[soleus];
+    assert!((weak / full - 0.2f64.sqrt()).abs() < 1e-12, "{weak} vs {full}");
+    assert_eq!(weak, muscle_radius(model.muscles()[soleus].hill.max_isometric_force, 0.2));
+    scene.set_strength(&[]);
+    assert_eq!(scene.muscle_radii()[soleus], full);
+
+    let q = model.default_q();
+    let mut with = SceneBuffers::default();
+    scene.add(&mut with, q.as_slice(), None, Vector3::zeros(), false);
+    let mut without = SceneBuffers::default();
+    scene.show_muscles(false);
+    scene.add(&mut without, q.as_slice(), None, Vector3::zeros(), false);
+    assert!(with.lines.is_empty() && without.lines.is_empty());
+    // 12 triangles (a hexagonal prism) per drawn segment of every muscle path.
+    let bands = with.opaque.len() - without.opaque.len();
+    assert!(bands >= 36 * model.nmuscles() && bands % 36 == 0, "{bands} band vertices");
+    // The head: bone vertices above the torso's shoulder height (0.58 of twice its centre of mass).
+    let torso = model.body_id("torso").unwrap().index();
+    let top = scene.data().world_from_body[torso]
+        * nalgebra::Point3::from(model.bodies()[torso].mass_center * 2.0 * 0.58 * 1.62);
+    assert!(without.opaque.iter().any(|v| (f64::from(v.pos[1]) - top.y).abs() < 0.02), "no head near y = {}", top.y);
+    assert!(without.opaque.iter().map(|v| f64::from(v.pos[1])).fold(0.0, f64::max) > top.y + 0.08);
+}
+
+/// Runs the app's job to its end (no window: the channel polled here).
+fn finish_job(app: &mut App) {
+    let start = std::time::Instant::now();
+    while app.state.busy() {
+        app.poll_job(None, std::time::Duration::from_millis(50));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        assert!(start.elapsed().as_secs() < 900, "the job did not finish");
+    }
+}
+
+/// A session saved with a result shows that result again when loaded, without optimizing:
+/// the same control points, the same report, the duration and per-frame results to rounding
+/// (the duration's variable is recovered through `atanh`); the loaded result counts as saved
+/// (no discard prompt for it).
+#[test]
+fn a_session_keeps_its_result() {
+    let dir = temp_dir("session-result");
+    let path = dir.join("with_result.json");
+    let mut app = App::with_settings(Default::default(), None);
+    {
+        let job = &mut app.settings.job;
+        job.sample_rate = 30.0;
+        job.first_pass_iterations = 5;
+        job.iterations = 5;
+        job.crop = Some(0.6);
+    }
+    let mut c = app.settings.conditions.clone();
+    c.strength[0].1 = 0.4;
+    app.apply(Command::SetConditions(c));
+    app.apply(Command::Transform);
+    finish_job(&mut app);
+    assert!(app.state.errors.is_empty(), "{:?}", app.state.errors);
+    let before = app.state.result.clone().expect("a result");
+    assert!(!app.state.result_exported);
+    app.apply(Command::SaveSession(path.clone()));
+    assert!(app.state.result_exported, "saved with the session");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("\"result\"") && text.contains("\"first_pass\""));
+
+    let mut other = App::with_settings(Default::default(), None);
+    other.apply(Command::LoadSession(path.clone()));
+    finish_job(&mut other);
+    assert!(other.state.errors.is_empty(), "{:?}", other.state.errors);
+    let after = other.state.result.clone().expect("the session's result is shown");
+    assert!(other.state.status.starts_with("restored the session's result"), "{}", other.state.status);
+    assert!(other.state.result_exported);
+    assert_eq!(after.transformed.report, before.transformed.report);
+    assert_eq!(after.transformed.motion.control, before.transformed.motion.control);
+    let (d0, d1) = (before.transformed.motion.duration, after.transformed.motion.duration);
+    assert!((d0 - d1).abs() <= 1e-14 * d0, "{d0} vs {d1}");
+    let (a0, a1) = (&before.transformed.frames.activations, &after.transformed.frames.activations);
+    assert_eq!(a0.len(), a1.len());
+    let worst = a0.iter().flatten().zip(a1.iter().flatten()).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    println!("restored activations within {worst:.1e}");
+    assert!(worst < 1e-9, "{worst}");
+    assert_eq!(after.conditions, before.conditions);
+    assert_eq!(after.window, before.window);
+    std::fs::remove_dir_all(&dir).ok();
+}
