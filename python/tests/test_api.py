@@ -149,3 +149,32 @@ def test_a_motion_from_numpy_arrays_transforms_like_the_file_it_came_from():
         sinew.motion_from_arrays(t, q[:, :5])
     with pytest.raises(sinew.SinewError, match="increasing"):
         sinew.motion_from_arrays(t[::-1].copy(), q)
+
+
+def test_keep_optimizing_goes_on_from_the_last_iterate():
+    motion = sinew.open_motion("walk", window=(0.4, 1.4))
+    settings = {"rate": 40, "iterations": 3}
+    with pytest.warns(UserWarning, match="not converged"):
+        stopped = sinew.transform(motion, conditions={"strength": {"right_leg": 0.5}}, settings=settings)
+    last = stopped.report["passes"][-1]
+    assert last["name"] == "second pass" and last["status"] == "max_iterations"
+    seen = []
+    more = stopped.keep_optimizing(iterations=400, progress=lambda *a: seen.append(a))
+    passes = more.report["passes"]
+    # The first pass is kept as it was; the second starts where it stopped and converges lower.
+    assert [p["name"] for p in passes] == ["first pass", "second pass"]
+    kept, before = passes[0], stopped.report["passes"][0]
+    assert all(kept[k] == before[k] for k in ("iterations", "status", "before", "after", "j_history"))
+    # (its residual is measured again on the window, from the same iterate: to rounding)
+    assert abs(kept["residual"]["rms"] - before["residual"]["rms"]) <= 1e-12 * before["residual"]["rms"]
+    assert seen[0][2] == 0 and abs(seen[0][4] - last["after"]["total"]) <= 1e-9 * last["after"]["total"]
+    assert passes[1]["status"] == "converged" and passes[1]["after"]["total"] < last["after"]["total"]
+    # Repetitions are refused by name.
+    reps = {
+        "strength": {"right_leg": 0.5},
+        "repetitions": {"count": 2, "rest": 1.0, "model": "three_compartment", "fatigability": 10.0},
+    }
+    with pytest.warns(UserWarning):
+        stopped_reps = sinew.transform(motion, conditions=reps, settings={"rate": 40, "iterations": 2})
+    with pytest.raises(sinew.SinewError, match="repetitions"):
+        stopped_reps.keep_optimizing()

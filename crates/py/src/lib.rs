@@ -333,6 +333,25 @@ impl TransformResult {
     fn save_report(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
         py.detach(|| sinew::io::write_atomic(&path, (self.report_json.clone() + "\n").as_bytes())).map_err(err)
     }
+    /// Goes on optimizing from where this result stopped (`sinew::transform::Resume`): the
+    /// first pass is kept, the last pass continues from its last iterate for another
+    /// `iterations` (default: the settings' iteration limit), with the same motion, window,
+    /// conditions and settings. Not for repetitions (a `SinewError` says why).
+    #[pyo3(signature = (iterations = None, progress = None))]
+    fn keep_optimizing(
+        &self,
+        py: Python<'_>,
+        iterations: Option<usize>,
+        progress: Option<Py<PyAny>>,
+    ) -> PyResult<TransformResult> {
+        let mut prepared = self.outcome.prepared.clone();
+        prepared.options.resume = Some(self.outcome.transformed.resume.clone());
+        if let Some(n) = iterations {
+            prepared.options.iterations = n;
+            prepared.options.first_pass_iterations = n;
+        }
+        run_prepared(py, Ok(prepared), progress)
+    }
     fn __repr__(&self) -> String {
         format!("Result({}: {})", self.verdict(), self.message())
     }
@@ -381,9 +400,8 @@ fn run_job(
     opened: Option<sinew::input::OpenedMotion>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<TransformResult> {
-    let mut callback_error: Option<PyErr> = None;
-    let outcome = py.detach(|| {
-        let prepared = match opened {
+    let prepared = py.detach(|| {
+        match opened {
             Some(o) => {
                 let base =
                     sinew::load_model(&job.model).map_err(|e| err(format!("loading model `{}`: {e}", job.model)))?;
@@ -391,7 +409,20 @@ fn run_job(
             }
             None => sinew::job::prepare(job, None),
         }
-        .map_err(err)?;
+        .map_err(err)
+    });
+    run_prepared(py, prepared, progress)
+}
+
+/// Runs a prepared job (with the progress callback) and turns its outcome into a result.
+fn run_prepared(
+    py: Python<'_>,
+    prepared: PyResult<sinew::job::Prepared>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<TransformResult> {
+    let mut callback_error: Option<PyErr> = None;
+    let outcome = py.detach(|| {
+        let prepared = prepared?;
         let mut observer = |p: &sinew::transform::Progress| {
             Python::attach(|py| {
                 // Ctrl-C in the interpreter stops the optimization.
