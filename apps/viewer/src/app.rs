@@ -423,6 +423,8 @@ impl App {
                 "restored the session's result, computed"
             } else if cancelled {
                 "cancelled; best iterate shown"
+            } else if outcome.resumed {
+                "optimized further"
             } else {
                 "transformed"
             },

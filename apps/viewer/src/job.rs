@@ -58,6 +58,8 @@ pub struct Outcome {
     pub window: Option<(f64, f64)>,
     /// The changed body's strength factor per muscle (1 = unchanged; the bands' thickness).
     pub strength: Vec<f64>,
+    /// It went on from an earlier result (`TransformOptions::resume`).
+    pub resumed: bool,
 }
 
 /// What the worker sends.
@@ -213,6 +215,7 @@ fn run(input: &JobInput, tx: &SyncSender<JobMsg>, cancel: &AtomicBool, repaint: 
             .to_vec();
         Ok::<_, String>(Outcome {
             strength,
+            resumed: input.options.resume.is_some(),
             transformed,
             track,
             conditions: input.conditions.clone(),

@@ -134,6 +134,7 @@ fn strength_slider_then_transform_shows_a_result() {
     );
     assert!(rel < 1e-9, "continued from {} vs stopped at {stopped}", second.before.total);
     assert!(second.after.total < stopped);
+    assert!(app.state.status.starts_with("optimized further in"), "{}", app.state.status);
     let result = app.state.result.as_ref().unwrap();
     assert!(result.strength.iter().any(|&s| (s - 0.4).abs() < 1e-12), "the bands know the weakened leg");
 
