@@ -187,8 +187,8 @@ impl Default for JobSettings {
     fn default() -> Self {
         Self {
             sample_rate: 30.0,
-            first_pass_iterations: 100,
-            iterations: 100,
+            first_pass_iterations: 400,
+            iterations: 400,
             crop: None,
             auto_run: false,
             zmp_balance: false,
