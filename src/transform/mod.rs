@@ -77,8 +77,8 @@ pub struct TransformOptions {
     pub signature_phase: Option<[f64; 2]>,
     /// Keep optimizing a result: start from where a transformation of the same motion,
     /// conditions and settings stopped ([`Transformed::resume`]) instead of from the capture.
-    /// The first pass is not run again (its motion and report are taken as they were); the last pass goes on
-    /// from its last iterate with a fresh iteration budget (`iterations`, or
+    /// The first pass is not run again (its motion and report are taken as they were); the
+    /// last pass goes on from its last iterate with a fresh iteration budget (`iterations`, or
     /// `first_pass_iterations` for a base transform, whose one pass is the first). Not with
     /// repetitions ([`TransformError::Resume`]). Default `None`.
     pub resume: Option<Resume>,

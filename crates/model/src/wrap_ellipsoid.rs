@@ -1083,18 +1083,24 @@ mod tests {
         }
     }
 
+    /// A xorshift generator of uniform numbers in `[lo, hi)` from `seed` (its output scrambled
+    /// by `multiplier`), the same sequence on every machine.
+    fn uniform_source(seed: u64, multiplier: u64) -> impl FnMut(f64, f64) -> f64 {
+        let mut state = seed;
+        move |lo, hi| {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            let x = (state.wrapping_mul(multiplier) >> 11) as f64 / (1u64 << 53) as f64;
+            lo + (hi - lo) * x
+        }
+    }
+
     /// Random segments, all methods and quadrants: no panic, finite numbers, and a wrapped
     /// path is never shorter than the straight line (the surface path is a polyline).
     #[test]
     fn random_segments_are_finite_and_not_shorter() {
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut uniform = |lo: f64, hi: f64| {
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            let x = (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
-            lo + (hi - lo) * x
-        };
+        let mut uniform = uniform_source(0x9e37_79b9_7f4a_7c15, 0x2545_f491_4f6c_dd1d);
         let mut wrapped = 0;
         for k in 0..3000 {
             let radii = [uniform(0.005, 0.05), uniform(0.005, 0.05), uniform(0.005, 0.05)];
@@ -1120,14 +1126,7 @@ mod tests {
     /// chords through a coordinate plane (the 2-D special case) and unconverged solves.
     #[test]
     fn fan_lanes_do_not_change_a_bit() {
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut uniform = |lo: f64, hi: f64| {
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            let x = (state.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 11) as f64 / (1u64 << 53) as f64;
-            lo + (hi - lo) * x
-        };
+        let mut uniform = uniform_source(0x2545_f491_4f6c_dd1d, 0x9e37_79b9_7f4a_7c15);
         let mut unconverged = 0;
         for k in 0..500 {
             let dims = [uniform(0.3, 1.5), uniform(0.3, 1.5), uniform(0.3, 1.5)];
