@@ -474,18 +474,7 @@ impl Ellipsoid {
                     continue;
                 }
                 (a2u2[l], b2v2[l], c2w2[l]) = (a2 * (u * u), b2 * (v * v), c2 * (w * w));
-                t[l] = if (u / a) * (u / a) + (v / b) * (v / b) + (w / c) * (w / c) < 1.0 {
-                    0.0
-                } else {
-                    let mut max = a;
-                    if b > max {
-                        max = b;
-                    }
-                    if c > max {
-                        max = c;
-                    }
-                    max * (u * u + v * v + w * w).sqrt()
-                };
+                t[l] = self.newton_start(&sv[l]);
                 done[l] = false;
             }
             let point = |x: &A3, t: f64| [a2 * x[0] / (t + a2), b2 * x[1] / (t + b2), c2 * x[2] / (t + c2)];
@@ -548,6 +537,25 @@ impl Ellipsoid {
         sum
     }
 
+    /// Where OpenSim's closest-point Newton iteration starts for `x`: `t = 0` inside the
+    /// ellipsoid, `max(a) |x|` outside.
+    fn newton_start(&self, x: &A3) -> f64 {
+        let [a, b, c] = self.a;
+        let [u, v, w] = *x;
+        if (u / a) * (u / a) + (v / b) * (v / b) + (w / c) * (w / c) < 1.0 {
+            0.0
+        } else {
+            let mut max = a;
+            if b > max {
+                max = b;
+            }
+            if c > max {
+                max = c;
+            }
+            max * (u * u + v * v + w * w).sqrt()
+        }
+    }
+
     /// OpenSim's `findClosestPoint` (Eberly's Newton iteration on the scaled semi-axes): writes
     /// the surface point closest to `x` into `out`, leaving `out` unchanged if the iteration does
     /// not converge. `special`: solve in the coordinate plane across that axis; `None` detects a
@@ -593,18 +601,7 @@ impl Ellipsoid {
         }
         let (a2, b2, c2) = (a * a, b * b, c * c);
         let (a2u2, b2v2, c2w2) = (a2 * (u * u), b2 * (v * v), c2 * (w * w));
-        let mut t = if (u / a) * (u / a) + (v / b) * (v / b) + (w / c) * (w / c) < 1.0 {
-            0.0
-        } else {
-            let mut max = a;
-            if b > max {
-                max = b;
-            }
-            if c > max {
-                max = c;
-            }
-            max * (u * u + v * v + w * w).sqrt()
-        };
+        let mut t = self.newton_start(x);
         // The point `[a² u / p, b² v / q, c² w / r]` is formed only where it is used (at the
         // root, or from the last iterate), not at every step as OpenSim does: the same numbers,
         // three divisions fewer per step (the fan runs ~1,800 steps per wrap).
