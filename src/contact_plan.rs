@@ -70,6 +70,9 @@ pub const TREADMILL_MIN_SPEED: f64 = 0.3;
 pub const TREADMILL_MAX_DRIFT: f64 = 0.5;
 /// Shortest low stretch of a point \[s\] that [`estimate_belt`] reads as a stance.
 pub const STANCE_MIN_DURATION: f64 = 0.06;
+/// Height band above a low stretch's lowest point \[m\] whose frames [`estimate_belt`] reads the
+/// stance's velocity from: the foot's support, without its approach and lift-off.
+pub const STANCE_CORE_BAND: f64 = 0.01;
 /// Largest spread of a low stretch's horizontal velocity \[m/s\] (median absolute deviation
 /// about its median) for [`estimate_belt`] to read it as a stance carried at one velocity.
 pub const STANCE_MAX_SPREAD: f64 = 0.3;
@@ -489,9 +492,9 @@ pub fn estimate_belt(model: &Model, motion: &Motion, times: &[f64], thresholds: 
 /// The belt velocity from the stance feet of `states`.
 ///
 /// A stance is a stretch of at least [`STANCE_MIN_DURATION`] in which a contact point stays
-/// at most `thresholds.max_height` above the ground and moves at one horizontal velocity
-/// (spread at most [`STANCE_MAX_SPREAD`]); a swing foot skimming the floor changes speed too
-/// fast to count. The estimate is the duration-weighted median of the stances' median
+/// at most `thresholds.max_height` above the ground and, in its frames within
+/// [`STANCE_CORE_BAND`] of its lowest, moves at one horizontal velocity (spread at most
+/// [`STANCE_MAX_SPREAD`]); a swing foot skimming the floor changes speed too fast to count. The estimate is the duration-weighted median of the stances' median
 /// velocities, per ground axis. It is a treadmill when the estimate is at least
 /// [`TREADMILL_MIN_SPEED`] and the pelvis travels less than [`TREADMILL_MAX_DRIFT`] times as
 /// fast (over ground the stance feet stand still while the pelvis travels; on a treadmill the
@@ -514,11 +517,15 @@ fn estimate_from(kin: &Kinematics, time: &[f64], max_height: f64) -> BeltEstimat
             if duration < STANCE_MIN_DURATION {
                 continue;
             }
-            let mut vx: Vec<f64> = (a..=b).map(|f| kin.points[f][k].1.x).collect();
-            let mut vz: Vec<f64> = (a..=b).map(|f| kin.points[f][k].1.z).collect();
+            // The stretch's support: its frames within STANCE_CORE_BAND of its lowest (a low
+            // stretch of a 30 Hz run also holds the foot's approach and lift-off, which move).
+            let lowest = (a..=b).map(|f| kin.points[f][k].0.y).fold(f64::INFINITY, f64::min);
+            let core: Vec<usize> = (a..=b).filter(|&f| kin.points[f][k].0.y <= lowest + STANCE_CORE_BAND).collect();
+            let mut vx: Vec<f64> = core.iter().map(|&f| kin.points[f][k].1.x).collect();
+            let mut vz: Vec<f64> = core.iter().map(|&f| kin.points[f][k].1.z).collect();
             let (mx, mz) = (median(&mut vx), median(&mut vz));
             let mut dev: Vec<f64> =
-                (a..=b).map(|f| (kin.points[f][k].1.x - mx).hypot(kin.points[f][k].1.z - mz)).collect();
+                core.iter().map(|&f| (kin.points[f][k].1.x - mx).hypot(kin.points[f][k].1.z - mz)).collect();
             if median(&mut dev) <= STANCE_MAX_SPREAD {
                 stretches.push((duration, mx, mz));
             }

@@ -5,7 +5,8 @@
 //! Steps: recognize the rig by its joint names ([`super::rig`]); decide the file's length unit,
 //! up and forward axes and its calibration (neutral) frame from the skeleton and the motion
 //! ([`super::detect`]; each can be given instead); convert to Sinew's ground (X forward, Y up,
-//! Z right, as OpenSim); measure the segments and scale the model's pelvis, thighs, shanks, feet
+//! Z right, as OpenSim); find where the clip's toe joints sit on a flat foot in its flat stance
+//! ([`sole`]); measure the segments and scale the model's pelvis, thighs, shanks, feet
 //! and trunk to them; then, frame by frame, fit the model's hip, knee, ankle, MTP and toe-tip
 //! centres to the clip's joints and the pelvis, torso and heel orientations to the clip's
 //! segments (relative to the calibration frame), warm-started from the previous frame. The RMS
@@ -20,6 +21,13 @@ use super::checks::{Check, check_motion};
 use super::detect::{Decisions, KeyJoints, Overrides, detect};
 use super::rig::{Rig, RigError, recognize};
 use crate::input::ik::{IkSolver, OrientationTarget, PointTarget};
+
+pub mod sole;
+use sole::{FlatFoot, FootTracks, ModelFoot};
+pub use sole::{
+    MAX_SOLE_PITCH, SOLE_STANCE_DURATION, SOLE_STANCE_FRAMES, SOLE_STANCE_HEIGHT, SOLE_STANCE_PITCH_RATE,
+    SOLE_STANCE_SPEED,
+};
 
 /// How to read a BVH clip. By default everything is found from the clip: the rig by its joint
 /// names, the unit, axes and calibration frame from the skeleton and the motion.
@@ -49,6 +57,7 @@ impl BvhImportOptions {
                 calibration_frame: Some(0),
                 first_frame: Some(1),
                 floor: None,
+                sole_pitch: None,
             },
             rig: None,
             window: None,
@@ -175,7 +184,8 @@ pub fn import_bvh(bvh: &Bvh, base: &ModelSpec, options: &BvhImportOptions) -> Re
 
 /// [`import_bvh`], calling `progress(frames done, frames total)` after each fitted frame.
 ///
-/// The passes: the rig and the decisions (unit, axes, calibration) → scale the base model to
+/// The passes: the rig and the decisions (unit, axes, calibration) → the soles (where the
+/// clip's toe joints sit on the model's flat foot, from the whole clip's flat stances) → scale the base model to
 /// the skeleton's calibration frame → the IK targets (joint centres, toe tips, pelvis, torso and
 /// heel orientations) and their calibration offsets → a starting pose over the first frame →
 /// fit every frame and measure the errors → the plausibility checks.
@@ -197,11 +207,13 @@ pub fn import_bvh_with_progress(
     joints.check(bvh, &decisions)?;
     let m = axes(&decisions)?;
     let mut poses = Vec::with_capacity(bvh.joints.len());
+    let mut decisions = decisions;
+    let soles = calibrate_soles(bvh, base, &joints, &m, &mut decisions, options.overrides.sole_pitch)?;
     let cal = convert(bvh, decisions.calibration_frame, &m, decisions.unit_scale, &mut poses);
     let (scale, factors) = scale_to_skeleton(base, &joints, &cal)?;
     let spec = base.scaled(&scale)?;
     let model = spec.compile()?;
-    let targets = Targets::new(&model, &joints, &cal, !decisions.t_pose)?;
+    let targets = Targets::new(&model, &joints, &cal, !decisions.t_pose, &soles)?;
     let mut solver = IkSolver::new(&model, targets.points.clone(), targets.orientations.clone());
     for name in ["subtalar_angle_r", "subtalar_angle_l", "mtp_angle_r", "mtp_angle_l"] {
         if let Some(c) = model.coordinate_id(name) {
@@ -213,7 +225,6 @@ pub fn import_bvh_with_progress(
     let q = starting_pose(&model, &joints, &first, &targets);
     let mut fitted = fit_frames(bvh, &decisions, range, &m, &model, &targets, &mut solver, q, progress);
     unwrap_angles(&model, &mut fitted.q);
-    let mut decisions = decisions;
     // A model whose root cannot move along up keeps the clip's floor (nothing to lower).
     let vertical = vertical_root_translation(&model);
     decisions.floor = match (options.overrides.floor, vertical) {
@@ -254,6 +265,66 @@ pub fn import_bvh_with_progress(
         },
         rig,
     })
+}
+
+/// How the clip's foot end sits on the model's foot (see [`sole`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum SoleMap {
+    /// Measured in the clip's flat stance.
+    Measured(FlatFoot),
+    /// The model's own foot points turned about the ankle by this angle toe down \[rad\]
+    /// (given by the user).
+    Given(f64),
+}
+
+/// The sole calibration (see [`sole`]) per side, recorded in `decisions.sole_pitch` (the
+/// model's ankle → MTP pitch over its sole minus the clip's ankle → toe pitch in its flat
+/// stance); `given` (per side \[rad\]) instead when the user gave it, 0 for none. A side without
+/// a toe joint, a flat stance, or within [`MAX_SOLE_PITCH`] keeps the clip's line (`None`).
+fn calibrate_soles(
+    bvh: &Bvh,
+    base: &ModelSpec,
+    rig: &RigJoints,
+    m: &Matrix3<f64>,
+    decisions: &mut Decisions,
+    given: Option<[f64; 2]>,
+) -> Result<[Option<SoleMap>; 2], MocapError> {
+    if let Some(g) = given {
+        if g.iter().any(|a| !a.is_finite() || a.abs() > std::f64::consts::FRAC_PI_2) {
+            return Err(MocapError::Invalid(format!("sole pitch {g:?}: angles within ±π/2 rad")));
+        }
+        decisions.given.push("sole_pitch".to_owned());
+        decisions.sole_pitch = g;
+        return Ok(g.map(|a| (a != 0.0).then_some(SoleMap::Given(a))));
+    }
+    let model = base.compile()?;
+    let mut kin = sinew_model::Data::new(&model);
+    sinew_model::forward_kinematics(&model, &mut kin, model.default_q().as_slice());
+    let mut poses = Vec::with_capacity(bvh.joints.len());
+    let mut tracks = FootTracks::new(bvh.frame_time);
+    for f in decisions.first_frame..bvh.frames.len() {
+        tracks.push(rig, &convert(bvh, f, m, decisions.unit_scale, &mut poses));
+    }
+    tracks.bridge_glitches();
+    let mut maps = [None; 2];
+    for side in 0..2 {
+        // A toe-less rig's foot ends at the ankle's End Site, the toe tip: it is aimed at the
+        // model's toe point and the MTP bends between, so a flat stance does not fix where it
+        // sits (on the CMU walk without toes, a turn of its line by 4.9° moved the fitted
+        // stance pitch by 15°). It keeps the clip's line.
+        if rig.toe[side] == Foot::AnkleEndSite {
+            continue;
+        }
+        let (Some(foot), Some((flat, _))) = (ModelFoot::new(&model, &kin, side), tracks.flat_foot(side)) else {
+            continue;
+        };
+        let pitch = foot.pitch() - flat.pitch();
+        if pitch.abs() <= MAX_SOLE_PITCH {
+            maps[side] = Some(SoleMap::Measured(flat));
+            decisions.sole_pitch[side] = pitch;
+        }
+    }
+    Ok(maps)
 }
 
 /// Fraction of the frames whose lowest contact point lies below the floor
@@ -658,11 +729,22 @@ impl Targets {
     /// Joint centres (body origins), toe tips (from the end sites), pelvis, torso and heel
     /// orientations with their calibration offsets. In a calibration frame that is not a
     /// T-pose, the body faces where its hips face: the default pose is turned to that heading.
-    fn new(model: &Model, rig: &RigJoints, cal: &Converted, turn_to_heading: bool) -> Result<Self, MocapError> {
+    fn new(
+        model: &Model,
+        rig: &RigJoints,
+        cal: &Converted,
+        turn_to_heading: bool,
+        soles: &[Option<SoleMap>; 2],
+    ) -> Result<Self, MocapError> {
         let legs = &rig.legs;
         let bid = |n: &str| model.body_id(n).ok_or_else(|| MocapError::MissingBody(n.to_owned()));
+        let mut kin = sinew_model::Data::new(model);
+        sinew_model::forward_kinematics(model, &mut kin, model.default_q().as_slice());
         let mut points = Vec::new();
         let mut sources = Vec::new();
+        // Per side, where the clip's toe joint sits on the model in the default pose (the MTP
+        // joint uncalibrated) \[m, ground\].
+        let mut toe_on_model = [None; 2];
         let side_name = |side: usize| if side == 0 { "r" } else { "l" };
         for side in 0..2 {
             for (k, label) in ["hip", "knee", "ankle"].iter().enumerate() {
@@ -671,15 +753,39 @@ impl Targets {
             }
             match rig.foot_end(cal, side) {
                 Some((t, false, p)) => {
-                    points.push(PointTarget { body: bid(LEG_BODIES[side][3])?, local: Vector3::zeros(), weight: 1.0 });
+                    let toes = bid(LEG_BODIES[side][3])?;
+                    let toe_length = cal.end_sites[t].map(|tip| (tip - p).norm());
+                    // The calibrated foot: the toe joint on the calcaneus, the tip on the toes,
+                    // where the clip's flat foot has them.
+                    let calibrated = match (soles[side], ModelFoot::new(model, &kin, side)) {
+                        (Some(map), Some(foot)) => {
+                            let flat = match map {
+                                SoleMap::Measured(flat) => flat,
+                                SoleMap::Given(angle) => FlatFoot::of_model(&foot, toe_length, angle),
+                            };
+                            Some((foot.place(&flat.toe), flat.tip.map(|t| foot.place(&t))))
+                        }
+                        _ => None,
+                    };
+                    let local = |body: sinew_model::BodyId, world: Vector3<f64>| {
+                        kin.world_from_body[body.index()].inverse_transform_point(&world.into()).coords
+                    };
+                    let (toe_target, tip_local) = match calibrated {
+                        Some((toe, tip)) => {
+                            let calcn = bid(if side == 0 { "calcn_r" } else { "calcn_l" })?;
+                            toe_on_model[side] = Some(toe);
+                            (
+                                PointTarget { body: calcn, local: local(calcn, toe), weight: 1.0 },
+                                tip.map(|w| local(toes, w)),
+                            )
+                        }
+                        None => (PointTarget { body: toes, local: Vector3::zeros(), weight: 1.0 }, None),
+                    };
+                    points.push(toe_target);
                     sources.push((Source::Joint(t), true, format!("mtp_{}", side_name(side))));
-                    if let Some(tip) = cal.end_sites[t] {
-                        let toe_length = (tip - p).norm();
-                        points.push(PointTarget {
-                            body: bid(LEG_BODIES[side][3])?,
-                            local: Vector3::new(toe_length, 0.0, 0.0),
-                            weight: 0.25,
-                        });
+                    if let Some(toe_length) = toe_length {
+                        let local = tip_local.unwrap_or(Vector3::new(toe_length, 0.0, 0.0));
+                        points.push(PointTarget { body: toes, local, weight: 0.25 });
                         sources.push((Source::EndSite(t), false, format!("toe_tip_{}", side_name(side))));
                     }
                 }
@@ -719,8 +825,6 @@ impl Targets {
         }
         // Orientations: pelvis and torso from the hips and chest; each heel from its ankle, so
         // that a foot stays the right way up (three nearly collinear points do not fix its roll).
-        let mut kin = sinew_model::Data::new(model);
-        sinew_model::forward_kinematics(model, &mut kin, model.default_q().as_slice());
         let heading = if turn_to_heading {
             let right = cal.positions[legs[0][0]] - cal.positions[legs[1][0]];
             Rotation3::from_axis_angle(&Vector3::y_axis(), right.x.atan2(right.z)).into_inner()
@@ -747,7 +851,8 @@ impl Targets {
                     Some((_, true, _)) => {
                         toe_point(model, side).map(|(b, l)| sinew_model::kinematics::body_point_in_world(&kin, b, &l))
                     }
-                    _ => Some(kin.world_from_body[bid(LEG_BODIES[side][3])?.index()].translation.vector),
+                    _ => toe_on_model[side]
+                        .or(Some(kin.world_from_body[bid(LEG_BODIES[side][3])?.index()].translation.vector)),
                 };
                 if let (Some(end), Some((_, _, p))) = (model_end, rig.foot_end(cal, side)) {
                     let from = heading * (end - ankle);

@@ -58,6 +58,13 @@ pub struct Overrides {
     /// The floor's height along up above the file's origin \[m\] (`Some(0.0)` keeps the file's
     /// floor; `None`: where the fitted feet rest, [`crate::input::bvh::estimate_floor`]).
     pub floor: Option<f64>,
+    /// The sole pitch per side (right, left) \[rad\]: the clip's toe joint sits on the model's
+    /// foot where the model's MTP joint is when turned about the ankle by it, toe down
+    /// (`Some([0.0, 0.0])` aims the MTP at the toe joint, the clip's line; `None`: measured in
+    /// the clip's flat stance, so that the model's foot stands flat where the clip's does, see
+    /// [`crate::input::bvh::SOLE_STANCE_HEIGHT`]).
+    #[serde(default)]
+    pub sole_pitch: Option<[f64; 2]>,
 }
 
 /// What was decided about a clip, and how.
@@ -85,6 +92,13 @@ pub struct Decisions {
     /// given; 0 until the fit).
     #[serde(default)]
     pub floor: f64,
+    /// The sole pitch per side (right, left) \[rad\]: the model's ankle → MTP pitch over its
+    /// sole minus the clip's ankle → toe pitch in its flat stance (positive: the clip's toe
+    /// joint sits lower on the foot), by which the fit's foot targets are placed so that the
+    /// model's foot stands flat where the clip's does (0: not calibrated: a toe-less rig, no
+    /// flat stance found, or given as 0).
+    #[serde(default)]
+    pub sole_pitch: [f64; 2],
     /// Which of the above came from the user rather than the file.
     pub given: Vec<String>,
 }
@@ -102,7 +116,7 @@ impl Decisions {
         };
         let given = if self.given.is_empty() { String::new() } else { format!(" [given: {}]", self.given.join(", ")) };
         format!(
-            "unit {} ({} m; leg {:.3} m), up {}, forward {}, calibration frame {}{}, motion from frame {}, floor {:+.3} m{given}",
+            "unit {} ({} m; leg {:.3} m), up {}, forward {}, calibration frame {}{}, motion from frame {}, floor {:+.3} m, soles {:+.1}°/{:+.1}°{given}",
             self.unit,
             self.unit_scale,
             self.leg_length,
@@ -112,6 +126,8 @@ impl Decisions {
             if self.t_pose { " (T-pose)" } else { "" },
             self.first_frame,
             self.floor,
+            self.sole_pitch[0].to_degrees(),
+            self.sole_pitch[1].to_degrees(),
         )
     }
 }
@@ -239,6 +255,7 @@ pub fn detect(bvh: &Bvh, joints: &KeyJoints, overrides: &Overrides) -> Decisions
         first_frame,
         leg_length: leg_units * unit_scale,
         floor: 0.0,
+        sole_pitch: [0.0; 2],
         given,
     }
 }

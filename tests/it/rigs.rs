@@ -221,11 +221,15 @@ fn toe_less_and_biovision_rigs_import_with_no_flags() {
         }
     }
     println!(
-        "toe-less against the original: pelvis within {lin:.4} m, hips, knees and trunk within {:.2}°, RMS {:.4} m",
+        "toe-less against the original: pelvis within {lin:.4} m, hips, knees and trunk within {:.2}°, RMS {:.4} m\n  with toes: {}\n  toe-less: {}",
         ang.to_degrees(),
-        t.report.rms_joint_error
+        t.report.rms_joint_error,
+        original.report.decisions.summary(),
+        t.report.decisions.summary()
     );
     assert!(lin < 0.01 && ang.to_degrees() < 3.0, "{lin} {ang}");
+    // A toe-less rig's soles are not calibrated (its End Site does not set the foot's pitch).
+    assert_eq!(t.report.decisions.sole_pitch, [0.0, 0.0]);
     assert!(t.failed_checks().next().is_none(), "{:?}", t.failed_checks().collect::<Vec<_>>());
 }
 
@@ -419,6 +423,7 @@ fn issue_14_a_glitch_frame_is_reported_and_does_not_corrupt_later_frames() {
     glitched.frames[100][root..root + 3].copy_from_slice(&[0.0, 0.0, 0.0]);
     let a = import(&clean);
     let b = import(&glitched);
+    println!("clean: {}\nglitched: {}", a.report.decisions.summary(), b.report.decisions.summary());
     let check = b.report.checks.iter().find(|c| c.name == "clip_glitches").unwrap();
     println!("{}", check.warning());
     assert!(!check.passed && check.frames == vec![100]);
@@ -444,7 +449,8 @@ fn issue_14_a_glitch_frame_is_reported_and_does_not_corrupt_later_frames() {
 /// soles need not sit on the clip's floor. The import lowers the motion onto the floor where
 /// its feet rest (the 5th percentile of the lowest contact point per frame is at `y = 0`), says
 /// so in its decisions, and `floor: Some(0.0)` keeps the clip's floor. CMU 01_01's feet rest
-/// 4.1 cm above its floor (measured), CMU 02_01's within a centimetre.
+/// 3.7 cm above its floor (measured; 4.1 cm before the soles were calibrated), CMU 02_01's
+/// within a centimetre.
 #[test]
 fn issue_13_the_import_puts_the_feet_on_the_floor() {
     let Some(path) = shared("mocap/jump_cmu_01_01.bvh", "the floor") else { return };
@@ -468,7 +474,8 @@ fn issue_13_the_import_puts_the_feet_on_the_floor() {
     assert!((0.03..0.06).contains(&floor), "floor {floor}");
     assert!(rest(&estimated.q).abs() < 1e-12, "{}", rest(&estimated.q));
     assert!((rest(&kept.q) - floor).abs() < 1e-12);
-    assert!(estimated.report.decisions.summary().contains("floor +0.04"), "{}", estimated.report.decisions.summary());
+    let summary = estimated.report.decisions.summary();
+    assert!(summary.contains(&format!("floor {floor:+.3} m")), "{summary}");
     assert!(kept.report.decisions.given.iter().any(|g| g == "floor"));
     // Only the vertical root translation moves, by the floor.
     let ty = model.coordinate_id("pelvis_ty").unwrap().index();
@@ -487,5 +494,106 @@ fn issue_13_the_import_puts_the_feet_on_the_floor() {
         let w = import(&walk).report.decisions.floor;
         println!("CMU 02_01: floor {w:+.4} m");
         assert!(w.abs() < 0.01, "{w}");
+    }
+}
+
+/// The median pitch of each calcaneus (toe up positive) over the frames in which that foot
+/// stands: its frame origin slower than 0.5 m/s and its heel or first metatarsal head within
+/// 4 cm of the floor \[deg\], and the number of those frames (the 30 fps run's flat feet rest
+/// 3.0–3.2 cm up: its floor is where its toes push off).
+fn stance_pitch(imp: &BvhImport, dt: f64) -> [(f64, usize); 2] {
+    let model = imp.model.compile().unwrap();
+    let mut kin = sinew::model::Data::new(&model);
+    let cps = model.contact_points();
+    ["r", "l"].map(|side| {
+        let point = |n: &str| cps.iter().find(|c| c.name == format!("{n}_{side}")).unwrap();
+        let (heel, met) = (point("heel"), point("met1"));
+        let calcn = model.body_id(&format!("calcn_{side}")).unwrap().index();
+        let mut previous: Option<nalgebra::Vector3<f64>> = None;
+        let mut pitches = Vec::new();
+        for q in &imp.q {
+            sinew::model::forward_kinematics(&model, &mut kin, q);
+            let height = |c: &sinew::model::model::ContactPoint| {
+                sinew::model::kinematics::body_point_in_world(&kin, c.body, &c.location).y
+            };
+            let origin = kin.world_from_body[calcn].translation.vector;
+            let slow = previous.is_some_and(|p| (origin - p).norm() / dt < 0.5);
+            previous = Some(origin);
+            if slow && height(heel).min(height(met)) < 0.04 {
+                let x = kin.world_from_body[calcn].rotation * nalgebra::Vector3::x();
+                pitches.push(x.y.atan2(x.x.hypot(x.z)).to_degrees());
+            }
+        }
+        pitches.sort_by(f64::total_cmp);
+        (pitches.get(pitches.len() / 2).copied().unwrap_or(f64::NAN), pitches.len())
+    })
+}
+
+/// The feet flat in stance (issue 13): a rig's ankle and toe joints sit at other heights above
+/// its sole than gait2392's, so aiming the model's ankle → MTP line along the clip's ankle → toe
+/// line stood the Bandai rig's feet 20° toe-down in every stance, the heel 7–8 cm up. The
+/// import finds each foot's flat stance in the clip (the ankle low and still, the foot's pitch
+/// steady) and aims the points of the model's flat foot that sit where the clip's toe joint and
+/// tip sit on its flat foot; it records the pitch difference per side, and
+/// `sole_pitch: Some([0.0, 0.0])` keeps the clip's lines.
+/// The Bandai run (30 fps: few still frames) is measured beside the walk; the CMU walk (its
+/// rig within a few degrees already) must stay flat.
+#[test]
+fn issue_13_the_import_stands_the_feet_flat() {
+    let clips = [
+        ("mocap/rigs/bandai_dataset-2_walk-turn-left_normal_001.bvh", true),
+        ("mocap/rigs/bandai_dataset-2_run_normal_002.bvh", true),
+        ("mocap/walk_cmu_02_01.bvh", false),
+    ];
+    let base = sinew::gait2392();
+    for (file, foreign) in clips {
+        let Some(path) = shared(file, "the soles") else { return };
+        let bvh = sinew::io::bvh::read_bvh(&path).unwrap();
+        let options = if foreign { BvhImportOptions::default() } else { BvhImportOptions::cmu() };
+        let calibrated = import_bvh(&bvh, &base, &options).unwrap();
+        let mut keep = options.clone();
+        keep.overrides.sole_pitch = Some([0.0, 0.0]);
+        let kept = import_bvh(&bvh, &base, &keep).unwrap();
+        let (after, before) = (stance_pitch(&calibrated, bvh.frame_time), stance_pitch(&kept, bvh.frame_time));
+        let d = &calibrated.report.decisions;
+        println!(
+            "{file}: {}\n  stance pitch (frames) with the calibration R {:+.1}° ({}) L {:+.1}° ({}); without R {:+.1}° ({}) L {:+.1}° ({}); joint RMS {:.1} → {:.1} mm",
+            d.summary(),
+            after[0].0,
+            after[0].1,
+            after[1].0,
+            after[1].1,
+            before[0].0,
+            before[0].1,
+            before[1].0,
+            before[1].1,
+            1e3 * kept.report.rms_joint_error,
+            1e3 * calibrated.report.rms_joint_error,
+        );
+        assert!(d.summary().contains("soles"), "{}", d.summary());
+        assert_eq!(kept.report.decisions.sole_pitch, [0.0, 0.0]);
+        assert!(kept.report.decisions.given.iter().any(|g| g == "sole_pitch"));
+        for side in 0..2 {
+            let (pitch, frames) = after[side];
+            assert!(frames >= 3, "{file} side {side}: {frames} stance frames");
+            assert!(pitch.abs() < 3.0, "{file} side {side}: stance pitch {pitch:+.1}°");
+            if foreign {
+                // Without it the foot stands toe-down.
+                let (pitch, frames) = before[side];
+                assert!(
+                    frames >= 3 && pitch < -15.0,
+                    "{file} side {side}: {pitch:+.1}° ({frames}) without the calibration"
+                );
+                assert!(d.sole_pitch[side].to_degrees() > 15.0, "{:?}", d.sole_pitch);
+            }
+        }
+        // The fit does not get worse for it.
+        assert!(calibrated.report.rms_joint_error < kept.report.rms_joint_error + 1e-3);
+        if !foreign {
+            // A sole pitch that is not an angle is an error naming it.
+            keep.overrides.sole_pitch = Some([f64::NAN, 0.0]);
+            let e = import_bvh(&bvh, &base, &keep).unwrap_err().to_string();
+            assert!(e.contains("sole pitch"), "{e}");
+        }
     }
 }

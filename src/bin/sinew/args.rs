@@ -112,6 +112,16 @@ pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
     }
 }
 
+/// clap value parser: `R,L` or one figure in degrees within ±90, returned in radians.
+pub fn parse_sole_pitch(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<f64> = s.split(',').map(|x| within(x, -90.0, false, 90.0, " degrees")).collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [a] => Ok([a.to_radians(); 2]),
+        [r, l] => Ok([r.to_radians(), l.to_radians()]),
+        _ => Err(format!("expected one or two angles in degrees (right,left), got `{s}`")),
+    }
+}
+
 /// A number as typed (the parsers below bound it).
 fn number(s: &str) -> Result<f64, String> {
     s.trim().parse::<f64>().map_err(|e| format!("`{s}`: {e}"))
@@ -290,6 +300,12 @@ pub struct BvhArgs {
     /// default: where the fitted feet rest, the 5th percentile of the lowest foot point).
     #[arg(long = "floor", allow_hyphen_values = true)]
     pub floor: Option<f64>,
+    /// The sole pitch [degrees], `R,L` or one figure for both: the clip's toe joint sits where
+    /// the model's MTP is when turned about the ankle by it, toe down (0 aims the MTP at the
+    /// toe joint; default: measured in the clip's flat stance so that the model's foot stands
+    /// flat where the clip's does).
+    #[arg(long = "sole-pitch", value_parser = parse_sole_pitch, allow_hyphen_values = true)]
+    pub sole_pitch: Option<[f64; 2]>,
     /// A joint map `role = "JointName"` for a rig whose names are not recognized.
     #[arg(long)]
     pub joints: Option<PathBuf>,
@@ -315,6 +331,7 @@ impl BvhArgs {
             calibration_frame: self.calibration_frame,
             first_frame: self.first_frame,
             floor: self.floor,
+            sole_pitch: self.sole_pitch,
         };
         Ok(sinew::input::bvh::BvhImportOptions { overrides, rig, window: None })
     }

@@ -122,6 +122,8 @@ pub fn import_like(
             calibration_frame: Some(d.calibration_frame),
             first_frame: Some(d.first_frame),
             floor: Some(d.floor),
+            // Measured again from the same clip (the same calibration), unless it was given.
+            sole_pitch: d.given.iter().any(|g| g == "sole_pitch").then_some(d.sole_pitch),
         };
     }
     Ok(sinew::input::bvh::import_bvh(clip, base, &options)?)
