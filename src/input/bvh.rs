@@ -208,7 +208,7 @@ pub fn import_bvh_with_progress(
     let m = axes(&decisions)?;
     let mut poses = Vec::with_capacity(bvh.joints.len());
     let mut decisions = decisions;
-    let soles = calibrate_soles(bvh, base, &joints, &m, &mut decisions, options.overrides.sole_pitch)?;
+    let (soles, sole_check) = calibrate_soles(bvh, base, &joints, &m, &mut decisions, options.overrides.sole_pitch)?;
     let cal = convert(bvh, decisions.calibration_frame, &m, decisions.unit_scale, &mut poses);
     let (scale, factors) = scale_to_skeleton(base, &joints, &cal)?;
     let spec = base.scaled(&scale)?;
@@ -248,6 +248,7 @@ pub fn import_bvh_with_progress(
             / 4.0;
     let mut checks = check_motion(&model, &fitted.q, 1.0 / bvh.frame_time, leg_scale);
     checks.push(glitch_check(bvh, &fitted));
+    checks.push(sole_check);
     Ok(BvhImport {
         scale,
         model: spec,
@@ -280,7 +281,8 @@ enum SoleMap {
 /// The sole calibration (see [`sole`]) per side, recorded in `decisions.sole_pitch` (the
 /// model's ankle → MTP pitch over its sole minus the clip's ankle → toe pitch in its flat
 /// stance); `given` (per side \[rad\]) instead when the user gave it, 0 for none. A side without
-/// a toe joint, a flat stance, or within [`MAX_SOLE_PITCH`] keeps the clip's line (`None`).
+/// a toe joint, a flat stance, or within [`MAX_SOLE_PITCH`] keeps the clip's line (`None`); the
+/// check `soles_calibrated` says so for a foot with a toe joint.
 fn calibrate_soles(
     bvh: &Bvh,
     base: &ModelSpec,
@@ -288,14 +290,26 @@ fn calibrate_soles(
     m: &Matrix3<f64>,
     decisions: &mut Decisions,
     given: Option<[f64; 2]>,
-) -> Result<[Option<SoleMap>; 2], MocapError> {
+) -> Result<([Option<SoleMap>; 2], Check), MocapError> {
+    let mut check = Check {
+        name: "soles_calibrated".into(),
+        passed: true,
+        figure: 0.0,
+        unit: "flat stance frames (fewest of a foot with a toe joint)".into(),
+        expected: format!(
+            "at least {SOLE_STANCE_FRAMES} ({SOLE_STANCE_DURATION} s), and a sole pitch within {:.0} deg",
+            MAX_SOLE_PITCH.to_degrees()
+        ),
+        frames: Vec::new(),
+        hint: String::new(),
+    };
     if let Some(g) = given {
         if g.iter().any(|a| !a.is_finite() || a.abs() > std::f64::consts::FRAC_PI_2) {
             return Err(MocapError::Invalid(format!("sole pitch {g:?}: angles within ±π/2 rad")));
         }
         decisions.given.push("sole_pitch".to_owned());
         decisions.sole_pitch = g;
-        return Ok(g.map(|a| (a != 0.0).then_some(SoleMap::Given(a))));
+        return Ok((g.map(|a| (a != 0.0).then_some(SoleMap::Given(a))), check));
     }
     let model = base.compile()?;
     let mut kin = sinew_model::Data::new(&model);
@@ -307,24 +321,45 @@ fn calibrate_soles(
     }
     tracks.bridge_glitches();
     let mut maps = [None; 2];
+    let mut fewest: Option<usize> = None;
+    let mut problems = Vec::new();
     for side in 0..2 {
         // A toe-less rig's foot ends at the ankle's End Site, the toe tip: it is aimed at the
         // model's toe point and the MTP bends between, so a flat stance does not fix where it
         // sits (on the CMU walk without toes, a turn of its line by 4.9° moved the fitted
         // stance pitch by 15°). It keeps the clip's line.
-        if rig.toe[side] == Foot::AnkleEndSite {
-            continue;
-        }
-        let (Some(foot), Some((flat, _))) = (ModelFoot::new(&model, &kin, side), tracks.flat_foot(side)) else {
+        let Some(foot) = ModelFoot::new(&model, &kin, side).filter(|_| rig.toe[side] != Foot::AnkleEndSite) else {
             continue;
         };
+        let name = if side == 0 { "right" } else { "left" };
+        let Some((flat, frames)) = tracks.flat_foot(side) else {
+            fewest = Some(0);
+            problems.push(format!("no flat stance of the {name} foot"));
+            continue;
+        };
+        fewest = Some(fewest.map_or(frames, |f| f.min(frames)));
         let pitch = foot.pitch() - flat.pitch();
         if pitch.abs() <= MAX_SOLE_PITCH {
             maps[side] = Some(SoleMap::Measured(flat));
             decisions.sole_pitch[side] = pitch;
+        } else {
+            problems.push(format!("the {name} foot's sole pitch {:+.0} deg", pitch.to_degrees()));
         }
     }
-    Ok(maps)
+    #[allow(clippy::cast_precision_loss)]
+    {
+        check.figure = fewest.unwrap_or(0) as f64;
+    }
+    if !problems.is_empty() {
+        check.passed = false;
+        check.hint = format!(
+            "{}: the model's foot keeps the clip's ankle → toe line and may stand pitched in stance; \
+             --sole-pitch DEG[,DEG] gives the pitch (the model's ankle → MTP pitch over its sole minus the \
+             clip's ankle → toe pitch where the foot stands flat)",
+            problems.join(", ")
+        );
+    }
+    Ok((maps, check))
 }
 
 /// Fraction of the frames whose lowest contact point lies below the floor

@@ -13,7 +13,8 @@ use sinew_model::{Data, Model, forward_kinematics};
 #[serde(deny_unknown_fields)]
 pub struct Check {
     /// Short name (`standing_height`, `pelvis_above_feet`, `feet_reach_ground`,
-    /// `soles_down_in_stance`, `coordinates_in_range`, `no_jumps`).
+    /// `soles_down_in_stance`, `coordinates_in_range`, `no_jumps`; a BVH import adds
+    /// `clip_glitches` and `soles_calibrated`).
     pub name: String,
     /// Whether it holds.
     pub passed: bool,

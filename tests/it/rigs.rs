@@ -589,7 +589,18 @@ fn issue_13_the_import_stands_the_feet_flat() {
         }
         // The fit does not get worse for it.
         assert!(calibrated.report.rms_joint_error < kept.report.rms_joint_error + 1e-3);
+        assert!(calibrated.report.checks.iter().any(|c| c.name == "soles_calibrated" && c.passed));
         if !foreign {
+            // Played ten times as fast, no foot stands still: nothing is calibrated, and the
+            // check says so with the flag that gives the pitch.
+            let mut fast = bvh.clone();
+            fast.frame_time /= 10.0;
+            let f = import_bvh(&fast, &base, &options).unwrap();
+            let check = f.report.checks.iter().find(|c| c.name == "soles_calibrated").unwrap();
+            println!("ten times as fast: {}", check.warning());
+            assert!(!check.passed && check.figure == 0.0, "{check:?}");
+            assert!(check.hint.contains("--sole-pitch") && check.hint.contains("right foot"), "{}", check.hint);
+            assert_eq!(f.report.decisions.sole_pitch, [0.0, 0.0]);
             // A sole pitch that is not an angle is an error naming it.
             keep.overrides.sole_pitch = Some([f64::NAN, 0.0]);
             let e = import_bvh(&bvh, &base, &keep).unwrap_err().to_string();
