@@ -26,7 +26,8 @@ fn cli_imports_a_bandai_clip_with_no_flags_and_writes_it_back_on_its_rig() {
     assert_eq!(file.capture.as_ref().map(|d| d.unit.as_str()), Some("cm"));
     assert!(file.credits.is_empty());
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    assert!(r["checks"].as_array().is_some_and(|c| c.len() == 7), "{r}");
+    // Six plausibility checks, the clip's glitches and the soles' calibration.
+    assert!(r["checks"].as_array().is_some_and(|c| c.len() == 8), "{r}");
     // Back onto the clip's own rig: the same hip heights (cm, Y up).
     let o = sinew().arg("export").arg(&json).arg("--out").arg(&back).arg("--bvh").arg(&clip).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
