@@ -4,7 +4,7 @@
 //! Uncalibrated, the fit aims the model's ankle → MTP line along the clip's ankle → toe line.
 //! Rigs place their ankle and toe joints at other heights above the sole than gait2392 does,
 //! so the same line stands the model's foot pitched: the Bandai rigs' feet stood 20° toe-down
-//! in every stance (the heel 7.6 cm up while the toe touched), CMU's 1–4°. The calibration
+//! in every stance (the heel 7.6 cm up while the toe touched), CMU's 2–11° toe-up. The calibration
 //! finds the frames where a foot stands still and low with a steady pitch (flat stance), and
 //! measures there where the clip's toe joint and toe tip are in the foot's flat frame (forward
 //! along the ground, up, right); the fit then aims the model's foot points that sit at those
