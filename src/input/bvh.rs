@@ -396,9 +396,7 @@ pub fn estimate_floor(model: &Model, q: &[Vec<f64>]) -> Option<f64> {
         })
         .collect();
     lowest.sort_by(f64::total_cmp);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
-    let k = ((lowest.len() as f64 * FLOOR_PERCENTILE) as usize).min(lowest.len() - 1);
-    let floor = lowest[k];
+    let floor = percentile(&lowest, FLOOR_PERCENTILE);
     (floor.is_finite() && floor.abs() <= MAX_FLOOR).then_some(floor)
 }
 
@@ -1060,7 +1058,11 @@ fn fit_frames(
         qs.push(q.clone());
         progress(qs.len() - (start - warm), nframes);
     }
-    bridge(&mut qs, &glitches.iter().map(|f| f - warm).collect::<Vec<_>>());
+    bridge(&mut qs, &glitches.iter().map(|f| f - warm).collect::<Vec<_>>(), |q, before, after, w| {
+        for (k, v) in q.iter_mut().enumerate() {
+            *v = before[k] + w * (after[k] - before[k]);
+        }
+    });
     qs.drain(..start - warm);
     #[allow(clippy::cast_precision_loss)]
     let n = nframes as f64;
@@ -1077,9 +1079,11 @@ fn fit_frames(
 /// foot peaks near 15 m/s; a glitch in a 120 Hz capture moves a joint by a metre or more).
 pub const GLITCH_SPEED: f64 = 40.0;
 
-/// Fills the held frames `glitches` (indices into `qs`) by linear interpolation between the
-/// good frames around them (held at the ends).
-fn bridge(qs: &mut [Vec<f64>], glitches: &[usize]) {
+/// Fills the held frames `glitches` (indices into `values`, ascending) from the good frames
+/// around each run of them: `fill(frame, before, after, w)` sets a held frame from its good
+/// neighbours at weight `w` toward `after` (at a clip's end both are the one good neighbour,
+/// `w` 0).
+fn bridge<T: Clone>(values: &mut [T], glitches: &[usize], fill: impl Fn(&mut T, &T, &T, f64)) {
     let mut k = 0;
     while k < glitches.len() {
         // A run of consecutive glitch frames.
@@ -1090,21 +1094,27 @@ fn bridge(qs: &mut [Vec<f64>], glitches: &[usize]) {
             last = glitches[k];
         }
         k += 1;
-        let (before, after) = (first.checked_sub(1), (last + 1 < qs.len()).then_some(last + 1));
+        let (before, after) = (first.checked_sub(1), (last + 1 < values.len()).then_some(last + 1));
+        let (b, a) = match (before, after) {
+            (Some(b), Some(a)) => (b, a),
+            (Some(b), None) => (b, b),
+            (None, Some(a)) => (a, a),
+            (None, None) => continue,
+        };
+        let (vb, va) = (values[b].clone(), values[a].clone());
         for i in first..=last {
-            let value = match (before, after) {
-                (Some(b), Some(a)) => {
-                    #[allow(clippy::cast_precision_loss)]
-                    let w = (i - b) as f64 / (a - b) as f64;
-                    qs[b].iter().zip(&qs[a]).map(|(x, y)| x + w * (y - x)).collect()
-                }
-                (Some(b), None) => qs[b].clone(),
-                (None, Some(a)) => qs[a].clone(),
-                (None, None) => continue,
-            };
-            qs[i] = value;
+            #[allow(clippy::cast_precision_loss)]
+            let w = if a == b { 0.0 } else { (i - b) as f64 / (a - b) as f64 };
+            fill(&mut values[i], &vb, &va, w);
         }
     }
+}
+
+/// The `p` quantile (0–1) of `sorted` (ascending, not empty): its element at `p` of its length.
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+    let k = ((sorted.len() as f64 * p) as usize).min(sorted.len() - 1);
+    sorted[k]
 }
 
 /// Rotational coordinates made continuous: a step of more than π between frames is a wrap by

@@ -16,7 +16,7 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use sinew_model::Model;
 
-use super::{Converted, Foot, GLITCH_SPEED, LEG_BODIES, RigJoints};
+use super::{Converted, Foot, GLITCH_SPEED, LEG_BODIES, RigJoints, bridge, percentile};
 
 /// Height band above the lowest (5th percentile) height of the ankle and of the foot's end
 /// within which a foot counts as on the ground for the calibration \[m\].
@@ -88,7 +88,7 @@ impl FootTracks {
     pub(super) fn bridge_glitches(&mut self) {
         let dt = self.frame_time;
         for track in &mut self.sides {
-            let mut glitch = vec![false; track.len()];
+            let mut glitches = Vec::new();
             let mut last: Option<usize> = None;
             for f in 0..track.len() {
                 if let Some(g) = last {
@@ -96,37 +96,18 @@ impl FootTracks {
                     let t = (f - g) as f64 * dt;
                     let jump = (track[f].ankle - track[g].ankle).norm().max((track[f].end - track[g].end).norm()) / t;
                     if jump > GLITCH_SPEED {
-                        glitch[f] = true;
+                        glitches.push(f);
                         continue;
                     }
                 }
                 last = Some(f);
             }
-            let mut f = 0;
-            while f < track.len() {
-                if !glitch[f] {
-                    f += 1;
-                    continue;
-                }
-                let start = f;
-                while f < track.len() && glitch[f] {
-                    f += 1;
-                }
-                // The run start..f lies between good frames start - 1 (the first frame is never
-                // a glitch) and f (held when the clip ends in the run).
-                let before = start - 1;
-                for k in start..f {
-                    let (a, e) = if f < track.len() {
-                        #[allow(clippy::cast_precision_loss)]
-                        let s = (k - before) as f64 / (f - before) as f64;
-                        (track[before].ankle.lerp(&track[f].ankle, s), track[before].end.lerp(&track[f].end, s))
-                    } else {
-                        (track[before].ankle, track[before].end)
-                    };
-                    track[k].ankle = a;
-                    track[k].end = e;
-                }
-            }
+            // Positions only: the frame's own ankle → end line stays (a glitch of the root's
+            // translation leaves it).
+            bridge(track, &glitches, |sample, before, after, w| {
+                sample.ankle = before.ankle.lerp(&after.ankle, w);
+                sample.end = before.end.lerp(&after.end, w);
+            });
         }
     }
 
@@ -143,8 +124,7 @@ impl FootTracks {
         let low = |height: &dyn Fn(&FootSample) -> f64| {
             let mut h: Vec<f64> = track.iter().map(height).collect();
             h.sort_by(f64::total_cmp);
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
-            h[((h.len() as f64 * 0.05) as usize).min(h.len() - 1)]
+            percentile(&h, 0.05)
         };
         let (low_ankle, low_end) = (low(&|s| s.ankle.y), low(&|s| s.end.y));
         let speed = |a: &Vector3<f64>, b: &Vector3<f64>| (b - a).norm() / (2.0 * self.frame_time);
