@@ -115,6 +115,9 @@ impl Problem {
         options: SpacetimeOptions,
     ) -> Result<Self, SpacetimeError> {
         validate(&model, &world, reference, &options)?;
+        // The objective must not step where a coordinate leaves a spline's knots (OpenSim's
+        // linear extrapolation makes inverse dynamics jump there).
+        let model = if model.has_smooth_spline_ends() { model } else { Arc::new(model.with_smooth_spline_ends()) };
         let samples = sample_reference(reference, &options)?;
         let start = starting_motion(reference, &samples, &options)?;
         let n_frames = samples.phases.len();
@@ -218,7 +221,8 @@ impl Problem {
         self.phases.len()
     }
 
-    /// The model.
+    /// The model the objective evaluates: the one given, with its splines continued smoothly
+    /// beyond their knots ([`Model::with_smooth_spline_ends`]).
     #[must_use]
     pub fn model(&self) -> &Arc<Model> {
         &self.model

@@ -259,3 +259,42 @@ fn standing_still_is_balanced_and_a_fall_is_not() {
     assert!(b2.distance > 0.1, "{b2:?}");
     let _ = BodyId::GROUND;
 }
+
+/// Where gait2392's knee leaves its translation splines (−120°, the end of their knots),
+/// OpenSim's linear extrapolation drops the splines' curvature, and inverse dynamics jumps by
+/// the curvature times the knee speed squared: a step no optimizer crosses (a kick's or a run's
+/// deep knee flexion stalled against it). The model the spacetime optimization evaluates
+/// (`Model::with_smooth_spline_ends`) is continuous there, and equal to the compiled one
+/// between the knots.
+#[test]
+fn inverse_dynamics_does_not_jump_where_the_knee_leaves_its_splines() {
+    let exact = model();
+    let smooth = exact.with_smooth_spline_ends();
+    assert!(!exact.has_smooth_spline_ends() && smooth.has_smooth_spline_ends());
+    let knee = exact.coordinate_id("knee_angle_r").unwrap().index();
+    let mut q: Vec<f64> = exact.coordinates().iter().map(|c| c.default_value).collect();
+    let mut v = vec![0.0; exact.nv()];
+    v[knee] = 8.0;
+    let a = vec![0.0; exact.nv()];
+    let env = Environment::gravity(G);
+    let (mut d1, mut d2) = (Data::new(&exact), Data::new(&smooth));
+    let mut jump = |m: &Model, d: &mut Data, q: &mut Vec<f64>| {
+        q[knee] = -2.0944 - 1e-9;
+        let outside = rnea(m, d, q, &v, &a, &env).clone();
+        q[knee] = -2.0944 + 1e-9;
+        let inside = rnea(m, d, q, &v, &a, &env).clone();
+        (outside - inside).amax()
+    };
+    let (step_exact, step_smooth) = (jump(&exact, &mut d1, &mut q), jump(&smooth, &mut d2, &mut q));
+    println!(
+        "inverse dynamics across the knee's −120° at 8 rad/s: OpenSim's extrapolation {step_exact:.3} N or N·m, smooth ends {step_smooth:.2e}"
+    );
+    assert!(step_exact > 1.0, "the compiled model was expected to jump: {step_exact}");
+    assert!(step_smooth < 1e-5, "{step_smooth}");
+    for k in [-1.5, -0.6, 0.0] {
+        q[knee] = k;
+        let t1 = rnea(&exact, &mut d1, &q, &v, &a, &env).clone();
+        let t2 = rnea(&smooth, &mut d2, &q, &v, &a, &env).clone();
+        assert_eq!(t1, t2, "between the knots the models differ at knee {k}");
+    }
+}

@@ -218,6 +218,14 @@ impl Function {
         }
     }
 
+    /// For a spline: continue smoothly beyond its knots, or linearly as OpenSim does (see
+    /// [`SimmSpline`]); other functions are smooth everywhere already.
+    pub fn set_smooth_ends(&mut self, on: bool) {
+        if let Function::Spline(s) = self {
+            s.set_smooth_ends(on);
+        }
+    }
+
     /// Value at `x`.
     #[inline]
     #[must_use]
@@ -233,7 +241,23 @@ impl Function {
 }
 
 /// OpenSim's `SimmSpline`: piecewise cubic `y_i + b_i d + c_i d² + e_i d³`, `d = x − x_i`,
-/// with Forsythe–Malcolm–Moler end conditions and linear extrapolation.
+/// with Forsythe–Malcolm–Moler end conditions; between the knots it is OpenSim's exactly.
+///
+/// **Beyond the knots** OpenSim extrapolates linearly (as this spline does by default), so the
+/// second derivative drops from the end's curvature to zero at the end knot. Where a joint's
+/// spatial function is a spline (gait2392's knee translations, defined on −120°…10°), inverse
+/// dynamics carries that second derivative times the speed squared, and the torques jump there
+/// (a kicking knee at −120°: 24 N on the pelvis, 11 N·m on the hip): no optimizer crosses such
+/// a step, and motions that flex beyond a model's knots (kicks, runs) stall against it. With
+/// [`SimmSpline::set_smooth_ends`] (what the spacetime optimization uses, see
+/// `Model::with_smooth_spline_ends`) the spline goes on smoothly instead: over one
+/// end-interval width `w` beyond each end knot the second derivative tapers linearly from the
+/// end's curvature `k` to zero, then the curve is straight (`u` = distance past the knot,
+/// signed):
+/// `y = y_e + b_e u + k u² (½ − |u|/(6w))` for `|u| ≤ w`, linear beyond with slope
+/// `b_e ± k w/2`. Value, slope and curvature are continuous everywhere; the value differs from
+/// OpenSim's linear extrapolation by `k u²/2 − k|u|³/(6w)` inside the band and `k w (|u|/2 −
+/// w/6)` beyond it (gait2392's knee: see `docs/validation.md`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimmSpline {
     x: Vec<f64>,
@@ -241,6 +265,7 @@ pub struct SimmSpline {
     b: Vec<f64>,
     c: Vec<f64>,
     d: Vec<f64>,
+    smooth_ends: bool,
 }
 
 impl SimmSpline {
@@ -267,7 +292,19 @@ impl SimmSpline {
             ));
         }
         let (b, c, d) = fmm_coefficients(&x, &y);
-        Ok(Self { x, y, b, c, d })
+        Ok(Self { x, y, b, c, d, smooth_ends: false })
+    }
+
+    /// Continue smoothly beyond the knots (`true`) or linearly as OpenSim does (`false`, the
+    /// default); see [`SimmSpline`].
+    pub fn set_smooth_ends(&mut self, on: bool) {
+        self.smooth_ends = on;
+    }
+
+    /// Whether the spline continues smoothly beyond its knots (see [`SimmSpline`]).
+    #[must_use]
+    pub fn smooth_ends(&self) -> bool {
+        self.smooth_ends
     }
 
     /// Knot abscissae.
@@ -287,12 +324,18 @@ impl SimmSpline {
     #[must_use]
     pub fn eval(&self, t: f64) -> (f64, f64, f64) {
         let n = self.x.len();
-        // Linear extrapolation outside the knots.
-        if t < self.x[0] {
-            return (self.y[0] + self.b[0] * (t - self.x[0]), self.b[0], 0.0);
-        }
-        if t > self.x[n - 1] {
-            return (self.y[n - 1] + self.b[n - 1] * (t - self.x[n - 1]), self.b[n - 1], 0.0);
+        if t < self.x[0] || t > self.x[n - 1] {
+            if !self.smooth_ends {
+                // OpenSim's linear extrapolation.
+                let (xe, ye, be) = if t < self.x[0] {
+                    (self.x[0], self.y[0], self.b[0])
+                } else {
+                    (self.x[n - 1], self.y[n - 1], self.b[n - 1])
+                };
+                return (ye + be * (t - xe), be, 0.0);
+            }
+            let (v, d1, d2, _) = self.continuation(t);
+            return (v, d1, d2);
         }
         // Interval k with x[k] <= t (the last knot maps onto the last interval's end).
         let k = match self.x.partition_point(|&xi| xi <= t) {
@@ -308,21 +351,55 @@ impl SimmSpline {
     }
 
     /// Value and first three derivatives at `t`: [`SimmSpline::eval`] plus the third
-    /// derivative, `6 d_k` on interval `k` and zero outside the knots (piecewise constant, so
-    /// it jumps at the knots; at a knot it takes the value of the interval `eval` uses).
+    /// derivative, `6 d_k` on interval `k`, zero beyond the knots (with smooth ends `∓k/w` in
+    /// the continuation's bands, zero beyond them; piecewise constant, so it jumps at the knots; at a knot it takes the value of the
+    /// interval `eval` uses).
     #[inline]
     #[must_use]
     pub fn eval3(&self, t: f64) -> (f64, f64, f64, f64) {
         let n = self.x.len();
-        let (value, d1, d2) = self.eval(t);
         if t < self.x[0] || t > self.x[n - 1] {
-            return (value, d1, d2, 0.0);
+            if !self.smooth_ends {
+                let (value, d1, d2) = self.eval(t);
+                return (value, d1, d2, 0.0);
+            }
+            return self.continuation(t);
         }
+        let (value, d1, d2) = self.eval(t);
         let k = match self.x.partition_point(|&xi| xi <= t) {
             0 => 0,
             p => (p - 1).min(n - 2),
         };
         (value, d1, d2, 6.0 * self.d[k])
+    }
+}
+
+impl SimmSpline {
+    /// The smooth continuation beyond the end knots (see [`SimmSpline`]): value and three
+    /// derivatives at `t` outside `[x₀, x_{n−1}]`.
+    fn continuation(&self, t: f64) -> (f64, f64, f64, f64) {
+        let n = self.x.len();
+        // The end knot, its value, slope and curvature (from the end interval's cubic), and the
+        // band's width (that interval's).
+        let (xe, ye, be, k, w) = if t < self.x[0] {
+            (self.x[0], self.y[0], self.b[0], 2.0 * self.c[0], self.x[1] - self.x[0])
+        } else {
+            let h = self.x[n - 1] - self.x[n - 2];
+            (self.x[n - 1], self.y[n - 1], self.b[n - 1], 2.0 * self.c[n - 2] + 6.0 * self.d[n - 2] * h, h)
+        };
+        let u = t - xe;
+        let side = u.signum();
+        let a = u.abs();
+        if a <= w {
+            let value = ye + be * u + k * u * u * (0.5 - a / (6.0 * w));
+            let d1 = be + k * u * (1.0 - a / (2.0 * w));
+            let d2 = k * (1.0 - a / w);
+            (value, d1, d2, -side * k / w)
+        } else {
+            let slope = be + side * k * w / 2.0;
+            let at_w = ye + side * be * w + k * w * w / 3.0;
+            (at_w + slope * (u - side * w), slope, 0.0, 0.0)
+        }
     }
 }
 
@@ -440,6 +517,47 @@ mod tests {
         assert!((v - (v0 - 0.5 * d0)).abs() < 1e-14);
         assert_eq!(d, d0);
         assert_eq!(dd, 0.0);
+        let (v3, d3, _) = s.eval(3.0);
+        assert_eq!(s.eval3(4.0), (v3 + d3, d3, 0.0, 0.0));
+    }
+
+    /// With smooth ends the spline goes on beyond its knots with value, slope and curvature
+    /// continuous (OpenSim's linear extrapolation drops the curvature at the knot: inverse
+    /// dynamics jumps there), its curvature tapering to zero over one end interval, and
+    /// straight beyond that; between the knots it is unchanged.
+    #[test]
+    fn spline_continues_smoothly_beyond_its_knots() {
+        // y = x³ on 0..3: curvature 6x, 0 at the left end, 18 at the right.
+        let linear = SimmSpline::new(vec![0.0, 1.0, 2.0, 3.0], vec![0.0, 1.0, 8.0, 27.0]).unwrap();
+        let mut s = linear.clone();
+        s.set_smooth_ends(true);
+        for t in [0.0, 0.3, 1.0, 2.5, 3.0] {
+            assert_eq!(s.eval3(t), linear.eval3(t));
+        }
+        for &(xe, inward) in &[(0.0, 1.0), (3.0, -1.0)] {
+            let inside = s.eval(xe + inward * 1e-12);
+            let outside = s.eval(xe - inward * 1e-12);
+            for (a, b) in [(inside.0, outside.0), (inside.1, outside.1), (inside.2, outside.2)] {
+                assert!((a - b).abs() < 1e-9 * (1.0 + a.abs()), "at {xe}: {inside:?} vs {outside:?}");
+            }
+        }
+        assert!((s.eval(3.0).2 - 18.0).abs() < 1e-9);
+        // Tapering over one interval (w = 1), straight beyond, with the slope the band ends at.
+        assert!((s.eval(3.5).2 - 9.0).abs() < 1e-9);
+        let (v2, d2, dd2) = s.eval(5.0);
+        let (v1, d1, _) = s.eval(4.0);
+        assert_eq!(dd2, 0.0);
+        assert!((d2 - d1).abs() < 1e-12 && (v2 - (v1 + d1)).abs() < 1e-12);
+        assert!((d1 - (s.eval(3.0).1 + 18.0 / 2.0)).abs() < 1e-9);
+        // The continuation's derivatives are its own (finite differences on both sides).
+        let h = 1e-6;
+        for t in [-1.7, -0.6, -0.1, 3.2, 3.9, 4.4, 6.0] {
+            let (_, a1, a2, a3) = s.eval3(t);
+            let fd1 = (s.eval(t + h).0 - s.eval(t - h).0) / (2.0 * h);
+            let fd2 = (s.eval(t + h).1 - s.eval(t - h).1) / (2.0 * h);
+            let fd3 = (s.eval(t + h).2 - s.eval(t - h).2) / (2.0 * h);
+            assert!((a1 - fd1).abs() < 1e-6 && (a2 - fd2).abs() < 1e-5 && (a3 - fd3).abs() < 1e-4, "t = {t}");
+        }
     }
 
     #[test]

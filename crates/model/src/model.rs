@@ -278,9 +278,44 @@ pub struct Model {
     /// Per muscle: whether any of its points is conditional.
     pub(crate) muscle_has_conditional: Vec<bool>,
     pub(crate) max_points_per_muscle: usize,
+    /// Whether the splines continue smoothly beyond their knots ([`Model::with_smooth_spline_ends`]).
+    pub(crate) smooth_spline_ends: bool,
 }
 
 impl Model {
+    /// The same model with every spline (joint functions, moving path points) continued
+    /// smoothly beyond its knots instead of linearly as OpenSim does (see
+    /// [`crate::SimmSpline`]): identical between the knots, and free of the jump OpenSim's
+    /// extrapolation puts into inverse dynamics at the end knots. The spacetime optimization
+    /// uses it (its objective must not step where a coordinate leaves a spline's knots, as a
+    /// kicking or running knee leaves gait2392's −120°); comparisons with OpenSim use the
+    /// model as compiled.
+    #[must_use]
+    pub fn with_smooth_spline_ends(&self) -> Model {
+        let mut m = self.clone();
+        for axis in m.joints.iter_mut().flat_map(|j| j.axes.iter_mut()) {
+            if let AxisDriver::Coordinate { function, .. } = &mut axis.driver {
+                function.set_smooth_ends(true);
+            }
+        }
+        for p in &mut m.path_points {
+            if let PointKind::Moving(comps) = &mut p.kind {
+                for (_, f) in comps.iter_mut() {
+                    f.set_smooth_ends(true);
+                }
+            }
+        }
+        m.smooth_spline_ends = true;
+        m
+    }
+
+    /// Whether the splines continue smoothly beyond their knots ([`Model::with_smooth_spline_ends`]);
+    /// `false` for a model as compiled (OpenSim's linear extrapolation).
+    #[must_use]
+    pub fn has_smooth_spline_ends(&self) -> bool {
+        self.smooth_spline_ends
+    }
+
     /// The spec this model was compiled from.
     #[must_use]
     pub fn spec(&self) -> &ModelSpec {
@@ -615,6 +650,7 @@ impl ModelSpec {
             point_moving: points.point_moving,
             muscle_has_conditional: points.muscle_has_conditional,
             max_points_per_muscle: points.max_points_per_muscle,
+            smooth_spline_ends: false,
         })
     }
 
