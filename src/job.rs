@@ -95,6 +95,9 @@ pub struct JobSettings {
     /// Refinements of the first pass where its residual is left or hides between its frames,
     /// at most 3 ([`TransformOptions::refinements`]; default 1).
     pub refinements: usize,
+    /// Relaxations of the first pass's tracking weight while it is not feasible, at most 6
+    /// ([`TransformOptions::relaxations`]; default 3).
+    pub relaxations: usize,
     /// The balance term of `J`.
     pub balance: BalanceTerm,
     /// Which contact points may push: height \[m\], belt-relative speed \[m/s\], treadmill.
@@ -104,6 +107,10 @@ pub struct JobSettings {
 /// Most refinements a job may ask for ([`JobSettings::refinements`]: each doubles the frames
 /// and knots).
 pub const MAX_REFINEMENTS: usize = 3;
+
+/// Most relaxations of the first pass's tracking a job may ask for ([`JobSettings::relaxations`]:
+/// each halves the weight).
+pub const MAX_RELAXATIONS: usize = 6;
 
 /// Most re-plans of the stance edges a job may ask for ([`JobSettings::stance_replans`]).
 pub const MAX_STANCE_REPLANS: usize = 20;
@@ -118,6 +125,7 @@ impl Default for JobSettings {
             contact_edge: None,
             stance_replans: 0,
             refinements: 1,
+            relaxations: 3,
             balance: BalanceTerm::RootResidual,
             contact: ContactSettings::default(),
         }
@@ -143,6 +151,10 @@ impl JobSettings {
         if self.refinements > MAX_REFINEMENTS {
             #[allow(clippy::cast_precision_loss)]
             return bad("settings.refinements", self.refinements as f64, "at most 3");
+        }
+        if self.relaxations > MAX_RELAXATIONS {
+            #[allow(clippy::cast_precision_loss)]
+            return bad("settings.relaxations", self.relaxations as f64, "at most 6");
         }
         for (field, w) in [
             ("settings.tracking_weight", self.tracking_weight),
@@ -175,6 +187,7 @@ impl JobSettings {
         }
         options.stance_replans = self.stance_replans;
         options.refinements = self.refinements;
+        options.relaxations = self.relaxations;
         if let Some(w) = self.tracking_weight {
             options.weights.tracking = w;
         }

@@ -94,6 +94,17 @@ pub struct TransformOptions {
     /// walk is not refined; a run goes to 120 Hz and 0.025 s knots); 0 keeps `sample_rate` and
     /// `spacing` as given.
     pub refinements: usize,
+    /// Relaxations of the first pass's tracking, at most: when the first pass (refined or not)
+    /// ends by its own test (converged or stalled) but not feasible — residual RMS above
+    /// [`FEASIBLE_RESIDUAL_RMS`] at its frames, or between them without being a matter of
+    /// resolution ([`resolution::should_relax`]) — its tracking weight is halved and it goes on
+    /// from its result, and the relaxed result is kept if it is more feasible (the larger of
+    /// its residual at its frames and between them).
+    /// The base transform's task is the nearest *feasible* motion; tracking only says how near,
+    /// and a fast motion (a kick's snap, a run's touchdowns) may need to leave the capture more
+    /// than the default weight lets it. Each relaxed pass is in the report ("first pass,
+    /// tracking 2000 (relaxed)"). Default 3 (the weight down to an eighth); 0: off.
+    pub relaxations: usize,
 }
 
 /// Where a transformation stopped, to keep optimizing from ([`TransformOptions::resume`]):
@@ -109,6 +120,10 @@ pub struct Resume {
     /// The first pass's report, repeated in the continued run's report so that its verdict
     /// still counts it (`None` for a base transform, whose one pass goes on).
     pub first_report: Option<PassReport>,
+    /// The first pass's tracking weight where it ended (lower than the options' after
+    /// [`TransformOptions::relaxations`]), which a resumed base transform goes on with
+    /// (`None`: the options' weight).
+    pub first_tracking: Option<f64>,
 }
 
 impl Default for TransformOptions {
@@ -129,6 +144,7 @@ impl Default for TransformOptions {
             signature_phase: None,
             resume: None,
             refinements: 1,
+            relaxations: 3,
         }
     }
 }
@@ -288,7 +304,12 @@ pub fn transform(
     };
     let first_report = if base_only { None } else { passes.iter().find(|p| p.name == "first pass").cloned() };
     Ok(Transformed {
-        resume: Resume { first_pass: first.motion.clone(), last: second.motion.clone(), first_report },
+        resume: Resume {
+            first_pass: first.motion.clone(),
+            last: second.motion.clone(),
+            first_report,
+            first_tracking: Some(first.options.weights.tracking),
+        },
         report: TransformReport {
             conditions: conditions.clone(),
             input,
@@ -353,8 +374,12 @@ fn first_pass(
     observer: &mut dyn FnMut(&Progress) -> Control,
 ) -> Result<FirstPass, TransformError> {
     let mut opts = first_pass_options(model0, motion, options, resume);
-    let effective =
-        |o: &SpacetimeOptions| TransformOptions { sample_rate: o.sample_rate, spacing: o.spacing, ..options.clone() };
+    let effective = |o: &SpacetimeOptions| TransformOptions {
+        sample_rate: o.sample_rate,
+        spacing: o.spacing,
+        weights: o.weights,
+        ..options.clone()
+    };
     let world = World::default_for(model0);
     let mut problem = Problem::new(model0.clone(), world.clone(), motion, opts.clone())?;
     if options.skip_first_pass {
@@ -369,8 +394,21 @@ fn first_pass(
         });
     }
     let mut x0 = match resume {
-        // A base transform's one pass goes on from its last iterate.
-        Some((r, true)) => problem.variables(&r.last).map_err(not_this_transform)?,
+        // A base transform's one pass goes on from its last iterate, at the tracking weight it
+        // ended with.
+        Some((r, true)) => {
+            if let Some(w) = r.first_tracking.filter(|&w| w != opts.weights.tracking) {
+                opts.weights.tracking = w;
+                problem = Problem::with_plan(
+                    model0.clone(),
+                    world.clone(),
+                    motion,
+                    Some(problem.plan().to_vec()),
+                    opts.clone(),
+                )?;
+            }
+            problem.variables(&r.last).map_err(not_this_transform)?
+        }
         // The first pass of a changed body's transform is taken as it was.
         Some((r, false)) => {
             let x = problem.variables(&r.first_pass).map_err(not_this_transform)?;
@@ -388,6 +426,9 @@ fn first_pass(
     };
     let name = "first pass";
     let mut refinements = if resume.is_none() { options.refinements } else { 0 };
+    let mut relaxations = if resume.is_none() { options.relaxations } else { 0 };
+    // The pass a relaxation started from, kept unless the relaxed one is more feasible.
+    let mut tighter: Option<(FirstPass, PassReport, f64)> = None;
     // The coarser pass a refinement started from, kept unless the refinement lowers the
     // residual between the frames.
     let mut coarser: Option<(FirstPass, PassReport, f64)> = None;
@@ -413,6 +454,22 @@ fn first_pass(
             plan: problem.plan().to_vec(),
             options: effective(&opts),
         };
+        // A relaxed pass is kept only if it is more feasible (the larger of its residual at
+        // its frames and between them) than the pass it started from.
+        let infeasibility = report.residual.rms.max(between.unwrap_or(0.0));
+        if let Some((tight, mut tight_report, tight_infeasibility)) = tighter.take() {
+            if stopped || infeasibility >= tight_infeasibility {
+                report.name =
+                    format!("first pass, tracking {:.0} (relaxed): not kept, not more feasible", opts.weights.tracking);
+                report.superseded = true;
+                passes.push(report);
+                tight_report.name = name.to_string();
+                tight_report.superseded = false;
+                passes.push(tight_report);
+                return Ok(FirstPass { stopped, ..tight });
+            }
+            passes.push(tight_report);
+        }
         // A refinement is kept only if its result is more feasible between its frames than the
         // coarser one's (the finer knots may fit the frames better and swing more between them).
         if let Some((coarse, mut coarse_report, coarse_between)) = coarser.take() {
@@ -443,8 +500,25 @@ fn first_pass(
             _ => None,
         };
         let Some((fine, b)) = fine else {
-            passes.push(report);
-            return Ok(pass);
+            let relax = relaxations > 0
+                && matches!(sol.status, Status::Converged | Status::Stalled)
+                && resolution::should_relax(report.residual.rms, between);
+            if !relax {
+                passes.push(report);
+                return Ok(pass);
+            }
+            // Not feasible at this tracking weight: halve it and go on from the result, on the
+            // same frames, knots and contact plan.
+            report.name = format!("first pass, tracking {:.0}", opts.weights.tracking);
+            report.superseded = true;
+            opts.weights.tracking *= 0.5;
+            let p = Problem::with_plan(model0.clone(), world.clone(), motion, Some(pass.plan.clone()), opts.clone())?;
+            x0 = p.variables(&sol.motion)?;
+            problem = p;
+            tighter = Some((pass, report, infeasibility));
+            relaxations -= 1;
+            refinements = 0;
+            continue;
         };
         // The coarse pass stays in the report under its own name; the refined one becomes the
         // first pass if it is kept.

@@ -128,6 +128,17 @@ pub fn should_refine(at_frames: f64, between: f64) -> bool {
     at_frames > feasible || (between > feasible && between > REFINE_RATIO * at_frames)
 }
 
+/// Whether a first pass that ended by its own test should relax its tracking
+/// ([`super::TransformOptions::relaxations`]): its residual RMS at its frames is above
+/// [`super::FEASIBLE_RESIDUAL_RMS`], or between them (`between`, when checked) without being
+/// [`REFINE_RATIO`] times the figure at its frames (that is a motion faster than its frames:
+/// refinement's matter, which tracking does not change).
+#[must_use]
+pub fn should_relax(at_frames: f64, between: Option<f64>) -> bool {
+    let feasible = super::FEASIBLE_RESIDUAL_RMS;
+    at_frames > feasible || between.is_some_and(|b| b > feasible && b <= REFINE_RATIO * at_frames)
+}
+
 /// A refined pass's problem and start: the finer problem on `reference` (its plan detected
 /// at its own rate; `options` from [`refined`]) and the coarse `result` on its knots.
 ///

@@ -7,9 +7,9 @@
 //!
 //! Every test prints all its figures, pass or fail; follow the optimizer's progress with
 //! `cargo test --release --test it any_motion -- --nocapture` (or the table of
-//! `cargo run --release --example any_motion`). The cases that miss a target today are
-//! `#[ignore]`d with the figure they miss (issue 13 is open); run them with
-//! `cargo test --release --test it any_motion -- --ignored --nocapture`.
+//! `cargo run --release --example any_motion`). All seven meet every target since the first
+//! pass relaxes its tracking while it is not feasible (`TransformOptions::relaxations`; the
+//! run and the kick).
 
 #[path = "../support/any_motion_cases.rs"]
 mod cases;
@@ -54,7 +54,6 @@ fn any_motion_turning_walk() {
 }
 
 #[test]
-#[ignore = "issue 13 open: residual RMS 3.24 > 2 at its 121 Hz frames, 3.05 between them (docs/validation.md)"]
 fn any_motion_over_ground_run() {
     check(Case::Run);
 }
@@ -65,7 +64,6 @@ fn any_motion_treadmill_run() {
 }
 
 #[test]
-#[ignore = "issue 13 open: residual RMS 2.17 > 2 at its 117 Hz frames, 2.33 between them (docs/validation.md)"]
 fn any_motion_front_kick() {
     check(Case::FrontKick);
 }
@@ -87,12 +85,21 @@ fn issue_13_stance_replans_lower_the_kick_s_residual_and_it_stays_converged() {
         }
     }
     let data = cases::data_dir();
-    // At the resolution given (not refined), so that the two first passes compare.
-    let base = cases::run(&cases::prepare_with(case, &data, |o| o.refinements = 0).unwrap()).unwrap();
+    // At the resolution and the tracking weight given (not refined, not relaxed), so that the
+    // two first passes compare.
+    let base = cases::run(
+        &cases::prepare_with(case, &data, |o| {
+            o.refinements = 0;
+            o.relaxations = 0;
+        })
+        .unwrap(),
+    )
+    .unwrap();
     let replanned = cases::run(
         &cases::prepare_with(case, &data, |o| {
             o.stance_replans = 2;
             o.refinements = 0;
+            o.relaxations = 0;
         })
         .unwrap_or_else(|e| panic!("{e}")),
     )

@@ -278,7 +278,7 @@ fn inverse_dynamics_does_not_jump_where_the_knee_leaves_its_splines() {
     let a = vec![0.0; exact.nv()];
     let env = Environment::gravity(G);
     let (mut d1, mut d2) = (Data::new(&exact), Data::new(&smooth));
-    let mut jump = |m: &Model, d: &mut Data, q: &mut Vec<f64>| {
+    let jump = |m: &Model, d: &mut Data, q: &mut Vec<f64>| {
         q[knee] = -2.0944 - 1e-9;
         let outside = rnea(m, d, q, &v, &a, &env).clone();
         q[knee] = -2.0944 + 1e-9;

@@ -240,7 +240,9 @@ impl App {
     /// iteration), its report as stored.
     fn restore_result(&mut self, r: crate::settings::SessionResult, path: &Path) {
         let resume = match (r.first_pass.motion(), r.last.motion()) {
-            (Ok(first_pass), Ok(last)) => sinew::transform::Resume { first_pass, last, first_report: None },
+            (Ok(first_pass), Ok(last)) => {
+                sinew::transform::Resume { first_pass, last, first_report: None, first_tracking: None }
+            }
             (Err(e), _) | (_, Err(e)) => {
                 self.state.error(format!("{}: the stored result: {e:#}", path.display()));
                 return;

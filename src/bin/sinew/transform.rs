@@ -104,6 +104,13 @@ pub struct TransformArgs {
     /// (0: keep --rate and 0.05 s knots; default 1; knots no denser than 0.025 s)
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(0..=3))]
     pub refinements: u8,
+    /// Relax the first pass's tracking up to N times: while it ends (converged or stalled) with
+    /// a residual above 2 N·m at its frames or between them, its tracking weight is halved and
+    /// it goes on from its result, kept if more feasible (the base transform asks for the
+    /// nearest feasible motion; a kick's snap or a run's touchdowns may need to leave the
+    /// capture more; 0: off; default 3, down to an eighth of the weight)
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(0..=6))]
+    pub relaxations: u8,
     /// Balance term of J: `root` (the wrench the chosen ground reaction cannot supply) or
     /// `zmp` (the paper's τ₊ of the ZMP against the support polygon, no chosen ground reaction).
     #[arg(long, default_value = "root", value_parser = ["root", "zmp"])]
@@ -358,6 +365,7 @@ fn settings(args: &TransformArgs) -> Result<sinew::job::JobSettings> {
         contact_edge: args.contact_edge,
         stance_replans: usize::from(args.stance_replans),
         refinements: usize::from(args.refinements),
+        relaxations: usize::from(args.relaxations),
         balance: if args.balance == "zmp" {
             sinew::spacetime::BalanceTerm::Zmp
         } else {
