@@ -409,8 +409,12 @@ fn first_pass(
             }
             problem.variables(&r.last).map_err(not_this_transform)?
         }
-        // The first pass of a changed body's transform is taken as it was.
+        // The first pass of a changed body's transform is taken as it was (at the tracking
+        // weight it ended with, which the continued run reports again).
         Some((r, false)) => {
+            if let Some(w) = r.first_tracking {
+                opts.weights.tracking = w;
+            }
             let x = problem.variables(&r.first_pass).map_err(not_this_transform)?;
             let (_, frames) = problem.frame_results(&x)?;
             passes.extend(r.first_report.clone());

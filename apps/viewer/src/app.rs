@@ -241,7 +241,7 @@ impl App {
     fn restore_result(&mut self, r: crate::settings::SessionResult, path: &Path) {
         let resume = match (r.first_pass.motion(), r.last.motion()) {
             (Ok(first_pass), Ok(last)) => {
-                sinew::transform::Resume { first_pass, last, first_report: None, first_tracking: None }
+                sinew::transform::Resume { first_pass, last, first_report: None, first_tracking: r.first_tracking }
             }
             (Err(e), _) | (_, Err(e)) => {
                 self.state.error(format!("{}: the stored result: {e:#}", path.display()));
@@ -292,6 +292,7 @@ impl App {
                 first_pass: crate::settings::StoredMotion::of(&r.transformed.resume.first_pass),
                 last: crate::settings::StoredMotion::of(&r.transformed.resume.last),
                 report: r.transformed.report.clone(),
+                first_tracking: r.transformed.resume.first_tracking,
             }),
         };
         let text = serde_json::to_string_pretty(&session).expect("a session serializes") + "\n";

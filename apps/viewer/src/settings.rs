@@ -343,6 +343,11 @@ pub struct SessionResult {
     pub last: StoredMotion,
     /// The transformation's report.
     pub report: sinew::transform::TransformReport,
+    /// The first pass's tracking weight where it ended (lower than the settings' after a
+    /// relaxation: `sinew::transform::Resume::first_tracking`), so that keep optimizing a
+    /// restored result goes on at it (older sessions: none, the settings' weight).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_tracking: Option<f64>,
 }
 
 /// A motion's B-spline in a session: its duration \[s\] and control points (rows; one column

@@ -288,5 +288,19 @@ fn a_session_keeps_its_result() {
     assert!(worst < 1e-9, "{worst}");
     assert_eq!(after.conditions, before.conditions);
     assert_eq!(after.window, before.window);
+    // The first pass's tracking weight where it ended is kept too (a relaxed first pass ends
+    // below the settings' weight, and keep optimizing goes on at it): the same session with
+    // the weight edited to 500 restores a result that carries 500.
+    assert_eq!(before.transformed.resume.first_tracking, Some(2000.0));
+    assert!(text.contains("\"first_tracking\": 2000.0"), "the weight is stored");
+    let relaxed = dir.join("relaxed.json");
+    std::fs::write(&relaxed, text.replace("\"first_tracking\": 2000.0", "\"first_tracking\": 500.0")).unwrap();
+    let mut third = App::with_settings(Default::default(), None);
+    third.apply(Command::LoadSession(relaxed));
+    finish_job(&mut third);
+    assert!(third.state.errors.is_empty(), "{:?}", third.state.errors);
+    let restored = third.state.result.clone().expect("the session's result is shown");
+    assert_eq!(restored.transformed.resume.first_tracking, Some(500.0));
+    assert_eq!(restored.transformed.motion.control, before.transformed.motion.control);
     std::fs::remove_dir_all(&dir).ok();
 }
