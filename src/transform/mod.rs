@@ -461,33 +461,23 @@ fn first_pass(
         // A relaxed pass is kept only if it is more feasible (the larger of its residual at
         // its frames and between them) than the pass it started from.
         let infeasibility = report.residual.rms.max(between.unwrap_or(0.0));
-        if let Some((tight, mut tight_report, tight_infeasibility)) = tighter.take() {
+        if let Some((tight, tight_report, tight_infeasibility)) = tighter.take() {
             if stopped || infeasibility >= tight_infeasibility {
-                report.name =
+                let why =
                     format!("first pass, tracking {:.0} (relaxed): not kept, not more feasible", opts.weights.tracking);
-                report.superseded = true;
-                passes.push(report);
-                tight_report.name = name.to_string();
-                tight_report.superseded = false;
-                passes.push(tight_report);
-                return Ok(FirstPass { stopped, ..tight });
+                return Ok(not_kept(passes, report, why, tight, tight_report, stopped));
             }
             passes.push(tight_report);
         }
         // A refinement is kept only if its result is more feasible between its frames than the
         // coarser one's (the finer knots may fit the frames better and swing more between them).
-        if let Some((coarse, mut coarse_report, coarse_between)) = coarser.take() {
+        if let Some((coarse, coarse_report, coarse_between)) = coarser.take() {
             if stopped || between.is_none_or(|b| b >= coarse_between) {
-                report.name = format!(
+                let why = format!(
                     "first pass, refined ({:.0} Hz): not kept, its residual between its frames is not lower",
                     opts.sample_rate
                 );
-                report.superseded = true;
-                passes.push(report);
-                coarse_report.name = name.to_string();
-                coarse_report.superseded = false;
-                passes.push(coarse_report);
-                return Ok(FirstPass { stopped, ..coarse });
+                return Ok(not_kept(passes, report, why, coarse, coarse_report, stopped));
             }
             passes.push(coarse_report);
         }
@@ -533,6 +523,25 @@ fn first_pass(
         (problem, x0, opts) = (p, x, fine);
         refinements -= 1;
     }
+}
+
+/// A refined or relaxed first pass that is not kept: its report goes in superseded, named
+/// `why`, then the earlier pass it started from, which is the first pass again.
+fn not_kept(
+    passes: &mut Vec<PassReport>,
+    mut report: PassReport,
+    why: String,
+    earlier: FirstPass,
+    mut earlier_report: PassReport,
+    stopped: bool,
+) -> FirstPass {
+    report.name = why;
+    report.superseded = true;
+    passes.push(report);
+    earlier_report.name = "first pass".to_string();
+    earlier_report.superseded = false;
+    passes.push(earlier_report);
+    FirstPass { stopped, ..earlier }
 }
 
 /// The second passes' outcome: the changed body, its motion and frames, the fatigue left.
