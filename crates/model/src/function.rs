@@ -352,8 +352,8 @@ impl SimmSpline {
 
     /// Value and first three derivatives at `t`: [`SimmSpline::eval`] plus the third
     /// derivative, `6 d_k` on interval `k`, zero beyond the knots (with smooth ends `∓k/w` in
-    /// the continuation's bands, zero beyond them; piecewise constant, so it jumps at the knots; at a knot it takes the value of the
-    /// interval `eval` uses).
+    /// the continuation's bands, zero beyond them). It is piecewise constant, so it jumps at
+    /// the knots; at a knot it takes the value of the interval `eval` uses.
     #[inline]
     #[must_use]
     pub fn eval3(&self, t: f64) -> (f64, f64, f64, f64) {
