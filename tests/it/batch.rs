@@ -130,6 +130,7 @@ fn issue_18_manifests_are_read_strictly_with_the_file_and_the_field() {
         ("e.json", r#"[{"motion": "walk", "format": "exe"}]"#, "format `exe`"),
         ("f.json", r#"[{"motion": "walk", "settings": {"rate": 1e9}}]"#, "settings.rate"),
         ("f2.json", r#"[{"motion": "walk", "settings": {"stance_replans": 21}}]"#, "settings.stance_replans"),
+        ("f3.json", r#"[{"motion": "walk", "settings": {"relaxations": 7}}]"#, "settings.relaxations"),
         ("g.csv", "motion,speed\nwalk,1\n", "unknown column `speed`"),
         ("h.csv", "motion,t0,t1\nwalk,0\n", "h.csv:2"),
         ("i.csv", "motion,t0\nwalk,0.5\n", "both t0 and t1"),
