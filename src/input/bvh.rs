@@ -128,7 +128,8 @@ pub enum MocapError {
     Model(#[from] sinew_model::ModelError),
 }
 
-/// Rows are Sinew's ground axes (forward, up, right) in file coordinates.
+/// Rows are Sinew's ground axes (forward, up, right) in file coordinates, turned about up by
+/// the planar model's turn ([`Decisions::planar`]) if any.
 fn axes(d: &Decisions) -> Result<Matrix3<f64>, MocapError> {
     let f = Vector3::from(d.forward);
     let u = Vector3::from(d.up);
@@ -136,7 +137,93 @@ fn axes(d: &Decisions) -> Result<Matrix3<f64>, MocapError> {
         return Err(MocapError::Invalid("up and forward must be orthogonal unit vectors".into()));
     }
     let r = f.cross(&u);
-    Ok(Matrix3::from_rows(&[f.transpose(), u.transpose(), r.transpose()]))
+    let m = Matrix3::from_rows(&[f.transpose(), u.transpose(), r.transpose()]);
+    Ok(match d.planar {
+        Some([turn, _]) => *Rotation3::from_axis_angle(&Vector3::y_axis(), turn).matrix() * m,
+        None => m,
+    })
+}
+
+/// From file coordinates to Sinew's ground: the axes ([`axes`]), the unit, and a planar model's
+/// sideways offset ([`Decisions::planar`]).
+struct Ground {
+    m: Matrix3<f64>,
+    scale: f64,
+    offset: Vector3<f64>,
+}
+
+impl Ground {
+    fn of(d: &Decisions) -> Result<Self, MocapError> {
+        let offset = Vector3::new(0.0, 0.0, d.planar.map_or(0.0, |p| p[1]));
+        Ok(Self { m: axes(d)?, scale: d.unit_scale, offset })
+    }
+}
+
+/// Whether `model` needs its clips turned into its plane: its root joint has no rotation about
+/// up or no translation sideways (ground Z) at the default pose.
+fn is_planar(model: &Model) -> bool {
+    let Some(root) = model.joints().first() else { return false };
+    let axis_along = |range: std::ops::Range<usize>, k: usize| {
+        root.axes[range].iter().any(|axis| {
+            matches!(axis.driver, sinew_model::model::AxisDriver::Coordinate { .. })
+                && (root.parent_from_frame.rotation * axis.direction)[k].abs() > 0.9
+        })
+    };
+    !(axis_along(0..3, 1) && axis_along(3..6, 2))
+}
+
+/// How far the hips of a clip turned into a planar model's plane may stray from it, RMS \[m\]
+/// (check `stays_in_plane`): a walk's own sway is a few centimetres, a turn's path metres.
+pub const MAX_PLANE_DEVIATION: f64 = 0.10;
+
+/// The turn about up that points the clip's travel (its hips from `frames.start` to the last
+/// frame, in the ground of `m` and `scale`) along +X, the hips' mean sideways position after it
+/// (no turn when the hips travel less than 0.2 m: a kick in place keeps its facing), and the
+/// hips' RMS sideways distance from that mean \[m\].
+fn planar_alignment(
+    bvh: &Bvh,
+    hips: usize,
+    m: &Matrix3<f64>,
+    scale: f64,
+    frames: std::ops::Range<usize>,
+) -> ([f64; 2], f64) {
+    let mut poses = Vec::with_capacity(bvh.joints.len());
+    let mut hip = |f: usize| {
+        bvh.joint_transforms(f, &mut poses);
+        m * Vector3::from(poses[hips].origin) * scale
+    };
+    let (Some(first), Some(last)) = (frames.clone().next(), frames.clone().last()) else { return ([0.0, 0.0], 0.0) };
+    let travel = hip(last) - hip(first);
+    let along = (travel.x * travel.x + travel.z * travel.z).sqrt();
+    // Turning by θ about +Y maps (x, z) to (x cos θ + z sin θ, −x sin θ + z cos θ).
+    let turn = if along < 0.2 { 0.0 } else { travel.z.atan2(travel.x) };
+    let r = Rotation3::from_axis_angle(&Vector3::y_axis(), turn);
+    #[allow(clippy::cast_precision_loss)]
+    let n = frames.len().max(1) as f64;
+    let sideways: Vec<f64> = frames.map(|f| (r * hip(f)).z).collect();
+    let offset = sideways.iter().sum::<f64>() / n;
+    let rms = (sideways.iter().map(|z| (z - offset).powi(2)).sum::<f64>() / n).sqrt();
+    ([turn, offset], rms)
+}
+
+/// The check on a clip turned into a planar model's plane: its hips' RMS distance from it.
+fn plane_check(deviation: f64) -> Check {
+    let passed = deviation <= MAX_PLANE_DEVIATION;
+    Check {
+        name: "stays_in_plane".into(),
+        passed,
+        figure: deviation,
+        unit: "m RMS (the clip's hips from the planar model's plane)".into(),
+        expected: format!("at most {MAX_PLANE_DEVIATION} m"),
+        frames: Vec::new(),
+        hint: if passed {
+            String::new()
+        } else {
+            "the clip leaves the plane of this planar model (a turn or a sidestep?): the model walks its \
+             projection, with large joint errors; use a 3-D model (gait2392) or a straight stretch (--window)"
+                .into()
+        },
+    }
 }
 
 /// Per frame: joint origins in metres and ground axes (all joints), and rotations.
@@ -146,15 +233,10 @@ struct Converted {
     end_sites: Vec<Option<Vector3<f64>>>,
 }
 
-fn convert(
-    bvh: &Bvh,
-    frame: usize,
-    m: &Matrix3<f64>,
-    scale: f64,
-    poses: &mut Vec<sinew_io::bvh::BvhPose>,
-) -> Converted {
+fn convert(bvh: &Bvh, frame: usize, g: &Ground, poses: &mut Vec<sinew_io::bvh::BvhPose>) -> Converted {
+    let (m, scale) = (&g.m, g.scale);
     bvh.joint_transforms(frame, poses);
-    let positions = poses.iter().map(|p| m * Vector3::from(p.origin) * scale).collect();
+    let positions = poses.iter().map(|p| m * Vector3::from(p.origin) * scale - g.offset).collect();
     let rotations = poses
         .iter()
         .map(|p| {
@@ -167,7 +249,7 @@ fn convert(
         .joints
         .iter()
         .zip(poses.iter())
-        .map(|(j, pose)| j.end_site.map(|site| m * Vector3::from(pose.transform_point(site)) * scale))
+        .map(|(j, pose)| j.end_site.map(|site| m * Vector3::from(pose.transform_point(site)) * scale - g.offset))
         .collect();
     Converted { positions, rotations, end_sites }
 }
@@ -205,11 +287,20 @@ pub fn import_bvh_with_progress(
     let joints = RigJoints::of(&rig);
     let decisions = detect(bvh, &joints.key(&rig), &options.overrides);
     joints.check(bvh, &decisions)?;
-    let m = axes(&decisions)?;
-    let mut poses = Vec::with_capacity(bvh.joints.len());
     let mut decisions = decisions;
-    let (soles, sole_check) = calibrate_soles(bvh, base, &joints, &m, &mut decisions, options.overrides.sole_pitch)?;
-    let cal = convert(bvh, decisions.calibration_frame, &m, decisions.unit_scale, &mut poses);
+    let mut planar_check = None;
+    if is_planar(&base.compile()?) {
+        let m = axes(&decisions)?;
+        // The frames the fit covers (a window of a long clip), not the whole clip.
+        let frames = frame_range(bvh, &decisions, options.window)?;
+        let (alignment, deviation) = planar_alignment(bvh, rig.hips.index, &m, decisions.unit_scale, frames);
+        decisions.planar = Some(alignment);
+        planar_check = Some(plane_check(deviation));
+    }
+    let g = Ground::of(&decisions)?;
+    let mut poses = Vec::with_capacity(bvh.joints.len());
+    let (soles, sole_check) = calibrate_soles(bvh, base, &joints, &g, &mut decisions, options.overrides.sole_pitch)?;
+    let cal = convert(bvh, decisions.calibration_frame, &g, &mut poses);
     let (scale, factors) = scale_to_skeleton(base, &joints, &cal)?;
     let spec = base.scaled(&scale)?;
     let model = spec.compile()?;
@@ -221,9 +312,9 @@ pub fn import_bvh_with_progress(
         }
     }
     let range = frame_range(bvh, &decisions, options.window)?;
-    let first = convert(bvh, range.start, &m, decisions.unit_scale, &mut poses);
+    let first = convert(bvh, range.start, &g, &mut poses);
     let q = starting_pose(&model, &joints, &first, &targets);
-    let mut fitted = fit_frames(bvh, &decisions, range, &m, &model, &targets, &mut solver, q, progress);
+    let mut fitted = fit_frames(bvh, &decisions, range, &g, &model, &targets, &mut solver, q, progress);
     unwrap_angles(&model, &mut fitted.q);
     // A model whose root cannot move along up keeps the clip's floor (nothing to lower).
     let vertical = vertical_root_translation(&model);
@@ -249,6 +340,7 @@ pub fn import_bvh_with_progress(
     let mut checks = check_motion(&model, &fitted.q, 1.0 / bvh.frame_time, leg_scale);
     checks.push(glitch_check(bvh, &fitted));
     checks.push(sole_check);
+    checks.extend(planar_check);
     Ok(BvhImport {
         scale,
         model: spec,
@@ -287,7 +379,7 @@ fn calibrate_soles(
     bvh: &Bvh,
     base: &ModelSpec,
     rig: &RigJoints,
-    m: &Matrix3<f64>,
+    g: &Ground,
     decisions: &mut Decisions,
     given: Option<[f64; 2]>,
 ) -> Result<([Option<SoleMap>; 2], Check), MocapError> {
@@ -317,7 +409,7 @@ fn calibrate_soles(
     let mut poses = Vec::with_capacity(bvh.joints.len());
     let mut tracks = FootTracks::new(bvh.frame_time);
     for f in decisions.first_frame..bvh.frames.len() {
-        tracks.push(rig, &convert(bvh, f, m, decisions.unit_scale, &mut poses));
+        tracks.push(rig, &convert(bvh, f, g, &mut poses));
     }
     tracks.bridge_glitches();
     let mut maps = [None; 2];
@@ -977,7 +1069,7 @@ fn fit_frames(
     bvh: &Bvh,
     d: &Decisions,
     range: std::ops::Range<usize>,
-    m: &Matrix3<f64>,
+    g: &Ground,
     model: &Model,
     targets: &Targets,
     solver: &mut IkSolver,
@@ -1007,7 +1099,7 @@ fn fit_frames(
     let mut glitches = Vec::new();
     let mut glitch_speed = 0.0_f64;
     for f in warm..range.end {
-        let c = convert(bvh, f, m, d.unit_scale, &mut poses);
+        let c = convert(bvh, f, g, &mut poses);
         targets.positions(&c, &mut positions);
         targets.rotations(&c, &mut rotations);
         if let Some((g, prev)) = &last_good {

@@ -14,7 +14,7 @@ use sinew_model::{Data, Model, forward_kinematics};
 pub struct Check {
     /// Short name (`standing_height`, `pelvis_above_feet`, `feet_reach_ground`,
     /// `soles_down_in_stance`, `coordinates_in_range`, `no_jumps`; a BVH import adds
-    /// `clip_glitches` and `soles_calibrated`).
+    /// `clip_glitches`, `soles_calibrated` and, onto a planar model, `stays_in_plane`).
     pub name: String,
     /// Whether it holds.
     pub passed: bool,

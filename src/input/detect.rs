@@ -99,6 +99,13 @@ pub struct Decisions {
     /// flat stance found, or given as 0).
     #[serde(default)]
     pub sole_pitch: [f64; 2],
+    /// For a model whose root can neither turn about up nor move sideways in ground (a planar
+    /// model such as gait10dof18musc): the turn about up \[rad, right-handed about +Y\] that points
+    /// the clip's travel (its hips from the first motion frame to the last) along +X, and the
+    /// sideways offset \[m, along Z after the turn\] removed (the hips' mean), so that the model
+    /// walks in its plane; `None` for a model that follows the clip in 3-D.
+    #[serde(default)]
+    pub planar: Option<[f64; 2]>,
     /// Which of the above came from the user rather than the file.
     pub given: Vec<String>,
 }
@@ -115,8 +122,15 @@ impl Decisions {
             }
         };
         let given = if self.given.is_empty() { String::new() } else { format!(" [given: {}]", self.given.join(", ")) };
+        let planar = self.planar.map_or(String::new(), |[turn, offset]| {
+            format!(
+                ", planar model: the clip turned {:+.1}° about up to travel along +X and moved {:+.3} m sideways onto its plane (out-of-plane motion dropped)",
+                turn.to_degrees(),
+                -offset
+            )
+        });
         format!(
-            "unit {} ({} m; leg {:.3} m), up {}, forward {}, calibration frame {}{}, motion from frame {}, floor {:+.3} m, soles {:+.1}°/{:+.1}°{given}",
+            "unit {} ({} m; leg {:.3} m), up {}, forward {}, calibration frame {}{}, motion from frame {}, floor {:+.3} m, soles {:+.1}°/{:+.1}°{planar}{given}",
             self.unit,
             self.unit_scale,
             self.leg_length,
@@ -256,6 +270,7 @@ pub fn detect(bvh: &Bvh, joints: &KeyJoints, overrides: &Overrides) -> Decisions
         leg_length: leg_units * unit_scale,
         floor: 0.0,
         sole_pitch: [0.0; 2],
+        planar: None,
         given,
     }
 }

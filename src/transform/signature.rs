@@ -100,7 +100,8 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
     let knee = [coord("knee_angle_r")?, coord("knee_angle_l")?];
     let hip = [coord("hip_flexion_r")?, coord("hip_flexion_l")?];
     let pelvis_tx = coord("pelvis_tx")?;
-    let pelvis_list = coord("pelvis_list")?;
+    // A planar model (gait10dof18musc) has no list: its range is zero.
+    let pelvis_list = model.coordinate_id("pelvis_list").map(|c| c.index());
     let ankle = [coord("ankle_angle_r")?, coord("ankle_angle_l")?];
     let lumbar = coord("lumbar_extension")?;
     let nq = model.nq();
@@ -167,8 +168,9 @@ pub fn signature(model: &Model, motion: &Motion, options: &SpacetimeOptions) -> 
         let lateral = up.z.atan2(up.y);
         lateral_min = lateral_min.min(lateral);
         lateral_max = lateral_max.max(lateral);
-        list_min = list_min.min(q[pelvis_list]);
-        list_max = list_max.max(q[pelvis_list]);
+        let list = pelvis_list.map_or(0.0, |c| q[c]);
+        list_min = list_min.min(list);
+        list_max = list_max.max(list);
         if k == 0 {
             tx.0 = q[pelvis_tx];
         }

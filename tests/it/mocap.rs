@@ -22,6 +22,7 @@ fn the_cmu_walk_maps_onto_gait2392_within_2_cm() {
     println!("scale factors: {:?}", r.scale_factors);
     assert_eq!(r.frames, 343);
     assert!(r.rms_joint_error < 0.02, "{}", r.rms_joint_error);
+    assert_eq!(r.decisions.planar, None, "gait2392 follows the clip in 3-D");
     // The walk goes forward (+X in Sinew's ground) about 3.4 m.
     let model = imp.model.compile().unwrap();
     let tx = model.coordinate_id("pelvis_tx").unwrap().index();
@@ -41,6 +42,73 @@ fn the_cmu_kicks_map_onto_gait2392() {
         );
         assert!(r.rms_joint_error < 0.03, "{file}: {}", r.rms_joint_error);
     }
+}
+
+/// A planar model (gait10dof18musc: its pelvis tilts and moves forward and up, no more) gets
+/// the clip turned about up so that it travels along +X, and moved sideways onto the model's
+/// plane: before, the walk's hips sat 0.57 m beside the plane and the fit was 0.567 m RMS off
+/// (and `sinew transform` then failed on the missing `pelvis_list`).
+#[test]
+fn a_planar_model_walks_the_cmu_walk_in_its_plane() {
+    use sinew::spacetime::{Control, Status};
+    use sinew::transform::{Conditions, TransformOptions, transform};
+    let Some(path) = shared("mocap/walk_cmu_02_01.bvh", "planar BVH import") else { return };
+    let Some(osim) = shared("opensim/models/gait10dof18musc.osim", "planar BVH import") else { return };
+    let bvh = sinew::io::bvh::read_bvh(&path).unwrap();
+    let spec = sinew::io::read_osim(&osim).unwrap().spec;
+    let imp = import_bvh(&bvh, &spec, &BvhImportOptions::cmu()).unwrap();
+    let r = &imp.report;
+    let [turn, offset] = r.decisions.planar.expect("a planar model's clip is turned into its plane");
+    println!(
+        "planar: turn {:.2} deg, sideways {offset:.3} m; RMS joint-centre error {:.4} m, max {:.4} m; {}",
+        turn.to_degrees(),
+        r.rms_joint_error,
+        r.max_joint_error,
+        r.decisions.summary()
+    );
+    // The clip walks along its +Z (Sinew's +X) already; its hips are 0.57 m to the side.
+    assert!(turn.abs() < 0.05 && (0.4..0.8).contains(&offset.abs()), "turn {turn}, offset {offset}");
+    assert!(r.decisions.summary().contains("planar model"), "the summary says so");
+    let plane = |r: &sinew::input::bvh::ImportReport| r.checks.iter().find(|c| c.name == "stays_in_plane").cloned();
+    let check = plane(r).expect("a planar import checks the plane");
+    println!("{}: {:.3} m", check.name, check.figure);
+    assert!(check.passed && check.figure < 0.05, "a straight walk sways a few centimetres: {}", check.figure);
+    // What is left is what a sagittal model cannot follow: step width, pelvic list and rotation.
+    assert!(r.rms_joint_error < 0.08, "{}", r.rms_joint_error);
+    let model = imp.model.compile().unwrap();
+    let col = |n: &str| model.coordinate_id(n).unwrap().index();
+    let (tx, hip) = (col("pelvis_tx"), col("hip_flexion_r"));
+    let travel = imp.q[imp.q.len() - 1][tx] - imp.q[0][tx];
+    let hips: Vec<f64> = imp.q.iter().map(|q| q[hip].to_degrees()).collect();
+    let hip_range =
+        hips.iter().copied().fold(f64::NEG_INFINITY, f64::max) - hips.iter().copied().fold(f64::INFINITY, f64::min);
+    println!("pelvis travel {travel:.3} m, right hip flexion range {hip_range:.1} deg");
+    assert!((3.0..3.7).contains(&travel), "{travel}");
+    assert!(hip_range > 30.0, "{hip_range}");
+    // And it transforms (the signature's pelvic list is zero on a model without one).
+    let opened =
+        sinew::input::open_motion(path.to_str().unwrap(), &spec, "gait10dof18musc", &Default::default()).unwrap();
+    let window = sinew::input::crop(&opened.motion, 0.2, 1.4).unwrap();
+    let options = TransformOptions { sample_rate: 60.0, ..TransformOptions::default() };
+    let t = transform(&opened.spec, &window, &Conditions::default(), &options, &mut |_| Control::Continue).unwrap();
+    let pass = &t.report.passes[0];
+    println!(
+        "{}: {:?} in {} iterations, residual RMS {:.3}",
+        pass.name, pass.status, pass.iterations, pass.residual.rms
+    );
+    assert_eq!(pass.status, Status::Converged, "{}", pass.reason);
+    assert!(pass.residual.rms <= 2.0, "{}", pass.residual.rms);
+    assert_eq!(pass.signature.pelvis_list_range, 0.0);
+    // A turning walk cannot be walked in a plane: the import says so (a foreign rig, held out).
+    let Some(turning) = shared("mocap/rigs/bandai_dataset-2_walk-turn-left_normal_001.bvh", "planar BVH import") else {
+        return;
+    };
+    let bvh = sinew::io::bvh::read_bvh(&turning).unwrap();
+    let imp = import_bvh(&bvh, &spec, &BvhImportOptions::default()).unwrap();
+    let check = plane(&imp.report).expect("a planar import checks the plane");
+    println!("turning walk: {}", check.warning());
+    assert!(!check.passed && check.figure > 0.2, "{}", check.figure);
+    assert!(imp.failed_checks().any(|c| c.name == "stays_in_plane"));
 }
 
 /// The embedded walk as model states at 120 Hz (from its spline).
