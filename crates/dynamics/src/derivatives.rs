@@ -47,8 +47,8 @@
 //! The cost is one RNEA plus O(nv · depth) six-vector products; nothing allocates.
 
 use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3, Vector6};
+use sinew_model::Model;
 use sinew_model::model::{AxisDriver, Joint};
-use sinew_model::{Function, Model};
 
 use crate::loads::Environment;
 use crate::rnea::{Data, rnea};
@@ -316,10 +316,9 @@ impl DerivativeData {
                 let AxisDriver::Coordinate { coordinate, function } = &joint.axes[i].driver else { continue };
                 let c = coordinate.index();
                 let av = kin.axis_values[k][i];
-                let d3 = match function {
-                    Function::Spline(spline) => spline.eval3(q[c]).3,
-                    _ => 0.0,
-                };
+                // The third derivative of the axis function (a spline's or a polynomial's; zero
+                // for linear and constant ones).
+                let d3 = function.eval3(q[c]).3;
                 let s = if i < 3 {
                     let w = rf * kin.joint_rotation_axes[k][i];
                     Motion { w, v: origin_m.cross(&w) }
@@ -634,14 +633,19 @@ mod tests {
         FunctionSpec::Linear { slope, intercept }
     }
 
+    fn polynomial(coefficients: &[f64]) -> FunctionSpec {
+        FunctionSpec::Polynomial { coefficients: coefficients.to_vec() }
+    }
+
     fn constant(value: f64) -> FunctionSpec {
         FunctionSpec::Constant { value }
     }
 
     /// The two-link arm with OpenSim-style custom joints: a three-coordinate shoulder whose
     /// oblique rotations and translations are splines of its coordinates (one coordinate drives
-    /// a rotation and a translation), a spline-coupled elbow, and a side branch on the upper arm
-    /// with a rotation and a slide.
+    /// a rotation and a translation), an elbow whose second rotation and third translation are
+    /// polynomials of it (as Rajagopal 2023's knee: their third derivatives enter `∂τ/∂q`), and
+    /// a side branch on the upper arm with a rotation and a slide.
     fn custom_arm() -> Model {
         let mut spec: ModelSpec = testing::two_link_arm();
         spec.muscles.clear();
@@ -663,11 +667,11 @@ mod tests {
         elbow.parent.orientation = [0.0, 0.3, 0.0];
         elbow.axes = [
             axis([0.1, 0.0, 1.0], Some("elbow"), linear(0.9, 0.05)),
-            axis([1.0, 0.0, 0.0], None, constant(0.1)),
+            axis([1.0, 0.0, 0.0], Some("elbow"), polynomial(&[0.03, -0.08, 0.12, 0.25, 0.1])),
             axis([0.0, 1.0, 0.0], None, constant(0.0)),
             axis([1.0, 0.0, 0.0], Some("elbow"), spline([0.0, 0.01, 0.015, -0.01, 0.0])),
             axis([0.0, 1.0, 0.0], Some("elbow"), spline([-0.02, 0.0, 0.01, 0.012, 0.0])),
-            axis([0.0, 0.0, 1.0], None, constant(0.0)),
+            axis([0.0, 0.0, 1.0], Some("elbow"), polynomial(&[0.004, -0.006, 0.01, 0.0])),
         ];
         spec.bodies.push(sinew_model::spec::BodySpec {
             name: "side".to_owned(),
