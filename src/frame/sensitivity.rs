@@ -13,6 +13,14 @@
 //!     ∂L/∂q = −A,  ∂L̇/∂v = −A,  ∂L̇/∂q = ∇_q L̇(q, v)             (add_muscle_speed_gradient)
 //! ```
 //!
+//! A wrapped path under OpenSim's tangents breaks two of these identities, as OpenSim does: its
+//! moment arms are not quite its length's derivative (Rajagopal 2016's gastrocnemii, with two
+//! wraps, by half about the knee), and with two wraps its speed is not quite `−A·v`. So the
+//! columns' derivative differences the moment arms themselves (`add_moment_arm_gradient`), and
+//! the bounds add what the length's and the speed's own derivatives differ from `−A` by
+//! (`add_wrapped_length_correction`, `add_wrapped_speed_correction`): the gradient is that of
+//! the value the per-frame problem computes.
+//!
 //! Which contact points may push is fixed by the caller (the contact plan), so the problem's
 //! structure does not jump between evaluations; a point under `Availability::Height` has its
 //! edges' upper bound `α(y) F` move with its height, which adds `Σⱼ βⱼ F α′ ∂y/∂q`. Under the paper's ZMP balance term the smooth
@@ -20,7 +28,10 @@
 
 use nalgebra::{DMatrix, DVector, Matrix6, Vector2, Vector3, Vector6};
 use sinew_dynamics::contact::{add_contact_force_derivative, same_joint_column_derivative};
-use sinew_dynamics::muscle_derivatives::{add_muscle_length_hessian, add_muscle_speed_gradient};
+use sinew_dynamics::muscle_derivatives::{
+    add_moment_arm_gradient, add_muscle_length_hessian, add_muscle_speed_gradient, add_wrapped_length_correction,
+    add_wrapped_speed_correction,
+};
 use sinew_dynamics::zmp::smooth_balance_polygon_gradient;
 use sinew_model::Model;
 use sinew_solver::qp::{BoundState, QpSolution};
@@ -71,8 +82,8 @@ impl FrameProblem {
         grad.dv.gemv_tr(1.0, &d.dtau_dv, &self.g, 0.0);
         grad.da.gemv_tr(1.0, &d.dtau_da, &self.g, 0.0);
         let kin = &d.dynamics.kin;
-        // Muscle columns: d/dq Σ x*ₘ L̇ₘ(q, g).
-        add_muscle_speed_gradient(
+        // Muscle columns: −d/dq Σ x*ₘ rₘ(q)·g (= d/dq Σ x*ₘ L̇ₘ(q, g) where L̇ = −r·u).
+        add_moment_arm_gradient(
             model,
             kin,
             &mut self.muscle,
@@ -81,9 +92,19 @@ impl FrameProblem {
             &self.x[..nm],
             grad.dq.as_mut_slice(),
         );
-        // Bounds: through L (∂L/∂q = −A) and L̇ (∂L̇/∂v = −A, ∂L̇/∂q by the speed gradient).
+        // Bounds: through L (∂L/∂q = −A, and a wrapped length's own gradient where it differs)
+        // and L̇ (∂L̇/∂v = −A, ∂L̇/∂q by the speed gradient).
         grad.dq.gemv(-1.0, &kin.moment_arm, &self.dl, 1.0);
+        add_wrapped_length_correction(
+            model,
+            kin,
+            &mut self.muscle,
+            input.q,
+            self.dl.as_slice(),
+            grad.dq.as_mut_slice(),
+        );
         grad.dv.gemv(-1.0, &kin.moment_arm, &self.ds, 1.0);
+        add_wrapped_speed_correction(model, kin, &mut self.muscle, input.q, self.ds.as_slice(), grad.dv.as_mut_slice());
         add_muscle_speed_gradient(
             model,
             kin,

@@ -569,9 +569,55 @@ fn issue_16_wrapped_paths_keep_the_spacetime_gradient_exact() {
         let x0 = problem.start().clone();
         let e = gradient_error(&problem, &x0, 5);
         println!("{tangents:?}: spacetime gradient with wrapped gastrocnemii, max relative error {e:.2e}");
-        if tangents == WrapTangents::Geodesic {
-            assert!(e < 3e-9, "gradient error {e:.3e}");
+        assert!(e < 3e-9, "{tangents:?}: gradient error {e:.3e}");
+    }
+}
+
+/// Issue 16: the spacetime gradient is exact on the models people use, not only on gait2392:
+/// Rajagopal 2016 and 2023 with the CMU walk (OpenSim's wrap tangents, Millard muscles, the
+/// walker knee's couplers). Before session 17 the directional derivatives were off by up to
+/// 4.2e-5 (2016) and 1.2e-5 (2023) of themselves: the knee of 2023 turns about axes that are
+/// polynomials of its angle, whose third derivative the inverse dynamics' derivatives left out;
+/// and under OpenSim's tangents a path's moment arms are not its length's derivative (the
+/// gastrocnemii, with two wraps, by half), nor is its speed quite `−r·u`, while the gradient took
+/// `∂L/∂q = −r`, `∂L̇/∂u = −r`, and differenced the speed for the columns' derivative.
+#[test]
+fn issue_16_rajagopal_spacetime_gradients_match_central_differences() {
+    use sinew::input::{OpenOptions, open_motion};
+    let Some(bvh) = crate::common::shared("mocap/walk_cmu_02_01.bvh", "Rajagopal gradients") else { return };
+    for name in ["Rajagopal2016", "RajagopalLaiUhlrich2023"] {
+        let Some(osim) = crate::common::shared(&format!("opensim/models/{name}.osim"), "Rajagopal gradients") else {
+            return;
+        };
+        let spec = sinew::io::read_osim(&osim).unwrap().spec;
+        let opened = open_motion(bvh.to_str().unwrap(), &spec, name, &OpenOptions::default()).unwrap();
+        let motion = crop(&opened.motion, 0.3, 0.9).unwrap();
+        let model = Arc::new(opened.spec.compile().unwrap());
+        let mut o = SpacetimeOptions::new(&model);
+        o.sample_rate = 60.0;
+        let problem = Problem::new(model.clone(), World::default_for(&model), &motion, o).unwrap();
+        // Off the capture's own spline (IK's clamps put coordinates on their limits).
+        let mut x = problem.start().clone();
+        let scaling = problem.scaling();
+        for i in 0..x.len() {
+            x[i] += 1e-3 * (f64::from(u32::try_from((i * 15_485_863) % 1000).unwrap()) / 1000.0 - 0.5) * scaling[i];
         }
+        let mut g = DVector::zeros(x.len());
+        problem.evaluate(&x, Some(&mut g)).unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 0..3 {
+            let d = DVector::from_fn(x.len(), |i, _| {
+                (f64::from(u32::try_from((i * 7919 + k * 104_729) % 1000).unwrap()) / 1000.0 - 0.5) * scaling[i]
+            });
+            let h = 1e-5;
+            let fp = problem.evaluate(&(&x + &d * h), None).unwrap().total;
+            let fm = problem.evaluate(&(&x - &d * h), None).unwrap().total;
+            let (fd, an) = ((fp - fm) / (2.0 * h), g.dot(&d));
+            println!("{name}: direction {k}: analytic {an:.10e}, central difference {fd:.10e}");
+            worst = worst.max((an - fd).abs() / an.abs());
+        }
+        println!("{name}: largest relative error of the directional derivatives {worst:.2e}");
+        assert!(worst < 1e-6, "{name}: {worst:.3e}");
     }
 }
 

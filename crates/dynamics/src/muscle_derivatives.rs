@@ -59,7 +59,28 @@ struct WrappedScratch {
     crossing: Vec<Vec<usize>>,
     /// The muscles one central difference evaluates (capacity: all wrapped muscles).
     subset: Vec<usize>,
+    /// Per muscle of the model: its slot in `muscles` (`NOT_WRAPPED` if it does not wrap).
+    slot_of: Vec<usize>,
+    /// Per muscle of the model: whether its path has more than one wrap (its lengthening speed
+    /// is then not quite `−r·u`, see [`add_wrapped_speed_gradient`]).
+    multi_wrap: Vec<bool>,
+    /// Per slot: the coordinates the muscle crosses (ascending), the only ones its moment arms
+    /// and their derivatives can be non-zero at.
+    crossed_of: Vec<Vec<usize>>,
+    /// Per slot: `∂r_b/∂q_a` over its crossed coordinates (`a`, `b` their positions in
+    /// `crossed_of`, row-major), by central differences at `jacobian_at`.
+    jacobian: Vec<Vec<f64>>,
+    /// Per slot: `∂L/∂q_a` over its crossed coordinates by the same central differences (under
+    /// OpenSim's tangents not quite `−r`).
+    length_gradient: Vec<Vec<f64>>,
+    /// Per slot: the length at the last `+h` step.
+    plus_length: Vec<f64>,
+    /// The pose the Jacobians were taken at, and per slot whether its Jacobian is taken there.
+    jacobian_at: Vec<f64>,
+    jacobian_taken: Vec<bool>,
 }
+
+const NOT_WRAPPED: usize = usize::MAX;
 
 /// The largest change of a coordinate in the central differences of a wrapped path's moment
 /// arms \[rad or m\]: small against the curvature of the path, large against rounding (the
@@ -124,18 +145,51 @@ impl MuscleDerivativeData {
         let wrapped: Vec<bool> = model.muscles().iter().map(|m| !m.wraps.is_empty()).collect();
         let fd = wrapped.iter().any(|w| *w).then(|| {
             let muscles: Vec<usize> = (0..wrapped.len()).filter(|&m| wrapped[m]).collect();
+            // The coordinates a wrapped muscle's derivatives are differenced in: those it
+            // crosses, and for a path with two or more wraps every coordinate above its bodies
+            // too (under OpenSim's tangents such a path's first wrap sees the second's points
+            // where they were cached, so its moment arms have micrometre-sized entries about the
+            // hip and the root that the per-frame problem uses).
+            let multi_wrap: Vec<bool> = model.muscles().iter().map(|m| m.wraps.len() > 1).collect();
+            let crossed_of: Vec<Vec<usize>> = muscles
+                .iter()
+                .map(|&m| {
+                    let id = sinew_model::MuscleId(m);
+                    let mut c: Vec<usize> = model.crossed_coordinates(id).iter().map(|c| c.index()).collect();
+                    if multi_wrap[m] {
+                        for b in model.path_bodies(id) {
+                            c.extend_from_slice(model.coordinates_between(BodyId(0), b));
+                        }
+                    }
+                    c.sort_unstable();
+                    c.dedup();
+                    c
+                })
+                .collect();
             let mut crossed = vec![false; model.nv()];
             let mut crossing_wrapped = vec![Vec::new(); model.nv()];
-            for &m in &muscles {
-                for c in model.crossed_coordinates(sinew_model::MuscleId(m)) {
-                    crossed[c.index()] = true;
-                    crossing_wrapped[c.index()].push(m);
+            for (k, &m) in muscles.iter().enumerate() {
+                for &c in &crossed_of[k] {
+                    crossed[c] = true;
+                    crossing_wrapped[c].push(m);
                 }
+            }
+            let mut slot_of = vec![NOT_WRAPPED; wrapped.len()];
+            for (k, &m) in muscles.iter().enumerate() {
+                slot_of[m] = k;
             }
             Box::new(WrappedScratch {
                 crossed,
                 crossing: crossing_wrapped,
                 subset: Vec::with_capacity(muscles.len()),
+                slot_of,
+                multi_wrap,
+                jacobian: crossed_of.iter().map(|c| vec![0.0; c.len() * c.len()]).collect(),
+                length_gradient: crossed_of.iter().map(|c| vec![0.0; c.len()]).collect(),
+                plus_length: vec![0.0; muscles.len()],
+                crossed_of,
+                jacobian_at: vec![f64::NAN; model.nq()],
+                jacobian_taken: vec![false; muscles.len()],
                 kin: sinew_model::Data::new(model),
                 q: vec![0.0; model.nq()],
                 zero: vec![0.0; model.nv()],
@@ -191,13 +245,47 @@ pub fn add_muscle_speed_gradient(
     w: &[f64],
     out: &mut [f64],
 ) {
+    add_speed_gradient(model, kin, data, q, u, w, out, false);
+}
+
+/// `−∇_q Σ_m w_m r_m(q)·u`, the gradient of the moment arms' work on `u` (len nv) with weights
+/// `w` (len nm), added into `out` (len nv): [`add_muscle_speed_gradient`] for every path whose
+/// lengthening speed is `−r·u` (all but those with two or more wraps under OpenSim's tangents,
+/// whose speed is not quite that: here their moment arms' own central differences are taken,
+/// the derivative of the columns `A = r` the per-frame problem uses).
+///
+/// # Panics
+/// As [`add_muscle_speed_gradient`].
+pub fn add_moment_arm_gradient(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &mut MuscleDerivativeData,
+    q: &[f64],
+    u: &[f64],
+    w: &[f64],
+    out: &mut [f64],
+) {
+    add_speed_gradient(model, kin, data, q, u, w, out, true);
+}
+
+#[allow(clippy::too_many_arguments)]
+fn add_speed_gradient(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &mut MuscleDerivativeData,
+    q: &[f64],
+    u: &[f64],
+    w: &[f64],
+    out: &mut [f64],
+    moment_arms: bool,
+) {
     let nv = model.nv();
     check(model, data, q, w, nv);
     assert!(u.len() == nv && out.len() == nv, "u or out has the wrong length");
     prepare_pose(model, data, q);
     prepare_velocity(model, kin, data, u);
     if let Some(fd) = data.fd.as_deref_mut() {
-        add_wrapped_speed_gradient(model, fd, q, u, w, out);
+        add_wrapped_speed_gradient(model, fd, q, u, w, out, moment_arms);
     }
     let data = &*data;
     for (m, &wm) in w.iter().enumerate() {
@@ -207,11 +295,12 @@ pub fn add_muscle_speed_gradient(
     }
 }
 
-/// The wrapped muscles' part of [`add_muscle_speed_gradient`]: `out_i += Σ_m w_m ∂L̇_m(q, u)/∂q_i`
-/// by central differences of the lengthening speed itself in each coordinate a weighted wrapped
-/// muscle crosses (under OpenSim's tangents a wrapped path's moment arms are not quite a
-/// gradient, and with two wraps its speed is not quite `−r·u`: the derivative is that of the
-/// speed the capacities use).
+/// The wrapped muscles' part of [`add_muscle_speed_gradient`]: `out_i += Σ_m w_m ∂L̇_m(q, u)/∂q_i`.
+/// A path with one wrap has `L̇ = −r(q)·u` exactly, so its part is `−w_m u·∂r_m/∂q_i` from the
+/// moment arms' central differences ([`wrapped_jacobian`], shared with the length Hessian at the
+/// same pose). A path with two or more wraps: central differences of the lengthening speed
+/// itself in each coordinate it crosses (under OpenSim's tangents such a path's speed is not
+/// quite `−r·u`: the derivative is that of the speed the capacities use).
 fn add_wrapped_speed_gradient(
     model: &Model,
     fd: &mut WrappedScratch,
@@ -219,9 +308,34 @@ fn add_wrapped_speed_gradient(
     u: &[f64],
     w: &[f64],
     out: &mut [f64],
+    moment_arms: bool,
 ) {
     let nv = model.nv();
     if !fd.muscles.iter().any(|&m| w[m] != 0.0) {
+        return;
+    }
+    // From the moment arms' Jacobian: every wrapped muscle for `moment_arms`, else those whose
+    // speed is `−r·u`.
+    let by_jacobian = |fd: &WrappedScratch, m: usize| w[m] != 0.0 && (moment_arms || !fd.multi_wrap[m]);
+    if fd.muscles.iter().any(|&m| by_jacobian(fd, m)) {
+        // Taken out for the call (no copy: the closure reads it while `fd` is borrowed).
+        let multi = std::mem::take(&mut fd.multi_wrap);
+        wrapped_jacobian(model, fd, q, &|m| w[m] != 0.0 && (moment_arms || !multi[m]));
+        fd.multi_wrap = multi;
+        for (k, &m) in fd.muscles.iter().enumerate() {
+            if !by_jacobian(fd, m) {
+                continue;
+            }
+            let cross = &fd.crossed_of[k];
+            let n = cross.len();
+            let jac = &fd.jacobian[k];
+            for (a, &i) in cross.iter().enumerate() {
+                let d: f64 = cross.iter().enumerate().map(|(b, &c)| u[c] * jac[a * n + b]).sum();
+                out[i] -= w[m] * d;
+            }
+        }
+    }
+    if moment_arms || !fd.muscles.iter().any(|&m| w[m] != 0.0 && fd.multi_wrap[m]) {
         return;
     }
     for i in 0..nv {
@@ -230,7 +344,7 @@ fn add_wrapped_speed_gradient(
         }
         // Only the weighted wrapped muscles that cross `q_i` have a speed that depends on it.
         fd.subset.clear();
-        fd.subset.extend(fd.crossing[i].iter().copied().filter(|&m| w[m] != 0.0));
+        fd.subset.extend(fd.crossing[i].iter().copied().filter(|&m| w[m] != 0.0 && fd.multi_wrap[m]));
         if fd.subset.is_empty() {
             continue;
         }
@@ -245,51 +359,167 @@ fn add_wrapped_speed_gradient(
     }
 }
 
-/// The wrapped muscles' part of a length-Hessian column `j` (`u = e_j`): `out += −Σ_m w_m
-/// (r_m(q + h u) − r_m(q − h u)) / 2h = −Σ_m w_m ∂r_m/∂q_j`, the column of the torques' pose
-/// Jacobian at fixed forces (for a wrapped path under OpenSim's tangents `∂r/∂q` is not quite
-/// symmetric, and this is the column that Jacobian needs), over the wrapped muscles in `only`
-/// (ascending) if given, `h` such that no coordinate moves by more than [`WRAPPED_STEP`].
+/// The wrapped muscles' moment-arm Jacobians `∂r_m/∂q` at `q` by central differences (two
+/// evaluations per crossed coordinate, each moving it by [`WRAPPED_STEP`]), for the muscles
+/// that `want` names whose Jacobian was not taken at this very pose yet: the speed gradients and
+/// the length Hessian of one pose share them.
+fn wrapped_jacobian(model: &Model, fd: &mut WrappedScratch, q: &[f64], want: &dyn Fn(usize) -> bool) {
+    if fd.jacobian_at.as_slice() != q {
+        fd.jacobian_taken.fill(false);
+        fd.jacobian_at.copy_from_slice(q);
+    }
+    let needed = |fd: &WrappedScratch, m: usize| want(m) && !fd.jacobian_taken[fd.slot_of[m]];
+    let nv = model.nv();
+    for i in 0..nv {
+        if !fd.crossed[i] {
+            continue;
+        }
+        fd.subset.clear();
+        for &m in &fd.crossing[i] {
+            if needed(fd, m) {
+                fd.subset.push(m);
+            }
+        }
+        if fd.subset.is_empty() {
+            continue;
+        }
+        for (sign, store) in [(1.0, true), (-1.0, false)] {
+            fd.q.copy_from_slice(q);
+            fd.q[i] = q[i] + sign * WRAPPED_STEP;
+            sinew_model::kinematics::wrapped_muscle_kinematics(model, &mut fd.kin, &fd.q, &fd.zero, &fd.subset);
+            for &m in &fd.subset {
+                let k = fd.slot_of[m];
+                let column = fd.kin.moment_arm.column(m);
+                let plus = &mut fd.plus[k * nv..(k + 1) * nv];
+                if store {
+                    plus.copy_from_slice(column.as_slice());
+                    fd.plus_length[k] = fd.kin.mt_length[m];
+                    continue;
+                }
+                let cross = &fd.crossed_of[k];
+                let n = cross.len();
+                let Ok(a) = cross.binary_search(&i) else { continue };
+                for (b, &c) in cross.iter().enumerate() {
+                    fd.jacobian[k][a * n + b] = (plus[c] - column[c]) / (2.0 * WRAPPED_STEP);
+                }
+                fd.length_gradient[k][a] = (fd.plus_length[k] - fd.kin.mt_length[m]) / (2.0 * WRAPPED_STEP);
+            }
+        }
+    }
+    for (k, &m) in fd.muscles.iter().enumerate() {
+        if want(m) {
+            fd.jacobian_taken[k] = true;
+        }
+    }
+}
+
+/// The wrapped muscles' part of a length-Hessian column `j`: `out −= Σ_m w_m ∂r_m/∂q_j`, the
+/// column of the torques' pose Jacobian at fixed forces (for a wrapped path under OpenSim's
+/// tangents `∂r/∂q` is not quite symmetric, and this is the column that Jacobian needs), over
+/// the wrapped muscles in `only` (ascending, those that cross `j`), from
+/// [`wrapped_jacobian`] at `q`.
 fn add_wrapped(
     model: &Model,
     fd: &mut WrappedScratch,
     q: &[f64],
-    u: &[f64],
+    j: usize,
     w: &[f64],
-    only: Option<&[usize]>,
+    only: &[usize],
+    out: &mut [f64],
+) {
+    if !only.iter().any(|&m| w[m] != 0.0 && fd.slot_of[m] != NOT_WRAPPED) {
+        return;
+    }
+    wrapped_jacobian(model, fd, q, &|m| w[m] != 0.0);
+    for &m in only {
+        let k = fd.slot_of[m];
+        if w[m] == 0.0 || k == NOT_WRAPPED {
+            continue;
+        }
+        let cross = &fd.crossed_of[k];
+        let n = cross.len();
+        let Ok(a) = cross.binary_search(&j) else { continue };
+        let jac = &fd.jacobian[k];
+        for (b, &c) in cross.iter().enumerate() {
+            out[c] -= w[m] * jac[a * n + b];
+        }
+    }
+}
+
+/// `out += Σ_m w_m (∂L_m/∂q + r_m)` over the wrapped muscles: what a wrapped length's gradient
+/// adds to `−Σ_m w_m r_m`, the gradient through the lengths that takes `∂L/∂q = −r` (exact for
+/// straight and shortest-path segments; under OpenSim's tangents the moment arms are not quite
+/// the length's derivative, by up to a few micrometres on Rajagopal 2016, and a capacity's
+/// length sensitivity then needs the length's own). `∂L/∂q` comes from the central differences
+/// the wrapped Jacobians take ([`WRAPPED_STEP`]), shared with them at the same pose. `kin`
+/// must hold [`sinew_model::muscle_kinematics`] at `q`; `w` is per muscle (`nm`), `out` per
+/// coordinate (`nv`).
+///
+/// # Panics
+/// On wrong lengths of `q`, `w` or `out`, or a `data` built for another model.
+pub fn add_wrapped_length_correction(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &mut MuscleDerivativeData,
+    q: &[f64],
+    w: &[f64],
     out: &mut [f64],
 ) {
     let nv = model.nv();
-    let wanted = |m: usize| w[m] != 0.0 && only.is_none_or(|c| c.binary_search(&m).is_ok());
-    if !fd.muscles.iter().any(|&m| wanted(m)) {
+    check(model, data, q, w, nv);
+    assert_eq!(out.len(), nv, "out has the wrong length");
+    let Some(fd) = data.fd.as_deref_mut() else { return };
+    if !fd.muscles.iter().any(|&m| w[m] != 0.0) {
         return;
     }
-    let scale = u.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
-    if scale == 0.0 {
-        return;
-    }
-    let h = WRAPPED_STEP / scale;
-    fd.subset.clear();
-    fd.subset.extend(fd.muscles.iter().copied().filter(|&m| wanted(m)));
-    for (sign, store) in [(1.0, true), (-1.0, false)] {
-        for ((x, q0), ui) in fd.q.iter_mut().zip(q).zip(u) {
-            *x = q0 + sign * h * ui;
+    wrapped_jacobian(model, fd, q, &|m| w[m] != 0.0);
+    for (k, &m) in fd.muscles.iter().enumerate() {
+        if w[m] == 0.0 {
+            continue;
         }
+        for (a, &i) in fd.crossed_of[k].iter().enumerate() {
+            out[i] += w[m] * (fd.length_gradient[k][a] + kin.moment_arm[(i, m)]);
+        }
+    }
+}
+
+/// `out += Σ_m w_m (∂L̇_m/∂u + r_m)` over the paths with two or more wraps: what their speed's
+/// own velocity coefficients add to `−Σ_m w_m r_m`, the gradient through the speeds that takes
+/// `∂L̇/∂u = −r` (exact for every other path; under OpenSim's tangents such a path's speed is
+/// not quite `−r·u`, by about 0.04 % on Rajagopal 2016's gastrocnemii). The speed is linear
+/// in `u`, so its coefficient on coordinate `c` is the speed at the unit velocity of `c`, one
+/// evaluation of the weighted paths per coordinate they are differenced in. `w` is per muscle
+/// (`nm`), `out` per coordinate (`nv`).
+///
+/// # Panics
+/// On wrong lengths of `q`, `w` or `out`, or a `data` built for another model.
+pub fn add_wrapped_speed_correction(
+    model: &Model,
+    kin: &sinew_model::Data,
+    data: &mut MuscleDerivativeData,
+    q: &[f64],
+    w: &[f64],
+    out: &mut [f64],
+) {
+    let nv = model.nv();
+    check(model, data, q, w, nv);
+    assert_eq!(out.len(), nv, "out has the wrong length");
+    let Some(fd) = data.fd.as_deref_mut() else { return };
+    for i in 0..nv {
+        if !fd.crossed[i] {
+            continue;
+        }
+        fd.subset.clear();
+        fd.subset.extend(fd.crossing[i].iter().copied().filter(|&m| w[m] != 0.0 && fd.multi_wrap[m]));
+        if fd.subset.is_empty() {
+            continue;
+        }
+        fd.q.copy_from_slice(q);
+        fd.zero[i] = 1.0;
         sinew_model::kinematics::wrapped_muscle_kinematics(model, &mut fd.kin, &fd.q, &fd.zero, &fd.subset);
-        for (k, &m) in fd.muscles.iter().enumerate() {
-            if !wanted(m) {
-                continue;
-            }
-            let column = fd.kin.moment_arm.column(m);
-            let plus = &mut fd.plus[k * nv..(k + 1) * nv];
-            if store {
-                plus.copy_from_slice(column.as_slice());
-            } else {
-                let f = -w[m] / (2.0 * h);
-                for ((o, p), r) in out.iter_mut().zip(plus.iter()).zip(column.iter()) {
-                    *o += f * (p - r);
-                }
-            }
+        fd.zero[i] = 0.0;
+        for &m in &fd.subset {
+            out[i] += w[m] * (fd.kin.mt_speed[m] + kin.moment_arm[(i, m)]);
         }
     }
 }
@@ -328,7 +558,7 @@ pub fn add_muscle_length_hessian(
         prepare_velocity(model, kin, data, &unit);
         let column = &mut out[j * nv..(j + 1) * nv];
         if let Some(mut fd) = data.fd.take() {
-            add_wrapped(model, &mut fd, q, &unit, w, Some(&data.crossing[j]), column);
+            add_wrapped(model, &mut fd, q, j, w, &data.crossing[j], column);
             data.fd = Some(fd);
         }
         let data = &*data;
