@@ -157,8 +157,12 @@ impl MuscleDerivativeData {
                     let id = sinew_model::MuscleId(m);
                     let mut c: Vec<usize> = model.crossed_coordinates(id).iter().map(|c| c.index()).collect();
                     if multi_wrap[m] {
+                        // Rotations only: moving the whole path along a line changes none of
+                        // its geometry.
                         for b in model.path_bodies(id) {
-                            c.extend_from_slice(model.coordinates_between(BodyId(0), b));
+                            c.extend(model.coordinates_between(BodyId(0), b).iter().copied().filter(|&k| {
+                                model.coordinates()[k].motion_type == sinew_model::spec::MotionType::Rotational
+                            }));
                         }
                     }
                     c.sort_unstable();
