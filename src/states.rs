@@ -75,6 +75,14 @@ pub struct MotionStates {
 }
 
 impl MotionStates {
+    /// The smallest time between two consecutive frames \[s\] (0 for fewer than two): a
+    /// filtered motion's uniform grid step.
+    #[must_use]
+    pub fn step(&self) -> f64 {
+        let step = self.time.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+        if step.is_finite() { step } else { 0.0 }
+    }
+
     /// Every `step`-th frame, starting with the first (`step` 0 or 1 keeps all).
     #[must_use]
     pub fn every(self, step: usize) -> Self {
@@ -199,19 +207,31 @@ pub fn load_bodies(model: &Model, loads: &ExternalLoads) -> Result<Vec<BodyId>, 
 }
 
 /// The measured loads at time `t` as point loads on `bodies` (from [`load_bodies`]), written
-/// into `out` (`applied` is scratch); clears `out` when there are no loads.
+/// into `out` (`applied` is scratch); clears `out` when there are no loads. A time less than
+/// `step` \[s\] beyond either end of the load data takes that end's loads: a filtered motion's
+/// states sit on its resampled grid, whose stamps may reach up to one step past the data's first
+/// or last time, as in OpenSim (the Hamner run's filtered IK starts 2 µs before its force data).
 ///
 /// # Errors
-/// A time outside the loads' data.
+/// A time farther outside the loads' data.
 pub fn loads_at(
     loads: Option<&ExternalLoads>,
     bodies: &[BodyId],
     t: f64,
+    step: f64,
     applied: &mut Vec<sinew_io::AppliedLoad>,
     out: &mut Vec<PointLoad>,
 ) -> Result<(), StatesError> {
     out.clear();
     if let Some(l) = loads {
+        let (first, last) = l.time_range();
+        let t = if (first - step..first).contains(&t) {
+            first
+        } else if t > last && t - last < step {
+            last
+        } else {
+            t
+        };
         l.loads_at_into(t, applied)?;
         for (load, body) in applied.iter().zip(bodies) {
             out.push(PointLoad {
@@ -288,8 +308,9 @@ pub fn inverse_dynamics(
     let mut applied = Vec::new();
     let mut point_loads: Vec<PointLoad> = Vec::with_capacity(bodies.len());
     let mut out = Vec::with_capacity(states.time.len());
+    let step = states.step();
     for (f, &t) in states.time.iter().enumerate() {
-        loads_at(loads, &bodies, t, &mut applied, &mut point_loads)?;
+        loads_at(loads, &bodies, t, step, &mut applied, &mut point_loads)?;
         let env = Environment { gravity: *gravity, loads: &point_loads, bands: &[] };
         out.push(rnea(model, &mut data, &states.q[f], &states.v[f], &states.a[f], &env).iter().copied().collect());
     }

@@ -85,8 +85,9 @@ pub fn static_optimization(
     let mut point_loads = Vec::with_capacity(bodies.len());
     let request = Request { gradient: false, balance: BalanceMode::Off };
     let start = Instant::now();
+    let step = states.step();
     for (f, &t) in states.time.iter().enumerate() {
-        loads_at(loads, &bodies, t, &mut applied, &mut point_loads)?;
+        loads_at(loads, &bodies, t, step, &mut applied, &mut point_loads)?;
         let input = FrameInput {
             q: &states.q[f],
             v: &states.v[f],

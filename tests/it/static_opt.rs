@@ -164,3 +164,34 @@ fn subject01_walk_activations_agree_with_opensim_static_optimization() {
     assert!(pooled > 0.8, "{pooled}");
     assert!(agreement > 0.88, "{agreement}");
 }
+
+/// Tried as a user would: `sinew so` on the Hamner 2010 run with its own force plates and
+/// OpenSim's 6 Hz filter. The filtered states sit on the resampled grid, whose first stamp lies
+/// 2 µs before the force data's first time; that used to stop the run ("time −0.00000199 s lies
+/// outside the data's time range"). A time less than one frame past the data takes the data's
+/// end; one farther out is still an error naming the file.
+#[test]
+fn the_hamner_run_takes_its_force_plates_through_the_filter() {
+    let Some(dir) = shared("opensim/hamner_subject02_run", "Hamner run static optimization") else { return };
+    let model = sinew::io::read_osim(&dir.join("subject02_scaled.osim")).unwrap().spec.compile().unwrap();
+    let path = dir.join("subject02_running_ik.mot");
+    let motion = sinew::io::read_storage(&path).unwrap();
+    let loads = sinew::io::read_external_loads(&dir.join("External_Loads.xml")).unwrap();
+    let states = motion_states(&model, &motion, &path, Some(6.0), None, Some(0.3)).unwrap();
+    let (first, _) = loads.time_range();
+    println!(
+        "first state at {:.3e} s, the force data from {first} s, frame step {:.4} s",
+        states.time[0],
+        states.step()
+    );
+    assert!(states.time[0] < first, "the case this test is for: a stamp before the data");
+    let run = static_optimization(&model, &states, Some(&loads), FrameOptions::new(&model), None).unwrap();
+    assert_eq!(run.frames.len(), states.time.len());
+    let tau = sinew::states::inverse_dynamics(&model, &states, Some(&loads), &model.gravity).unwrap();
+    assert_eq!(tau.len(), states.time.len());
+    // A state two frames before the data is refused, naming the data file.
+    let mut early = states.clone();
+    early.time[0] = first - 2.0 * states.step();
+    let e = static_optimization(&model, &early, Some(&loads), FrameOptions::new(&model), None).unwrap_err();
+    assert!(e.to_string().contains("subject02_running_grf.mot"), "{e}");
+}

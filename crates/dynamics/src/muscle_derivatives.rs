@@ -453,8 +453,9 @@ fn add_wrapped(
 /// `out += Σ_m w_m (∂L_m/∂q + r_m)` over the wrapped muscles: what a wrapped length's gradient
 /// adds to `−Σ_m w_m r_m`, the gradient through the lengths that takes `∂L/∂q = −r` (exact for
 /// straight and shortest-path segments; under OpenSim's tangents the moment arms are not quite
-/// the length's derivative, by up to a few micrometres on Rajagopal 2016, and a capacity's
-/// length sensitivity then needs the length's own). `∂L/∂q` comes from the central differences
+/// the length's derivative — by micrometres over one wrap, by half about the knee for Rajagopal
+/// 2016's gastrocnemii over two — and a capacity's length sensitivity then needs the length's
+/// own). `∂L/∂q` comes from the central differences
 /// the wrapped Jacobians take ([`WRAPPED_STEP`]), shared with them at the same pose. `kin`
 /// must hold [`sinew_model::muscle_kinematics`] at `q`; `w` is per muscle (`nm`), `out` per
 /// coordinate (`nv`).
@@ -509,6 +510,10 @@ pub fn add_wrapped_speed_correction(
     check(model, data, q, w, nv);
     assert_eq!(out.len(), nv, "out has the wrong length");
     let Some(fd) = data.fd.as_deref_mut() else { return };
+    if !fd.muscles.iter().any(|&m| w[m] != 0.0 && fd.multi_wrap[m]) {
+        return;
+    }
+    fd.q.copy_from_slice(q);
     for i in 0..nv {
         if !fd.crossed[i] {
             continue;
@@ -518,7 +523,6 @@ pub fn add_wrapped_speed_correction(
         if fd.subset.is_empty() {
             continue;
         }
-        fd.q.copy_from_slice(q);
         fd.zero[i] = 1.0;
         sinew_model::kinematics::wrapped_muscle_kinematics(model, &mut fd.kin, &fd.q, &fd.zero, &fd.subset);
         fd.zero[i] = 0.0;
