@@ -205,3 +205,36 @@ fn subject01_walk_zmp_from_kinematics_tracks_the_measured_centre_of_pressure() {
     assert!(rms < 0.05, "RMS {rms}");
     assert!(fy_rel < 0.1, "{fy_rel}");
 }
+
+/// Issue 16: the whole inverse-dynamics pipeline on the planar model against OpenSim's own
+/// result shipped with it (`gait10dof18musc_subject01/subject01_walk_ID.sto`, from
+/// `walk_Setup_ID.xml`: the IK coordinates filtered at 6 Hz, the walk's ground reactions, 0–2.5 s).
+/// The states come out on OpenSim's resampled grid (its first stamp at −5e-7 s, before the force
+/// data, as OpenSim's); every generalized force agrees to a few thousandths of a newton(-metre),
+/// the precision of the filtered states and of the file's eight decimals (measured 1.7e-3 at
+/// most, against RMS torques of 14–60 N·m).
+#[test]
+fn the_planar_subject01_walk_matches_opensim_s_inverse_dynamics_tool() {
+    let Some(dir) = shared("opensim/gait10dof18musc_subject01", "gait10dof18musc ID") else { return };
+    let model = sinew::io::read_osim(&dir.join("subject01.osim")).unwrap().spec.compile().unwrap();
+    let path = dir.join("subject01_walk_IK.mot");
+    let motion = sinew::io::read_storage(&path).unwrap();
+    let loads = sinew::io::read_external_loads(&dir.join("subject01_walk_grf.xml")).unwrap();
+    let states = sinew::states::motion_states(&model, &motion, &path, Some(6.0), Some(0.0), Some(2.5)).unwrap();
+    let tau = sinew::states::inverse_dynamics(&model, &states, Some(&loads), &model.gravity).unwrap();
+    let opensim = sinew::io::read_storage(&dir.join("subject01_walk_ID.sto")).unwrap();
+    assert_eq!(opensim.time().len(), states.time.len(), "the same frames");
+    for (a, b) in opensim.time().iter().zip(&states.time) {
+        assert!((a - b).abs() < 1e-6, "frame times {a} vs {b}");
+    }
+    let mut worst: f64 = 0.0;
+    for (c, coordinate) in model.coordinates().iter().enumerate() {
+        let suffix =
+            if coordinate.motion_type == sinew::model::spec::MotionType::Rotational { "moment" } else { "force" };
+        let column = opensim.column(&format!("{}_{suffix}", coordinate.name)).expect("OpenSim's column");
+        let err = column.iter().zip(&tau).map(|(o, t)| (o - t[c]).abs()).fold(0.0, f64::max);
+        println!("{:20} largest difference {err:.2e}", coordinate.name);
+        worst = worst.max(err);
+    }
+    assert!(worst < 5e-3, "{worst:.3e}");
+}
