@@ -470,10 +470,7 @@ pub fn add_wrapped_length_correction(
     w: &[f64],
     out: &mut [f64],
 ) {
-    let nv = model.nv();
-    check(model, data, q, w, nv);
-    assert_eq!(out.len(), nv, "out has the wrong length");
-    let Some(fd) = data.fd.as_deref_mut() else { return };
+    let Some(fd) = checked_wrapped(model, data, q, w, out) else { return };
     if !fd.muscles.iter().any(|&m| w[m] != 0.0) {
         return;
     }
@@ -507,9 +504,7 @@ pub fn add_wrapped_speed_correction(
     out: &mut [f64],
 ) {
     let nv = model.nv();
-    check(model, data, q, w, nv);
-    assert_eq!(out.len(), nv, "out has the wrong length");
-    let Some(fd) = data.fd.as_deref_mut() else { return };
+    let Some(fd) = checked_wrapped(model, data, q, w, out) else { return };
     if !fd.muscles.iter().any(|&m| w[m] != 0.0 && fd.multi_wrap[m]) {
         return;
     }
@@ -530,6 +525,21 @@ pub fn add_wrapped_speed_correction(
             out[i] += w[m] * (fd.kin.mt_speed[m] + kin.moment_arm[(i, m)]);
         }
     }
+}
+
+/// The wrapped paths' scratch after the argument checks of the wrapped corrections (`None`
+/// for a model without wraps).
+fn checked_wrapped<'a>(
+    model: &Model,
+    data: &'a mut MuscleDerivativeData,
+    q: &[f64],
+    w: &[f64],
+    out: &[f64],
+) -> Option<&'a mut WrappedScratch> {
+    let nv = model.nv();
+    check(model, data, q, w, nv);
+    assert_eq!(out.len(), nv, "out has the wrong length");
+    data.fd.as_deref_mut()
 }
 
 /// `Σ_m w_m ∇²_q L_m(q)`, the weighted Hessian of the musculotendon lengths, added into `out`
